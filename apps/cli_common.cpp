@@ -1,0 +1,61 @@
+#include "apps/cli_common.hpp"
+
+#include <unistd.h>
+
+#include <cstdio>
+#include <iostream>
+
+namespace lscan::apps {
+
+std::string jsonEscape(const std::string& s) {
+  std::string out;
+  out.reserve(s.size() + 2);
+  for (const char c : s) {
+    switch (c) {
+      case '"': out += "\\\""; break;
+      case '\\': out += "\\\\"; break;
+      case '\n': out += "\\n"; break;
+      case '\r': out += "\\r"; break;
+      case '\t': out += "\\t"; break;
+      default:
+        if (static_cast<unsigned char>(c) < 0x20) {
+          char buf[8];
+          std::snprintf(buf, sizeof buf, "\\u%04x", c);
+          out += buf;
+        } else {
+          out += c;
+        }
+    }
+  }
+  return out;
+}
+
+ProgressBar::ProgressBar(std::string label, long total, bool quiet)
+    : label_(std::move(label)), total_(total > 0 ? total : 1), quiet_(quiet),
+      tty_(isatty(STDERR_FILENO) != 0) {}
+
+void ProgressBar::update(long done) {
+  if (quiet_) return;
+  const int permille = static_cast<int>(1000 * std::min(done, total_) / total_);
+  if (tty_) {
+    if (permille == last_permille_) return;
+    constexpr int kWidth = 30;
+    const int filled = permille * kWidth / 1000;
+    std::fprintf(stderr, "\r%s [%.*s%*s] %3d%% (%ld/%ld)", label_.c_str(), filled,
+                 "##############################", kWidth - filled, "", permille / 10, done,
+                 total_);
+    std::fflush(stderr);
+  } else {
+    if (permille / 100 == last_permille_ / 100 && last_permille_ >= 0) return;
+    std::fprintf(stderr, "%s: %d%% (%ld/%ld)\n", label_.c_str(), permille / 10, done, total_);
+  }
+  last_permille_ = permille;
+}
+
+void ProgressBar::finish() {
+  if (quiet_) return;
+  update(total_);
+  if (tty_) std::fprintf(stderr, "\n");
+}
+
+}  // namespace lscan::apps

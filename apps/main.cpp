@@ -1,0 +1,35 @@
+// lscan: the command-line front end. Errors from the I/O edge (lscan::InputError) and any other
+// exception end here as one line on stderr and exit code 1; CLI usage errors exit with 2.
+#include <CLI/CLI.hpp>
+
+#include <cstdio>
+#include <exception>
+#include <iostream>
+
+#include "apps/cli_common.hpp"
+#include "calib/input_error.hpp"
+#include "lscan/version.hpp"
+
+int main(int argc, char** argv) {
+  CLI::App app{
+      "lscan: line-structured-light eye-in-hand scanning.\n"
+      "Calibrates camera, laser plane and hand-eye from one dataset, turns laser frames into\n"
+      "point clouds in the robot base frame, and measures object poses against a CAD model.\n"
+      "Millimetres and radians inside; see docs/conventions.md and docs/formats.md."};
+  app.set_version_flag("--version", std::string("lscan ") + lscan::kVersion);
+  app.require_subcommand(1);
+  lscan::apps::registerInfoCommand(app);
+  lscan::apps::registerPosesCommand(app);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e);
+  } catch (const lscan::InputError& e) {
+    std::cerr << "lscan: error: " << e.what() << "\n";
+    return 1;
+  } catch (const std::exception& e) {
+    std::cerr << "lscan: error: " << e.what() << "\n";
+    return 1;
+  }
+  return 0;
+}

@@ -1,0 +1,29 @@
+# lscan::calib — the sensor model (camera, laser plane, hand-eye), pose conversions, the file
+# formats (sensor model YAML, calibration dataset, scan recording) and the calibration math.
+# Public headers use Eigen only; OpenCV and yaml-cpp stay private.
+add_library(lscan_calib)
+add_library(lscan::calib ALIAS lscan_calib)
+target_sources(lscan_calib PRIVATE
+  input_error.cpp
+  pose.cpp
+  robot_pose_format.cpp
+  camera_model.cpp
+  laser_plane.cpp
+  triangulation.cpp
+  sensor_model_io.cpp
+  detail/sensor_model_nodes.cpp
+  image.cpp
+  csv_table.cpp
+  calibration_dataset.cpp
+  scan_recording.cpp
+  # calibration math (issue 4)
+  hand_eye.cpp
+  plane_fit.cpp
+  camera_calibration.cpp
+)
+target_include_directories(lscan_calib PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(lscan_calib
+  PUBLIC Eigen3::Eigen
+  PRIVATE ${OpenCV_LIBS} yaml-cpp lscan::version)
+target_include_directories(lscan_calib SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
+lscan_set_warnings(lscan_calib)

@@ -1,0 +1,57 @@
+#pragma once
+/// The calibration dataset directory (docs/formats.md, "Calibration dataset"):
+///   dataset.yaml   format_version, board, robot_pose_format, robot_pose_unit, image size
+///   captures.csv   view,board_image,laser_image,target,<pose columns of the pose format>
+/// One row per view: one robot pose with one placement of the target. Paths relative to the
+/// directory; the laser image may be empty; the pose columns are all empty when the pose is unknown.
+
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <Eigen/Geometry>
+
+#include "calib/robot_pose_format.hpp"
+
+namespace lscan::calib {
+
+enum class BoardType { kChessboard, kCircles, kAsymmetricCircles };
+
+struct BoardSpec {
+  BoardType type = BoardType::kChessboard;
+  int cols = 11;             ///< inner corners (chessboard) or circles (grids) along a row
+  int rows = 8;              ///< inner corners or circles along a column
+  double spacing_mm = 10.0;  ///< square_mm (chessboard) or pitch_mm (circle grids)
+  bool inverted = false;     ///< white features on black
+};
+
+struct Capture {
+  int view = 0;                         ///< the view's id (captures.csv "view")
+  std::filesystem::path board_image;    ///< relative to the dataset directory
+  std::filesystem::path laser_image;    ///< empty when the view has no laser image
+  int target = 0;                       ///< target placement id
+  std::optional<Eigen::Isometry3d> T_base_end;  ///< mm; empty when the row gives no pose
+  int csv_line = 0;                     ///< 1-based line in captures.csv (0 when built in code)
+};
+
+struct CalibrationDataset {
+  std::filesystem::path directory;
+  int format_version = 1;
+  BoardSpec board;
+  PoseFormat robot_pose_format = PoseFormat::kAxisAngle;
+  LengthUnit robot_pose_unit = LengthUnit::kMillimetre;
+  int image_width = 0;
+  int image_height = 0;
+  std::vector<Capture> captures;
+};
+
+/// Reads and validates dataset.yaml and captures.csv (every referenced image must exist; pixels
+/// are not decoded here). Throws InputError naming file, line and field.
+CalibrationDataset readCalibrationDataset(const std::filesystem::path& directory);
+
+/// Writes dataset.yaml and captures.csv into dataset.directory (created if needed); the images
+/// are the caller's. Poses are written in the dataset's pose format and unit.
+void writeCalibrationDataset(const CalibrationDataset& dataset);
+
+}  // namespace lscan::calib

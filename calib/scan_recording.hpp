@@ -1,0 +1,96 @@
+#pragma once
+/// The scan recording directory (docs/formats.md, "Scan recording"):
+///   sequence.yaml  format_version, width, height, pixel_format: mono8, frame_count,
+///                  frame_rate_hz, frames (frames.raw or frames/), robot_pose_format,
+///                  robot_pose_unit, robot_clock_offset_ns
+///   frames.raw     frames back to back, row-major, one byte a pixel, no header
+///   frames/NNNNNN.png  (alternative to frames.raw)
+///   frames.csv     frame,t_ns        exposure mid-time on the camera clock
+///   robot.csv      t_ns,<pose columns>   the robot's T_base_end stream on the robot clock
+/// A robot time stamp t_robot is on the camera clock at t_robot + robot_clock_offset_ns.
+
+#include <cstdint>
+#include <filesystem>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <Eigen/Geometry>
+
+#include "calib/image.hpp"
+#include "calib/robot_pose_format.hpp"
+
+namespace lscan::calib {
+
+enum class FrameStorage { kRaw, kPngDirectory };
+
+struct SequenceInfo {
+  int format_version = 1;
+  int width = 0;
+  int height = 0;
+  std::string pixel_format = "mono8";
+  int frame_count = 0;
+  double frame_rate_hz = 0.0;
+  FrameStorage storage = FrameStorage::kRaw;
+  std::filesystem::path frames = "frames.raw";  ///< file (raw) or directory (PNG), relative
+  PoseFormat robot_pose_format = PoseFormat::kAxisAngle;
+  LengthUnit robot_pose_unit = LengthUnit::kMillimetre;
+  std::int64_t robot_clock_offset_ns = 0;  ///< add to robot stamps to reach the camera clock
+};
+
+/// One robot sample, on the robot's own clock.
+struct RobotSample {
+  std::int64_t t_ns = 0;
+  Eigen::Isometry3d T_base_end = Eigen::Isometry3d::Identity();
+};
+
+struct ScanRecording {
+  std::filesystem::path directory;
+  SequenceInfo info;
+  std::vector<std::int64_t> frame_t_ns;  ///< per frame, camera clock, strictly increasing
+  std::vector<RobotSample> robot;        ///< robot clock, strictly increasing
+};
+
+/// Reads and validates sequence.yaml, frames.csv and robot.csv, and checks the frame storage
+/// (raw file size == frame_count * width * height; every PNG present). Throws InputError.
+ScanRecording readScanRecording(const std::filesystem::path& directory);
+
+/// Random access to the frames of a recording: frames.raw is memory-mapped (no copy); PNG frames
+/// are decoded on demand into a buffer owned by the reader (the view is valid until the next call).
+class FrameReader {
+ public:
+  explicit FrameReader(const ScanRecording& recording);
+  ~FrameReader();
+  FrameReader(const FrameReader&) = delete;
+  FrameReader& operator=(const FrameReader&) = delete;
+
+  int frameCount() const;
+  /// Precondition: 0 <= index < frameCount(). Throws InputError for an unreadable PNG frame or
+  /// one of the wrong size.
+  ImageView frame(int index);
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+/// Writes a recording frame by frame; finish() writes sequence.yaml last, so a directory without
+/// it is an unfinished recording. info.frame_count is set by the writer.
+class ScanRecordingWriter {
+ public:
+  ScanRecordingWriter(const std::filesystem::path& directory, const SequenceInfo& info);
+  ~ScanRecordingWriter();
+  ScanRecordingWriter(const ScanRecordingWriter&) = delete;
+  ScanRecordingWriter& operator=(const ScanRecordingWriter&) = delete;
+
+  /// Precondition: image size equals info's; t_ns strictly increasing.
+  void addFrame(const ImageView& image, std::int64_t t_ns);
+  void addRobotSample(const RobotSample& sample);
+  void finish();
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace lscan::calib

@@ -1,0 +1,19 @@
+# One place for the compile settings every lscan target shares.
+function(lscan_set_warnings target)
+  # -Wno-restrict: GCC 12's -Wrestrict misfires on std::string concatenation (GCC PR 105651).
+  target_compile_options(${target} PRIVATE -Wall -Wextra -Wpedantic -Wshadow=local
+                                           -Wno-deprecated-enum-enum-conversion -Wno-restrict)
+  if(LSCAN_WERROR)
+    target_compile_options(${target} PRIVATE -Werror)
+  endif()
+endfunction()
+
+if(LSCAN_SANITIZE STREQUAL "address")
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+elseif(LSCAN_SANITIZE STREQUAL "thread")
+  add_compile_options(-fsanitize=thread -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=thread)
+elseif(NOT LSCAN_SANITIZE STREQUAL "")
+  message(FATAL_ERROR "LSCAN_SANITIZE must be empty, 'address' or 'thread', not '${LSCAN_SANITIZE}'")
+endif()

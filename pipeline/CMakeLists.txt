@@ -1,0 +1,6 @@
+add_library(lscan_pipeline)
+add_library(lscan::pipeline ALIAS lscan_pipeline)
+target_sources(lscan_pipeline PRIVATE placeholder.cpp)
+target_include_directories(lscan_pipeline PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(lscan_pipeline PUBLIC Eigen3::Eigen)
+lscan_set_warnings(lscan_pipeline)

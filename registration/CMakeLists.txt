@@ -1,0 +1,6 @@
+add_library(lscan_registration)
+add_library(lscan::registration ALIAS lscan_registration)
+target_sources(lscan_registration PRIVATE placeholder.cpp)
+target_include_directories(lscan_registration PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(lscan_registration PUBLIC Eigen3::Eigen)
+lscan_set_warnings(lscan_registration)

@@ -1,0 +1,6 @@
+add_library(lscan_sim)
+add_library(lscan::sim ALIAS lscan_sim)
+target_sources(lscan_sim PRIVATE placeholder.cpp)
+target_include_directories(lscan_sim PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(lscan_sim PUBLIC Eigen3::Eigen)
+lscan_set_warnings(lscan_sim)
