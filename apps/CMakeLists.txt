@@ -4,6 +4,8 @@ add_executable(lscan
   cli_common.cpp
   cmd_info.cpp
   cmd_poses.cpp
+  cmd_simulate.cpp
+  cmd_calibrate.cpp
 )
 target_link_libraries(lscan PRIVATE lscan::calib lscan::pipeline lscan::registration lscan::sim
                                     lscan::version CLI11::CLI11)

@@ -46,7 +46,9 @@ void ProgressBar::update(long done) {
                  total_);
     std::fflush(stderr);
   } else {
-    if (permille / 100 == last_permille_ / 100 && last_permille_ >= 0) return;
+    // Not a terminal (a log, CI): a line at the start, every quarter, and the end.
+    if (last_permille_ >= 0 && permille / 250 == last_permille_ / 250 && permille < 1000) return;
+    if (permille == last_permille_) return;
     std::fprintf(stderr, "%s: %d%% (%ld/%ld)\n", label_.c_str(), permille / 10, done, total_);
   }
   last_permille_ = permille;

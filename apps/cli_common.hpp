@@ -16,6 +16,8 @@ using CommandRegistrar = std::function<void(CLI::App& app)>;
 
 void registerInfoCommand(CLI::App& app);
 void registerPosesCommand(CLI::App& app);
+void registerSimulateCommand(CLI::App& app);
+void registerCalibrateCommand(CLI::App& app);
 
 /// Escapes a string for a JSON string literal (without the quotes).
 std::string jsonEscape(const std::string& s);

@@ -20,6 +20,8 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   lscan::apps::registerInfoCommand(app);
   lscan::apps::registerPosesCommand(app);
+  lscan::apps::registerSimulateCommand(app);
+  lscan::apps::registerCalibrateCommand(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

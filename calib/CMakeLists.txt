@@ -20,10 +20,11 @@ target_sources(lscan_calib PRIVATE
   hand_eye.cpp
   plane_fit.cpp
   camera_calibration.cpp
+  joint_refinement.cpp
 )
 target_include_directories(lscan_calib PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(lscan_calib
   PUBLIC Eigen3::Eigen
-  PRIVATE ${OpenCV_LIBS} yaml-cpp lscan::version)
+  PRIVATE ${OpenCV_LIBS} yaml-cpp Ceres::ceres lscan::version)
 target_include_directories(lscan_calib SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
 lscan_set_warnings(lscan_calib)

@@ -1,1 +1,227 @@
-// placeholder: being written
+#include "calib/calibration_dataset.hpp"
+
+#include <array>
+#include <climits>
+#include <map>
+#include <string>
+#include <string_view>
+#include <system_error>
+
+#include "calib/csv_table.hpp"
+#include "calib/detail/file_io.hpp"
+#include "calib/detail/pose_io.hpp"
+#include "calib/detail/yaml_fields.hpp"
+#include "calib/input_error.hpp"
+
+namespace lscan::calib {
+namespace {
+
+constexpr int kDatasetFormatVersion = 1;
+constexpr std::array<std::string_view, 6> kDatasetKeys{"format_version",    "board",
+                                                       "robot_pose_format", "robot_pose_unit",
+                                                       "image_width",       "image_height"};
+constexpr std::array<std::string_view, 3> kChessboardKeys{"type", "inner_corners", "square_mm"};
+constexpr std::array<std::string_view, 4> kCircleKeys{"type", "grid", "pitch_mm", "inverted"};
+constexpr std::array<std::string_view, 4> kCaptureColumns{"view", "board_image", "laser_image",
+                                                          "target"};
+
+std::string_view boardTypeName(BoardType type) {
+  switch (type) {
+    case BoardType::kChessboard:
+      return "chessboard";
+    case BoardType::kCircles:
+      return "circles";
+    case BoardType::kAsymmetricCircles:
+      return "asymmetric_circles";
+  }
+  return "?";
+}
+
+/// [cols, rows], each >= 2.
+void readGridSize(const YAML::Node& node, const std::string& field, const std::string& file,
+                  int& cols, int& rows) {
+  if (!node.IsSequence() || node.size() != 2) {
+    throw InputError(file, detail::yamlLine(node), field, "expected [cols, rows]");
+  }
+  cols = detail::positiveInt(node[0], field, file);
+  rows = detail::positiveInt(node[1], field, file);
+  if (cols < 2 || rows < 2) {
+    throw InputError(file, detail::yamlLine(node), field, "cols and rows must be at least 2");
+  }
+}
+
+double positiveLength(const YAML::Node& board, const char* key, const std::string& file) {
+  const std::string field = std::string("board.") + key;
+  const YAML::Node node = detail::requireKey(board, key, file, "board.");
+  const double value = detail::finiteNumber(node, field, file);
+  if (!(value > 0.0)) throw InputError(file, detail::yamlLine(node), field, "must be positive");
+  return value;
+}
+
+BoardSpec readBoard(const YAML::Node& node, const std::string& file) {
+  if (!node.IsMap()) throw InputError(file, detail::yamlLine(node), "board", "expected a map");
+  const YAML::Node type_node = detail::requireKey(node, "type", file, "board.");
+  const std::string type = detail::scalarAs<std::string>(type_node, "board.type", file, "a name");
+  BoardSpec board;
+  if (type == "chessboard") {
+    board.type = BoardType::kChessboard;
+    detail::checkKeys(node, kChessboardKeys, file, "board.");
+    readGridSize(detail::requireKey(node, "inner_corners", file, "board."), "board.inner_corners",
+                 file, board.cols, board.rows);
+    board.spacing_mm = positiveLength(node, "square_mm", file);
+    board.inverted = false;
+  } else if (type == "circles" || type == "asymmetric_circles") {
+    board.type = type == "circles" ? BoardType::kCircles : BoardType::kAsymmetricCircles;
+    detail::checkKeys(node, kCircleKeys, file, "board.");
+    readGridSize(detail::requireKey(node, "grid", file, "board."), "board.grid", file, board.cols,
+                 board.rows);
+    board.spacing_mm = positiveLength(node, "pitch_mm", file);
+    const YAML::Node inverted = node["inverted"];
+    board.inverted = inverted.IsDefined() && !inverted.IsNull() &&
+                     detail::scalarAs<bool>(inverted, "board.inverted", file, "true or false");
+  } else {
+    throw InputError(
+        file, detail::yamlLine(type_node), "board.type",
+        "unknown board type '" + type + "' (allowed: chessboard, circles, asymmetric_circles)");
+  }
+  return board;
+}
+
+void readDatasetYaml(const std::filesystem::path& path, CalibrationDataset& dataset) {
+  const std::string file = path.string();
+  const YAML::Node root =
+      detail::loadYamlMap(path, " (a calibration dataset directory holds dataset.yaml)");
+  detail::checkKeys(root, kDatasetKeys, file, "");
+  const YAML::Node version = detail::requireKey(root, "format_version", file, "");
+  dataset.format_version = detail::scalarAs<int>(version, "format_version", file, "an integer");
+  if (dataset.format_version != kDatasetFormatVersion) {
+    throw InputError(file, detail::yamlLine(version), "format_version",
+                     "unsupported format_version " + std::to_string(dataset.format_version) +
+                         " (this lscan reads version 1)");
+  }
+  dataset.board = readBoard(detail::requireKey(root, "board", file, ""), file);
+  dataset.robot_pose_format = detail::poseFormatFrom(
+      detail::requireKey(root, "robot_pose_format", file, ""), "robot_pose_format", file);
+  dataset.robot_pose_unit = detail::lengthUnitFrom(
+      detail::requireKey(root, "robot_pose_unit", file, ""), "robot_pose_unit", file);
+  dataset.image_width =
+      detail::positiveInt(detail::requireKey(root, "image_width", file, ""), "image_width", file);
+  dataset.image_height =
+      detail::positiveInt(detail::requireKey(root, "image_height", file, ""), "image_height", file);
+}
+
+std::vector<std::string> captureHeader(PoseFormat format) {
+  std::vector<std::string> columns(kCaptureColumns.begin(), kCaptureColumns.end());
+  for (std::string_view c : poseColumns(format)) columns.emplace_back(c);
+  return columns;
+}
+
+int nonNegativeInt(const CsvTable& table, std::size_t row, int column) {
+  const std::int64_t value = table.integer(row, column);
+  if (value < 0 || value > INT_MAX) {
+    throw table.error(row, column, "must be an integer in [0, " + std::to_string(INT_MAX) + "]");
+  }
+  return static_cast<int>(value);
+}
+
+std::filesystem::path existingImage(const CsvTable& table, std::size_t row, int column,
+                                    const std::filesystem::path& directory) {
+  const std::filesystem::path relative{std::string(table.field(row, column))};
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(directory / relative, ec)) {
+    throw table.error(row, column,
+                      "image '" + relative.string() + "' not found (looked for " +
+                          (directory / relative).string() + ")");
+  }
+  return relative;
+}
+
+void checkWritablePath(const std::filesystem::path& p, const std::string& file, const char* field) {
+  const std::string s = p.generic_string();
+  if (s.find_first_of(",\n\r") != std::string::npos || s != std::string(s.c_str())) {
+    throw InputError(file, 0, field, "path '" + s + "' contains a comma or line break");
+  }
+}
+
+}  // namespace
+
+CalibrationDataset readCalibrationDataset(const std::filesystem::path& directory) {
+  CalibrationDataset dataset;
+  dataset.directory = directory;
+  readDatasetYaml(directory / "dataset.yaml", dataset);
+
+  const CsvTable table = CsvTable::read(directory / "captures.csv");
+  table.requireHeader(captureHeader(dataset.robot_pose_format));
+  std::map<int, int> line_of_view;
+  for (std::size_t row = 0; row < table.rowCount(); ++row) {
+    Capture capture;
+    capture.csv_line = table.line(row);
+    capture.view = nonNegativeInt(table, row, 0);
+    if (const auto [it, inserted] = line_of_view.emplace(capture.view, capture.csv_line);
+        !inserted) {
+      throw table.error(row, 0,
+                        "duplicate view id " + std::to_string(capture.view) +
+                            " (first given on line " + std::to_string(it->second) + ")");
+    }
+    if (table.isEmpty(row, 1)) throw table.error(row, 1, "empty field, a board image is required");
+    capture.board_image = existingImage(table, row, 1, directory);
+    if (!table.isEmpty(row, 2)) capture.laser_image = existingImage(table, row, 2, directory);
+    capture.target = nonNegativeInt(table, row, 3);
+    capture.T_base_end = detail::poseFromCsvRow(table, row, 4, dataset.robot_pose_format,
+                                                dataset.robot_pose_unit, /*allow_empty=*/true);
+    dataset.captures.push_back(std::move(capture));
+  }
+  return dataset;
+}
+
+void writeCalibrationDataset(const CalibrationDataset& dataset) {
+  const std::filesystem::path& dir = dataset.directory;
+  std::error_code ec;
+  std::filesystem::create_directories(dir, ec);
+  if (ec) throw InputError(dir.string(), 0, "", "cannot create the directory: " + ec.message());
+
+  const BoardSpec& b = dataset.board;
+  std::string yaml = "# lscan calibration dataset (docs/formats.md, \"Calibration dataset\")\n";
+  yaml += "format_version: " + std::to_string(kDatasetFormatVersion) + "\n";
+  yaml += "board:\n  type: " + std::string(boardTypeName(b.type)) + "\n";
+  const std::string size = "[" + std::to_string(b.cols) + ", " + std::to_string(b.rows) + "]";
+  if (b.type == BoardType::kChessboard) {
+    yaml +=
+        "  inner_corners: " + size + "\n  square_mm: " + detail::formatDouble(b.spacing_mm) + "\n";
+  } else {
+    yaml += "  grid: " + size + "\n  pitch_mm: " + detail::formatDouble(b.spacing_mm) + "\n";
+    yaml += std::string("  inverted: ") + (b.inverted ? "true" : "false") + "\n";
+  }
+  yaml += "robot_pose_format: " + std::string(toString(dataset.robot_pose_format)) + "\n";
+  yaml += "robot_pose_unit: " + std::string(toString(dataset.robot_pose_unit)) + "\n";
+  yaml += "image_width: " + std::to_string(dataset.image_width) + "\n";
+  yaml += "image_height: " + std::to_string(dataset.image_height) + "\n";
+
+  const std::string csv_file = (dir / "captures.csv").string();
+  std::string csv =
+      "view,board_image,laser_image,target" + detail::poseHeader(dataset.robot_pose_format) + "\n";
+  const std::size_t pose_columns = poseColumns(dataset.robot_pose_format).size();
+  std::map<int, int> seen_views;
+  for (const Capture& c : dataset.captures) {
+    if (c.board_image.empty())
+      throw InputError(csv_file, 0, "board_image", "a capture has no board image");
+    if (!seen_views.emplace(c.view, 0).second) {
+      throw InputError(csv_file, 0, "view", "duplicate view id " + std::to_string(c.view));
+    }
+    checkWritablePath(c.board_image, csv_file, "board_image");
+    checkWritablePath(c.laser_image, csv_file, "laser_image");
+    csv += std::to_string(c.view) + "," + c.board_image.generic_string() + "," +
+           c.laser_image.generic_string() + "," + std::to_string(c.target);
+    if (c.T_base_end) {
+      detail::appendPoseFields(csv, *c.T_base_end, dataset.robot_pose_format,
+                               dataset.robot_pose_unit);
+    } else {
+      csv.append(pose_columns, ',');
+    }
+    csv += "\n";
+  }
+  detail::writeFileAtomically(dir / "dataset.yaml", yaml);
+  detail::writeFileAtomically(dir / "captures.csv", csv);
+}
+
+}  // namespace lscan::calib

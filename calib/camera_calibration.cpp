@@ -1,1 +1,409 @@
-// placeholder: being written
+#include "calib/camera_calibration.hpp"
+
+#include <Eigen/Dense>
+#include <algorithm>
+#include <cfloat>
+#include <cmath>
+#include <map>
+#include <opencv2/calib3d.hpp>
+#include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
+
+namespace lscan::calib {
+namespace {
+
+/// Index map of a renumbering: new feature k = (c, r) takes raw feature perm[k].
+using Permutation = std::vector<int>;
+
+enum class GridSymmetry { kIdentity, kFlipColumns, kFlipRows, kHalfTurn };
+
+Permutation makePermutation(int cols, int rows, GridSymmetry s) {
+  Permutation p(static_cast<std::size_t>(cols * rows));
+  for (int r = 0; r < rows; ++r) {
+    for (int c = 0; c < cols; ++c) {
+      const bool fc = s == GridSymmetry::kFlipColumns || s == GridSymmetry::kHalfTurn;
+      const bool fr = s == GridSymmetry::kFlipRows || s == GridSymmetry::kHalfTurn;
+      const int cc = fc ? cols - 1 - c : c;
+      const int rr = fr ? rows - 1 - r : r;
+      p[static_cast<std::size_t>(r * cols + c)] = rr * cols + cc;
+    }
+  }
+  return p;
+}
+
+std::vector<Eigen::Vector2d> applyPermutation(const std::vector<Eigen::Vector2d>& raw,
+                                              const Permutation& p) {
+  std::vector<Eigen::Vector2d> out(raw.size());
+  for (std::size_t k = 0; k < raw.size(); ++k) out[k] = raw[static_cast<std::size_t>(p[k])];
+  return out;
+}
+
+/// Least-squares affine map xy -> uv: uv ~ L xy + o. Returns L.
+Eigen::Matrix2d affineLinearPart(const std::vector<Eigen::Vector3d>& xy,
+                                 const std::vector<Eigen::Vector2d>& uv) {
+  Eigen::MatrixXd A(static_cast<Eigen::Index>(xy.size()), 3);
+  Eigen::MatrixXd B(static_cast<Eigen::Index>(xy.size()), 2);
+  for (std::size_t k = 0; k < xy.size(); ++k) {
+    A.row(static_cast<Eigen::Index>(k)) << xy[k].x(), xy[k].y(), 1.0;
+    B.row(static_cast<Eigen::Index>(k)) = uv[k].transpose();
+  }
+  const Eigen::MatrixXd X = A.colPivHouseholderQr().solve(B);  // 3 x 2
+  return X.topRows<2>().transpose();
+}
+
+/// Whether renumbering p maps the board layout onto itself by an isometry (rotation or mirror).
+bool isLayoutSymmetry(const std::vector<Eigen::Vector3d>& layout, const Permutation& p) {
+  std::vector<Eigen::Vector2d> moved(layout.size());
+  for (std::size_t k = 0; k < layout.size(); ++k)
+    moved[k] = layout[static_cast<std::size_t>(p[k])].head<2>();
+  const Eigen::Matrix2d L = affineLinearPart(layout, moved);
+  if (!((L.transpose() * L - Eigen::Matrix2d::Identity()).norm() < 1e-9)) return false;
+  Eigen::MatrixXd A(static_cast<Eigen::Index>(layout.size()), 3);
+  Eigen::MatrixXd B(static_cast<Eigen::Index>(layout.size()), 2);
+  for (std::size_t k = 0; k < layout.size(); ++k) {
+    A.row(static_cast<Eigen::Index>(k)) << layout[k].x(), layout[k].y(), 1.0;
+    B.row(static_cast<Eigen::Index>(k)) = moved[k].transpose();
+  }
+  const Eigen::MatrixXd X = A.colPivHouseholderQr().solve(B);
+  return (A * X - B).norm() < 1e-9 * (1.0 + B.norm());
+}
+
+double meanIntensity(const cv::Mat& img, const Eigen::Vector2d& uv, int half) {
+  const int u0 = static_cast<int>(std::lround(uv.x()));
+  const int v0 = static_cast<int>(std::lround(uv.y()));
+  double sum = 0.0;
+  int n = 0;
+  for (int v = std::max(0, v0 - half); v <= std::min(img.rows - 1, v0 + half); ++v)
+    for (int u = std::max(0, u0 - half); u <= std::min(img.cols - 1, u0 + half); ++u) {
+      sum += img.at<std::uint8_t>(v, u);
+      ++n;
+    }
+  return n > 0 ? sum / n : 0.0;
+}
+
+/// Sum over inner squares of (-1)^(c + r) * intensity at the square's centre: negative when the
+/// square spanned by features 0, 1, cols, cols + 1 (parity 0) and its parity class are dark.
+double chessParityContrast(const cv::Mat& img, const std::vector<Eigen::Vector2d>& f, int cols,
+                           int rows) {
+  double s = 0.0;
+  for (int r = 0; r + 1 < rows; ++r) {
+    for (int c = 0; c + 1 < cols; ++c) {
+      const auto at = [&](int cc, int rr) { return f[static_cast<std::size_t>(rr * cols + cc)]; };
+      const Eigen::Vector2d centre =
+          0.25 * (at(c, r) + at(c + 1, r) + at(c, r + 1) + at(c + 1, r + 1));
+      const double sign = (c + r) % 2 == 0 ? 1.0 : -1.0;
+      s += sign * meanIntensity(img, centre, 2);
+    }
+  }
+  return s;
+}
+
+/// The canonical numbering rule of the header, applied to OpenCV's raw feature order.
+void canonicalize(const cv::Mat& img, const BoardSpec& board, std::vector<Eigen::Vector2d> raw,
+                  BoardDetection& out) {
+  const std::vector<Eigen::Vector3d> layout = boardPointsTargetMm(board);
+  struct Candidate {
+    std::vector<Eigen::Vector2d> features;
+    Eigen::Matrix2d L;
+  };
+  std::vector<Candidate> candidates;
+  for (GridSymmetry s : {GridSymmetry::kIdentity, GridSymmetry::kFlipColumns,
+                         GridSymmetry::kFlipRows, GridSymmetry::kHalfTurn}) {
+    const Permutation p = makePermutation(board.cols, board.rows, s);
+    if (!isLayoutSymmetry(layout, p)) continue;
+    Candidate cand;
+    cand.features = applyPermutation(raw, p);
+    cand.L = affineLinearPart(layout, cand.features);
+    // Rule 1: z into the board <=> +x then +y turn like u then v (positive determinant).
+    if (cand.L.determinant() > 0.0) candidates.push_back(std::move(cand));
+  }
+  if (candidates.empty()) {
+    out.found = false;
+    out.reason = "no numbering of the detected features is right-handed with z into the board";
+    return;
+  }
+  std::size_t chosen = 0;
+  bool decided = candidates.size() == 1;
+  // Rule 2: colour of the first square (decides only when cols + rows is odd).
+  if (!decided && board.type == BoardType::kChessboard && (board.cols + board.rows) % 2 == 1) {
+    for (std::size_t k = 0; k < candidates.size(); ++k) {
+      const double s = chessParityContrast(img, candidates[k].features, board.cols, board.rows);
+      const bool first_dark = s < 0.0;
+      if (first_dark != board.inverted) {
+        chosen = k;
+        decided = true;
+        break;
+      }
+    }
+  }
+  if (!decided) {
+    // Rule 3: +x points right in the image (+u), ties towards +v.
+    for (std::size_t k = 1; k < candidates.size(); ++k) {
+      const Eigen::Vector2d xk = candidates[k].L.col(0).normalized();
+      const Eigen::Vector2d xc = candidates[chosen].L.col(0).normalized();
+      if (xk.x() > xc.x() + 1e-12 || (std::abs(xk.x() - xc.x()) <= 1e-12 && xk.y() > xc.y()))
+        chosen = k;
+    }
+    out.ambiguous_180 = true;
+  }
+  out.features_px = std::move(candidates[chosen].features);
+  out.found = true;
+}
+
+cv::Mat wrap(const ImageView& image) {
+  return cv::Mat(image.height, image.width, CV_8UC1, const_cast<std::uint8_t*>(image.data),
+                 static_cast<std::size_t>(image.stride_bytes));
+}
+
+/// T_old_new of a half-turn renumbering: p_old = Rz(pi) p_new + (x_max, y_max, 0).
+Eigen::Isometry3d halfTurnTransform(const BoardSpec& board) {
+  const std::vector<Eigen::Vector3d> layout = boardPointsTargetMm(board);
+  double x_max = 0.0, y_max = 0.0;
+  for (const Eigen::Vector3d& p : layout) {
+    x_max = std::max(x_max, p.x());
+    y_max = std::max(y_max, p.y());
+  }
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear() = Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  T.translation() = Eigen::Vector3d(x_max, y_max, 0.0);
+  return T;
+}
+
+double rotationAngleOf(const Eigen::Matrix3d& R) {
+  return Eigen::AngleAxisd(Eigen::Quaterniond(R).normalized()).angle();
+}
+
+/// Rule 3's consistency step within each target placement (see the header).
+void makeHalfTurnsConsistent(const BoardSpec& board, const std::vector<bool>& ambiguous,
+                             std::vector<CalibratedView>& views,
+                             const std::vector<std::optional<Eigen::Isometry3d>>& poses) {
+  const Eigen::Isometry3d F = halfTurnTransform(board);
+  const Permutation half = makePermutation(board.cols, board.rows, GridSymmetry::kHalfTurn);
+  std::map<int, std::vector<std::size_t>> groups;
+  for (std::size_t k = 0; k < views.size(); ++k) groups[views[k].target].push_back(k);
+  for (const auto& [target, members] : groups) {
+    std::size_t ref = members.front();
+    for (std::size_t k : members)
+      if (!ambiguous[k]) {
+        ref = k;
+        break;
+      }
+    std::size_t prev = ref;
+    for (std::size_t k : members) {
+      if (k == ref || !ambiguous[k]) continue;
+      const Eigen::Isometry3d T0 = views[k].T_cam_target;
+      const Eigen::Isometry3d T1 = T0 * F;
+      double cost0 = 0.0, cost1 = 0.0;
+      if (poses[ref] && poses[k]) {
+        const double angle_A = rotationAngleOf((poses[k]->inverse() * *poses[ref]).rotation());
+        const Eigen::Matrix3d R_ref_inv = views[ref].T_cam_target.rotation().transpose();
+        cost0 = std::abs(rotationAngleOf(T0.rotation() * R_ref_inv) - angle_A);
+        cost1 = std::abs(rotationAngleOf(T1.rotation() * R_ref_inv) - angle_A);
+      } else {
+        const Eigen::Matrix3d R_prev_inv = views[prev].T_cam_target.rotation().transpose();
+        cost0 = rotationAngleOf(T0.rotation() * R_prev_inv);
+        cost1 = rotationAngleOf(T1.rotation() * R_prev_inv);
+      }
+      if (cost1 < cost0) {
+        views[k].T_cam_target = T1;
+        views[k].features_px = applyPermutation(views[k].features_px, half);
+        views[k].half_turned = true;
+      }
+      prev = k;
+    }
+  }
+}
+
+}  // namespace
+
+std::vector<Eigen::Vector3d> boardPointsTargetMm(const BoardSpec& board) {
+  std::vector<Eigen::Vector3d> pts;
+  pts.reserve(static_cast<std::size_t>(board.cols * board.rows));
+  const double s = board.spacing_mm;
+  for (int r = 0; r < board.rows; ++r)
+    for (int c = 0; c < board.cols; ++c) {
+      const double x = board.type == BoardType::kAsymmetricCircles ? (2 * c + r % 2) * s : c * s;
+      pts.emplace_back(x, r * s, 0.0);
+    }
+  return pts;
+}
+
+BoardDetection detectBoard(const ImageView& image, const BoardSpec& board,
+                           const BoardDetectionOptions& options) {
+  BoardDetection out;
+  if (board.cols < 2 || board.rows < 2 || board.cols == board.rows) {
+    out.reason =
+        "the board must have at least 2 x 2 features and cols != rows (a square grid is "
+        "ambiguous by a quarter turn)";
+    return out;
+  }
+  if (image.data == nullptr || image.width <= 0 || image.height <= 0) {
+    out.reason = "empty image";
+    return out;
+  }
+  const cv::Mat img = wrap(image);
+  const cv::Size pattern(board.cols, board.rows);
+  std::vector<cv::Point2f> raw;
+  bool found = false;
+  if (board.type == BoardType::kChessboard) {
+    if (options.use_sector_based) found = cv::findChessboardCornersSB(img, pattern, raw, 0);
+    if (!found && options.fallback_classic) {
+      found = cv::findChessboardCorners(
+          img, pattern, raw, cv::CALIB_CB_ADAPTIVE_THRESH | cv::CALIB_CB_NORMALIZE_IMAGE);
+      if (found) {
+        const int w = options.subpix_half_window_px;
+        cv::cornerSubPix(
+            img, raw, cv::Size(w, w), cv::Size(-1, -1),
+            cv::TermCriteria(cv::TermCriteria::EPS + cv::TermCriteria::COUNT, 50, 1e-3));
+      }
+    }
+  } else {
+    // A new buffer: assigning the expression to a header of `img` would write into the caller's
+    // (const) image.
+    const cv::Mat src = board.inverted ? cv::Mat(cv::Scalar(255) - img) : img;
+    const int flags = board.type == BoardType::kCircles ? cv::CALIB_CB_SYMMETRIC_GRID
+                                                        : cv::CALIB_CB_ASYMMETRIC_GRID;
+    found = cv::findCirclesGrid(src, pattern, raw, flags);
+    // The clustering finder succeeds on some layouts the default one misses (and vice versa).
+    if (!found) found = cv::findCirclesGrid(src, pattern, raw, flags | cv::CALIB_CB_CLUSTERING);
+  }
+  if (!found || raw.size() != static_cast<std::size_t>(board.cols * board.rows)) {
+    out.reason = "board not found";
+    return out;
+  }
+  std::vector<Eigen::Vector2d> features;
+  features.reserve(raw.size());
+  for (const cv::Point2f& p : raw) features.emplace_back(p.x, p.y);
+  canonicalize(img, board, std::move(features), out);
+  return out;
+}
+
+CameraCalibrationResult calibrateCameraFromDetections(std::span<const ViewFeatures> views,
+                                                      const BoardSpec& board, int width, int height,
+                                                      const CameraCalibrationOptions& options) {
+  CameraCalibrationResult result;
+  const std::vector<Eigen::Vector3d> layout = boardPointsTargetMm(board);
+  std::vector<std::vector<cv::Point3f>> object_points;
+  std::vector<std::vector<cv::Point2f>> image_points;
+  std::vector<std::size_t> used;
+  for (std::size_t k = 0; k < views.size(); ++k) {
+    if (views[k].features_px.size() != layout.size()) {
+      result.skipped.push_back({views[k].view, "wrong number of features"});
+      continue;
+    }
+    std::vector<cv::Point3f> obj;
+    std::vector<cv::Point2f> img;
+    for (std::size_t i = 0; i < layout.size(); ++i) {
+      obj.emplace_back(static_cast<float>(layout[i].x()), static_cast<float>(layout[i].y()), 0.f);
+      img.emplace_back(static_cast<float>(views[k].features_px[i].x()),
+                       static_cast<float>(views[k].features_px[i].y()));
+    }
+    object_points.push_back(std::move(obj));
+    image_points.push_back(std::move(img));
+    used.push_back(k);
+  }
+  if (static_cast<int>(used.size()) < std::max(1, options.min_views)) {
+    result.reason = "only " + std::to_string(used.size()) + " views with a detected board (need " +
+                    std::to_string(options.min_views) + ")";
+    return result;
+  }
+
+  int flags = 0;
+  const bool rational = options.distortion_model == DistortionModel::kRational8;
+  if (rational) flags |= cv::CALIB_RATIONAL_MODEL;
+  if (options.fix_aspect_ratio) flags |= cv::CALIB_FIX_ASPECT_RATIO;
+  if (options.zero_tangential) flags |= cv::CALIB_ZERO_TANGENT_DIST;
+  if (options.fix_k3) flags |= cv::CALIB_FIX_K3;
+  if (options.fix_principal_point) flags |= cv::CALIB_FIX_PRINCIPAL_POINT;
+  cv::Mat K = cv::Mat::eye(3, 3, CV_64F), dist;
+  std::vector<cv::Mat> rvecs, tvecs;
+  cv::Mat sigma_intrinsics, sigma_extrinsics, per_view;
+  double rms = 0.0;
+  try {
+    rms = cv::calibrateCamera(  // the overload Python calls calibrateCameraExtended
+        object_points, image_points, cv::Size(width, height), K, dist, rvecs, tvecs,
+        sigma_intrinsics, sigma_extrinsics, per_view, flags,
+        cv::TermCriteria(cv::TermCriteria::COUNT + cv::TermCriteria::EPS, options.max_iterations,
+                         DBL_EPSILON));
+  } catch (const cv::Exception& e) {
+    result.reason = std::string("cv::calibrateCamera failed: ") + e.what();
+    return result;
+  }
+
+  CameraModel& cam = result.camera;
+  cam.width = width;
+  cam.height = height;
+  cam.fx = K.at<double>(0, 0);
+  cam.fy = K.at<double>(1, 1);
+  cam.cx = K.at<double>(0, 2);
+  cam.cy = K.at<double>(1, 2);
+  cam.skew = 0.0;
+  cam.distortion_model = options.distortion_model;
+  cam.distortion.fill(0.0);
+  const int n_dist = std::min<int>(rational ? 8 : 5, static_cast<int>(dist.total()));
+  for (int i = 0; i < n_dist; ++i) cam.distortion[static_cast<std::size_t>(i)] = dist.at<double>(i);
+  result.rms_px = rms;
+  if (sigma_intrinsics.total() >= 4) {
+    result.fx_sigma_px = sigma_intrinsics.at<double>(0);
+    result.fy_sigma_px = sigma_intrinsics.at<double>(1);
+    result.cx_sigma_px = sigma_intrinsics.at<double>(2);
+    result.cy_sigma_px = sigma_intrinsics.at<double>(3);
+    for (int i = 0; i < n_dist && 4 + i < static_cast<int>(sigma_intrinsics.total()); ++i)
+      result.distortion_sigma[static_cast<std::size_t>(i)] = sigma_intrinsics.at<double>(4 + i);
+  }
+
+  std::vector<bool> ambiguous;
+  std::vector<std::optional<Eigen::Isometry3d>> poses;
+  for (std::size_t u = 0; u < used.size(); ++u) {
+    const ViewFeatures& v = views[used[u]];
+    CalibratedView cv_view;
+    cv_view.view = v.view;
+    cv_view.target = v.target;
+    cv::Mat R;
+    cv::Rodrigues(rvecs[u], R);
+    for (int r = 0; r < 3; ++r) {
+      for (int c = 0; c < 3; ++c) cv_view.T_cam_target.linear()(r, c) = R.at<double>(r, c);
+      cv_view.T_cam_target.translation()(r) = tvecs[u].at<double>(r);
+    }
+    cv_view.rms_px = per_view.at<double>(static_cast<int>(u));
+    cv_view.features_px = v.features_px;
+    result.views.push_back(std::move(cv_view));
+    ambiguous.push_back(v.ambiguous_180);
+    poses.push_back(v.T_base_end);
+  }
+  makeHalfTurnsConsistent(board, ambiguous, result.views, poses);
+  result.valid = cam.isValid();
+  if (!result.valid) result.reason = "calibration gave invalid intrinsics";
+  return result;
+}
+
+CameraCalibrationResult calibrateCamera(std::span<const CalibrationImage> images,
+                                        const BoardSpec& board,
+                                        const CameraCalibrationOptions& options) {
+  std::vector<ViewFeatures> detected;
+  std::vector<SkippedView> skipped;
+  int width = 0, height = 0;
+  for (const CalibrationImage& im : images) {
+    if (width == 0 && im.image.width > 0) {
+      width = im.image.width;
+      height = im.image.height;
+    }
+    if (im.image.width != width || im.image.height != height) {
+      skipped.push_back({im.view, "image size differs from the first image's"});
+      continue;
+    }
+    BoardDetection d = detectBoard(im.image, board, options.detection);
+    if (!d.found) {
+      skipped.push_back({im.view, d.reason});
+      continue;
+    }
+    detected.push_back(
+        {im.view, im.target, im.T_base_end, std::move(d.features_px), d.ambiguous_180});
+  }
+  CameraCalibrationResult result =
+      calibrateCameraFromDetections(detected, board, width, height, options);
+  result.skipped.insert(result.skipped.begin(), skipped.begin(), skipped.end());
+  return result;
+}
+
+}  // namespace lscan::calib

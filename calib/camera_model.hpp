@@ -2,8 +2,8 @@
 /// The pinhole camera with skew (the paper's eq. 3) and OpenCV's lens distortion.
 ///
 /// Pixel convention (OpenCV's): (u, v) = (0, 0) is the centre of the top-left pixel, u grows to the
-/// right (columns), v grows down (rows). A point p_cam = (x, y, z) in mm, z > 0 in front of the camera,
-/// has normalised coordinates (x/z, y/z); distortion maps them to (xd, yd) and
+/// right (columns), v grows down (rows). A point p_cam = (x, y, z) in mm, z > 0 in front of the
+/// camera, has normalised coordinates (x/z, y/z); distortion maps them to (xd, yd) and
 ///   u = fx * xd + skew * yd + cx,   v = fy * yd + cy.
 /// Distortion, with r^2 = x^2 + y^2 (k4..k6 only for the rational model, else 0):
 ///   radial = (1 + k1 r^2 + k2 r^4 + k3 r^6) / (1 + k4 r^2 + k5 r^4 + k6 r^6)
@@ -26,8 +26,8 @@ enum class DistortionModel {
 };
 
 struct CameraModel {
-  int width = 0;   ///< image width in pixels
-  int height = 0;  ///< image height in pixels
+  int width = 0;              ///< image width in pixels
+  int height = 0;             ///< image height in pixels
   double fx = 1.0, fy = 1.0;  ///< focal lengths in pixels (the paper's k_x, k_y)
   double cx = 0.0, cy = 0.0;  ///< principal point in pixels (u_0, v_0)
   double skew = 0.0;          ///< the paper's s, K(0,1)
@@ -46,8 +46,16 @@ struct CameraModel {
 /// Applies lens distortion to undistorted normalised coordinates.
 Eigen::Vector2d distortNormalized(const CameraModel& camera, const Eigen::Vector2d& xy);
 
-/// Inverts distortNormalized by Gauss-Newton (analytic Jacobian) to |residual| < 1e-14.
-/// nullopt when it does not converge (far outside the lens's valid field).
+/// d_xd_d_xy: the 2x2 Jacobian of distortNormalized with respect to the undistorted (x, y).
+Eigen::Matrix2d distortNormalizedJacobian(const CameraModel& camera, const Eigen::Vector2d& xy);
+
+/// Inverts distortNormalized by Newton's method (analytic 2x2 Jacobian) to
+/// |distort(x) - xy_distorted|_inf < 1e-14 * max(1, |xy_distorted|_inf), then one more step
+/// (round trips agree to ~1e-16). Deterministic: the same input always gives the same bits.
+/// nullopt when it does not converge within 30 iterations, when the input or result is not finite,
+/// or when the solution lies beyond the fold of a strong distortion (det d_xd_d_xy <= 0 there, or
+/// the radial part r * radial(r^2) not increasing with a positive factor on [0, r]), i.e. far
+/// outside the lens's valid field.
 std::optional<Eigen::Vector2d> undistortNormalized(const CameraModel& camera,
                                                    const Eigen::Vector2d& xy_distorted);
 
@@ -69,8 +77,10 @@ void projectPoints(const CameraModel& camera, std::span<const Eigen::Vector3d> p
 std::optional<Eigen::Vector3d> unprojectRay(const CameraModel& camera, const Eigen::Vector2d& uv);
 
 /// Undistorted normalised coordinates (x, y) of every pixel centre, computed once per camera, so
-/// that whole images unproject by lookup. Sub-pixel positions interpolate bilinearly; the
-/// interpolation error is below 1e-9 in normalised units (about 3e-6 px) for typical lenses.
+/// that whole images unproject by lookup. at(u, v) is bit-identical to unprojectRay at that pixel.
+/// Sub-pixel positions interpolate bilinearly; the error is set by the curvature of the lens's
+/// undistortion: 2.4e-9 in normalised units (6e-6 px) at worst for the twin's lens on the paper's
+/// camera, measured in tests/calib/camera_model_test.cpp. Use unprojectRay where that matters.
 class RayTable {
  public:
   explicit RayTable(const CameraModel& camera);

@@ -1,1 +1,468 @@
-// placeholder: being written
+#include "calib/scan_recording.hpp"
+
+#include <fcntl.h>
+#include <sys/mman.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <array>
+#include <cassert>
+#include <cctype>
+#include <cerrno>
+#include <charconv>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <stdexcept>
+#include <string>
+#include <string_view>
+#include <system_error>
+
+#include "calib/csv_table.hpp"
+#include "calib/detail/file_io.hpp"
+#include "calib/detail/pose_io.hpp"
+#include "calib/detail/yaml_fields.hpp"
+#include "calib/input_error.hpp"
+
+namespace lscan::calib {
+namespace {
+
+constexpr int kSequenceFormatVersion = 1;
+constexpr std::array<std::string_view, 10> kSequenceKeys{
+    "format_version",  "width",
+    "height",          "pixel_format",
+    "frame_count",     "frame_rate_hz",
+    "frames",          "robot_pose_format",
+    "robot_pose_unit", "robot_clock_offset_ns"};
+
+std::string pngName(int index) {
+  char buf[32];
+  std::snprintf(buf, sizeof(buf), "%06d.png", index);
+  return buf;
+}
+
+bool endsWithSlash(const std::filesystem::path& p) {
+  const std::string s = p.generic_string();
+  return !s.empty() && s.back() == '/';
+}
+
+std::uint64_t frameBytes(const SequenceInfo& info) {
+  return static_cast<std::uint64_t>(info.width) * static_cast<std::uint64_t>(info.height);
+}
+
+SequenceInfo readSequenceYaml(const std::filesystem::path& path) {
+  const std::string file = path.string();
+  const YAML::Node root = detail::loadYamlMap(
+      path, " (a scan recording directory without sequence.yaml is unfinished or not a recording)");
+  detail::checkKeys(root, kSequenceKeys, file, "");
+  const auto key = [&](const char* name) { return detail::requireKey(root, name, file, ""); };
+  SequenceInfo info;
+  const YAML::Node version = key("format_version");
+  info.format_version = detail::scalarAs<int>(version, "format_version", file, "an integer");
+  if (info.format_version != kSequenceFormatVersion) {
+    throw InputError(file, detail::yamlLine(version), "format_version",
+                     "unsupported format_version " + std::to_string(info.format_version) +
+                         " (this lscan reads version 1)");
+  }
+  info.width = detail::positiveInt(key("width"), "width", file);
+  info.height = detail::positiveInt(key("height"), "height", file);
+  const YAML::Node pixel_format = key("pixel_format");
+  info.pixel_format = detail::scalarAs<std::string>(pixel_format, "pixel_format", file, "a name");
+  if (info.pixel_format != "mono8") {
+    throw InputError(file, detail::yamlLine(pixel_format), "pixel_format",
+                     "unsupported pixel format '" + info.pixel_format + "' (allowed: mono8)");
+  }
+  const YAML::Node count = key("frame_count");
+  info.frame_count = detail::scalarAs<int>(count, "frame_count", file, "an integer");
+  if (info.frame_count < 0) {
+    throw InputError(file, detail::yamlLine(count), "frame_count", "must not be negative");
+  }
+  const YAML::Node rate = key("frame_rate_hz");
+  info.frame_rate_hz = detail::finiteNumber(rate, "frame_rate_hz", file);
+  if (info.frame_rate_hz < 0.0) {
+    throw InputError(file, detail::yamlLine(rate), "frame_rate_hz", "must not be negative");
+  }
+  const YAML::Node frames = key("frames");
+  const std::string frames_text = detail::scalarAs<std::string>(frames, "frames", file, "a path");
+  if (frames_text.empty() || frames_text == "/") {
+    throw InputError(file, detail::yamlLine(frames), "frames", "empty path");
+  }
+  info.frames = frames_text;
+  info.storage = endsWithSlash(info.frames) ? FrameStorage::kPngDirectory : FrameStorage::kRaw;
+  info.robot_pose_format =
+      detail::poseFormatFrom(key("robot_pose_format"), "robot_pose_format", file);
+  info.robot_pose_unit = detail::lengthUnitFrom(key("robot_pose_unit"), "robot_pose_unit", file);
+  info.robot_clock_offset_ns = detail::scalarAs<std::int64_t>(
+      key("robot_clock_offset_ns"), "robot_clock_offset_ns", file, "an integer (ns)");
+  return info;
+}
+
+void checkRawSize(const std::filesystem::path& raw, const SequenceInfo& info,
+                  const std::string& sequence_file) {
+  std::error_code ec;
+  if (std::filesystem::is_directory(raw, ec)) {
+    throw InputError(sequence_file, 0, "frames",
+                     "'" + info.frames.generic_string() +
+                         "' is a directory; write it with a trailing '/' for PNG frames");
+  }
+  if (!std::filesystem::is_regular_file(raw, ec)) {
+    throw InputError(raw.string(), 0, "", "frames file not found");
+  }
+  const std::uint64_t size = std::filesystem::file_size(raw, ec);
+  if (ec) throw InputError(raw.string(), 0, "", "cannot read the size: " + ec.message());
+  const std::uint64_t per_frame = frameBytes(info);
+  const std::uint64_t expected = per_frame * static_cast<std::uint64_t>(info.frame_count);
+  if (size != expected) {
+    throw InputError(
+        raw.string(), 0, "",
+        "size " + std::to_string(size) + " bytes, expected " + std::to_string(expected) +
+            " (frame_count " + std::to_string(info.frame_count) + " x " +
+            std::to_string(info.width) + " x " + std::to_string(info.height) + "); it holds " +
+            std::to_string(size / per_frame) + " whole frames" +
+            (size % per_frame != 0 ? " and " + std::to_string(size % per_frame) + " extra bytes"
+                                   : std::string()));
+  }
+}
+
+void checkPngFrames(const std::filesystem::path& dir, const SequenceInfo& info,
+                    const std::string& sequence_file) {
+  std::error_code ec;
+  if (!std::filesystem::is_directory(dir, ec)) {
+    throw InputError(dir.string(), 0, "", "frames directory not found");
+  }
+  for (int i = 0; i < info.frame_count; ++i) {
+    const std::filesystem::path png = dir / pngName(i);
+    if (!std::filesystem::is_regular_file(png, ec)) {
+      throw InputError(png.string(), 0, "",
+                       "frame " + std::to_string(i) + " missing (" + sequence_file +
+                           " says frame_count " + std::to_string(info.frame_count) + ")");
+    }
+  }
+  if (std::filesystem::exists(dir / pngName(info.frame_count), ec)) {
+    throw InputError((dir / pngName(info.frame_count)).string(), 0, "",
+                     "more frames than frame_count " + std::to_string(info.frame_count) + " in " +
+                         sequence_file);
+  }
+}
+
+std::vector<std::int64_t> readFramesCsv(const std::filesystem::path& path, const SequenceInfo& info,
+                                        const std::string& sequence_file) {
+  const CsvTable table = CsvTable::read(path);
+  const std::vector<std::string> header{"frame", "t_ns"};
+  table.requireHeader(header);
+  std::vector<std::int64_t> t_ns;
+  t_ns.reserve(table.rowCount());
+  for (std::size_t row = 0; row < table.rowCount(); ++row) {
+    const std::int64_t frame = table.integer(row, 0);
+    if (frame != static_cast<std::int64_t>(row)) {
+      throw table.error(row, 0,
+                        "frame ids must be 0..N-1 in order: expected " + std::to_string(row) +
+                            ", found " + std::to_string(frame));
+    }
+    const std::int64_t t = table.integer(row, 1);
+    if (row > 0 && t <= t_ns.back()) {
+      throw table.error(row, 1,
+                        "time stamps must increase strictly: " + std::to_string(t) + " after " +
+                            std::to_string(t_ns.back()) + " on line " +
+                            std::to_string(table.line(row - 1)));
+    }
+    t_ns.push_back(t);
+  }
+  if (static_cast<std::int64_t>(t_ns.size()) != info.frame_count) {
+    throw InputError(table.file(), 0, "frame_count",
+                     "frames.csv lists " + std::to_string(t_ns.size()) + " frames but " +
+                         sequence_file + " says frame_count " + std::to_string(info.frame_count));
+  }
+  return t_ns;
+}
+
+std::vector<RobotSample> readRobotCsv(const std::filesystem::path& path, const SequenceInfo& info) {
+  const CsvTable table = CsvTable::read(path);
+  std::vector<std::string> header{"t_ns"};
+  for (std::string_view c : poseColumns(info.robot_pose_format)) header.emplace_back(c);
+  table.requireHeader(header);
+  std::vector<RobotSample> samples;
+  samples.reserve(table.rowCount());
+  for (std::size_t row = 0; row < table.rowCount(); ++row) {
+    RobotSample sample;
+    sample.t_ns = table.integer(row, 0);
+    if (row > 0 && sample.t_ns <= samples.back().t_ns) {
+      throw table.error(row, 0,
+                        "time stamps must increase strictly: " + std::to_string(sample.t_ns) +
+                            " after " + std::to_string(samples.back().t_ns) + " on line " +
+                            std::to_string(table.line(row - 1)));
+    }
+    sample.T_base_end = *detail::poseFromCsvRow(table, row, 1, info.robot_pose_format,
+                                                info.robot_pose_unit, /*allow_empty=*/false);
+    samples.push_back(sample);
+  }
+  return samples;
+}
+
+std::string yamlScalar(const std::string& s) {
+  bool plain = !s.empty();
+  for (char c : s) {
+    plain = plain && (std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '.' ||
+                      c == '/' || c == '-');
+  }
+  if (plain) return s;
+  std::string out = "\"";
+  for (char c : s) {
+    if (c == '"' || c == '\\') out += '\\';
+    out += c;
+  }
+  return out + "\"";
+}
+
+[[noreturn]] void throwWriteError(const std::filesystem::path& path, const char* what) {
+  throw InputError(path.string(), 0, "", std::string(what) + ": " + std::strerror(errno));
+}
+
+std::FILE* openForWrite(const std::filesystem::path& path) {
+  std::FILE* f = std::fopen(path.c_str(), "wb");
+  if (f == nullptr) throwWriteError(path, "cannot create");
+  return f;
+}
+
+void writeAll(std::FILE* f, const void* data, std::size_t size, const std::filesystem::path& path) {
+  if (size > 0 && std::fwrite(data, 1, size, f) != size) throwWriteError(path, "write failed");
+}
+
+void closeChecked(std::FILE*& f, const std::filesystem::path& path) {
+  if (f == nullptr) return;
+  const bool ok = std::fflush(f) == 0 && ::fsync(::fileno(f)) == 0;
+  const bool closed = std::fclose(f) == 0;
+  f = nullptr;
+  if (!ok || !closed) throwWriteError(path, "cannot flush");
+}
+
+}  // namespace
+
+// ---------------------------------------------------------------------------------------------
+ScanRecording readScanRecording(const std::filesystem::path& directory) {
+  ScanRecording recording;
+  recording.directory = directory;
+  const std::filesystem::path sequence = directory / "sequence.yaml";
+  recording.info = readSequenceYaml(sequence);
+  const SequenceInfo& info = recording.info;
+  if (info.storage == FrameStorage::kRaw) {
+    checkRawSize(directory / info.frames, info, sequence.string());
+  } else {
+    checkPngFrames(directory / info.frames, info, sequence.string());
+  }
+  recording.frame_t_ns = readFramesCsv(directory / "frames.csv", info, sequence.string());
+  recording.robot = readRobotCsv(directory / "robot.csv", info);
+  return recording;
+}
+
+// ---------------------------------------------------------------------------------------------
+struct FrameReader::Impl {
+  SequenceInfo info;
+  std::filesystem::path frames_path;
+  int fd = -1;
+  void* map = nullptr;
+  std::size_t map_bytes = 0;
+  GrayImage png;  ///< the last decoded PNG frame
+};
+
+FrameReader::FrameReader(const ScanRecording& recording) : impl_(std::make_unique<Impl>()) {
+  impl_->info = recording.info;
+  impl_->frames_path = recording.directory / recording.info.frames;
+  if (recording.info.storage == FrameStorage::kPngDirectory) return;
+  const std::string file = impl_->frames_path.string();
+  checkRawSize(impl_->frames_path, recording.info,
+               (recording.directory / "sequence.yaml").string());
+  impl_->fd = ::open(impl_->frames_path.c_str(), O_RDONLY | O_CLOEXEC);
+  if (impl_->fd < 0)
+    throw InputError(file, 0, "", std::string("cannot open: ") + std::strerror(errno));
+  struct stat st {};
+  if (::fstat(impl_->fd, &st) != 0) {
+    ::close(impl_->fd);
+    throw InputError(file, 0, "", std::string("cannot stat: ") + std::strerror(errno));
+  }
+  impl_->map_bytes = static_cast<std::size_t>(st.st_size);
+  if (impl_->map_bytes !=
+      frameBytes(recording.info) * static_cast<std::uint64_t>(recording.info.frame_count)) {
+    ::close(impl_->fd);
+    throw InputError(file, 0, "", "the file changed size while it was opened");
+  }
+  if (impl_->map_bytes == 0) return;
+  impl_->map = ::mmap(nullptr, impl_->map_bytes, PROT_READ, MAP_PRIVATE, impl_->fd, 0);
+  if (impl_->map == MAP_FAILED) {
+    impl_->map = nullptr;
+    ::close(impl_->fd);
+    throw InputError(file, 0, "", std::string("cannot memory-map: ") + std::strerror(errno));
+  }
+  ::madvise(impl_->map, impl_->map_bytes, MADV_SEQUENTIAL);
+}
+
+FrameReader::~FrameReader() {
+  if (impl_->map != nullptr) ::munmap(impl_->map, impl_->map_bytes);
+  if (impl_->fd >= 0) ::close(impl_->fd);
+}
+
+int FrameReader::frameCount() const { return impl_->info.frame_count; }
+
+ImageView FrameReader::frame(int index) {
+  assert(index >= 0 && index < impl_->info.frame_count);
+  const SequenceInfo& info = impl_->info;
+  if (info.storage == FrameStorage::kRaw) {
+    const auto* base = static_cast<const std::uint8_t*>(impl_->map);
+    return {base + frameBytes(info) * static_cast<std::uint64_t>(index), info.width, info.height,
+            info.width};
+  }
+  const std::filesystem::path png = impl_->frames_path / pngName(index);
+  impl_->png = loadGrayImage(png);
+  if (impl_->png.width != info.width || impl_->png.height != info.height) {
+    throw InputError(png.string(), 0, "",
+                     "frame is " + std::to_string(impl_->png.width) + "x" +
+                         std::to_string(impl_->png.height) + ", sequence.yaml says " +
+                         std::to_string(info.width) + "x" + std::to_string(info.height));
+  }
+  return impl_->png.view();
+}
+
+// ---------------------------------------------------------------------------------------------
+struct ScanRecordingWriter::Impl {
+  std::filesystem::path directory;
+  SequenceInfo info;
+  std::FILE* raw = nullptr;
+  std::FILE* frames_csv = nullptr;
+  std::FILE* robot_csv = nullptr;
+  int frames = 0;
+  std::int64_t last_frame_t_ns = 0;
+  bool has_robot = false;
+  std::int64_t last_robot_t_ns = 0;
+  bool finished = false;
+  std::string line;  ///< reused row buffer
+
+  void closeAll() noexcept {
+    for (std::FILE** f : {&raw, &frames_csv, &robot_csv}) {
+      if (*f != nullptr) std::fclose(*f);
+      *f = nullptr;
+    }
+  }
+};
+
+ScanRecordingWriter::ScanRecordingWriter(const std::filesystem::path& directory,
+                                         const SequenceInfo& info)
+    : impl_(std::make_unique<Impl>()) {
+  Impl& s = *impl_;
+  s.directory = directory;
+  s.info = info;
+  const std::string sequence = (directory / "sequence.yaml").string();
+  if (info.width <= 0 || info.height <= 0) {
+    throw InputError(sequence, 0, "width", "width and height must be positive");
+  }
+  if (info.pixel_format != "mono8") {
+    throw InputError(sequence, 0, "pixel_format", "only mono8 is supported");
+  }
+  if (!std::isfinite(info.frame_rate_hz) || info.frame_rate_hz < 0.0) {
+    throw InputError(sequence, 0, "frame_rate_hz", "must be finite and not negative");
+  }
+  if (info.storage == FrameStorage::kPngDirectory) {
+    if (s.info.frames == "frames.raw") s.info.frames = "frames";  // the default raw name
+    if (!endsWithSlash(s.info.frames)) s.info.frames = s.info.frames.generic_string() + "/";
+  } else if (s.info.frames.empty() || endsWithSlash(s.info.frames)) {
+    throw InputError(sequence, 0, "frames", "raw storage needs a file name, not a directory");
+  }
+  std::error_code ec;
+  std::filesystem::create_directories(directory, ec);
+  if (ec)
+    throw InputError(directory.string(), 0, "", "cannot create the directory: " + ec.message());
+  if (std::filesystem::exists(directory / "sequence.yaml", ec)) {
+    throw InputError(sequence, 0, "", "the directory already holds a finished recording");
+  }
+  if (info.storage == FrameStorage::kPngDirectory) {
+    std::filesystem::create_directories(directory / s.info.frames, ec);
+    if (ec) {
+      throw InputError((directory / s.info.frames).string(), 0, "",
+                       "cannot create the directory: " + ec.message());
+    }
+  } else {
+    s.raw = openForWrite(directory / s.info.frames);
+  }
+  s.frames_csv = openForWrite(directory / "frames.csv");
+  s.robot_csv = openForWrite(directory / "robot.csv");
+  s.line = "frame,t_ns\n";
+  writeAll(s.frames_csv, s.line.data(), s.line.size(), directory / "frames.csv");
+  s.line = "t_ns" + detail::poseHeader(info.robot_pose_format) + "\n";
+  writeAll(s.robot_csv, s.line.data(), s.line.size(), directory / "robot.csv");
+  s.line.reserve(512);
+}
+
+ScanRecordingWriter::~ScanRecordingWriter() { impl_->closeAll(); }
+
+void ScanRecordingWriter::addFrame(const ImageView& image, std::int64_t t_ns) {
+  Impl& s = *impl_;
+  assert(!s.finished);
+  if (image.width != s.info.width || image.height != s.info.height) {
+    throw std::invalid_argument("ScanRecordingWriter::addFrame: image size differs from info");
+  }
+  if (s.frames > 0 && t_ns <= s.last_frame_t_ns) {
+    throw std::invalid_argument("ScanRecordingWriter::addFrame: t_ns must increase strictly");
+  }
+  if (s.info.storage == FrameStorage::kRaw) {
+    const std::filesystem::path& name = s.info.frames;
+    if (image.stride_bytes == image.width) {
+      writeAll(s.raw, image.data, frameBytes(s.info), s.directory / name);
+    } else {
+      for (int v = 0; v < image.height; ++v) {
+        writeAll(s.raw, image.row(v), static_cast<std::size_t>(image.width), s.directory / name);
+      }
+    }
+  } else {
+    saveGrayPng(s.directory / s.info.frames / pngName(s.frames), image);
+  }
+  char buf[24];
+  s.line.clear();
+  s.line.append(buf, std::to_chars(buf, buf + sizeof(buf), s.frames).ptr);
+  s.line += ',';
+  s.line.append(buf, std::to_chars(buf, buf + sizeof(buf), t_ns).ptr);
+  s.line += '\n';
+  writeAll(s.frames_csv, s.line.data(), s.line.size(), s.directory / "frames.csv");
+  s.last_frame_t_ns = t_ns;
+  ++s.frames;
+}
+
+void ScanRecordingWriter::addRobotSample(const RobotSample& sample) {
+  Impl& s = *impl_;
+  assert(!s.finished);
+  if (s.has_robot && sample.t_ns <= s.last_robot_t_ns) {
+    throw std::invalid_argument("ScanRecordingWriter::addRobotSample: t_ns must increase strictly");
+  }
+  s.line.clear();
+  char buf[24];
+  s.line.append(buf, std::to_chars(buf, buf + sizeof(buf), sample.t_ns).ptr);
+  detail::appendPoseFields(s.line, sample.T_base_end, s.info.robot_pose_format,
+                           s.info.robot_pose_unit);
+  s.line += '\n';
+  writeAll(s.robot_csv, s.line.data(), s.line.size(), s.directory / "robot.csv");
+  s.has_robot = true;
+  s.last_robot_t_ns = sample.t_ns;
+}
+
+void ScanRecordingWriter::finish() {
+  Impl& s = *impl_;
+  if (s.finished) return;
+  closeChecked(s.raw, s.directory / s.info.frames);
+  closeChecked(s.frames_csv, s.directory / "frames.csv");
+  closeChecked(s.robot_csv, s.directory / "robot.csv");
+  s.info.frame_count = s.frames;
+  const SequenceInfo& info = s.info;
+  std::string yaml = "# lscan scan recording (docs/formats.md, \"Scan recording\")\n";
+  yaml += "format_version: " + std::to_string(kSequenceFormatVersion) + "\n";
+  yaml += "width: " + std::to_string(info.width) + "\n";
+  yaml += "height: " + std::to_string(info.height) + "\n";
+  yaml += "pixel_format: mono8\n";
+  yaml += "frame_count: " + std::to_string(info.frame_count) + "\n";
+  yaml += "frame_rate_hz: " + detail::formatDouble(info.frame_rate_hz) + "\n";
+  yaml += "frames: " + yamlScalar(info.frames.generic_string()) + "\n";
+  yaml += "robot_pose_format: " + std::string(toString(info.robot_pose_format)) + "\n";
+  yaml += "robot_pose_unit: " + std::string(toString(info.robot_pose_unit)) + "\n";
+  yaml += "robot_clock_offset_ns: " + std::to_string(info.robot_clock_offset_ns) + "\n";
+  detail::writeFileAtomically(s.directory / "sequence.yaml", yaml);
+  s.finished = true;
+}
+
+}  // namespace lscan::calib

@@ -2,6 +2,10 @@
 /// Pixel -> 3-D point on the laser plane (the paper's eq. 15, generalised to lens distortion):
 /// the pixel is undistorted to a ray r = (x, y, 1) and intersected with n . p = d,
 ///   p = r * d / (n . r).
+/// Rejections, checked in this order: the angle between ray and plane, asin(|n . r| / |r|), below
+/// min_ray_plane_angle_rad, a ray parallel to the plane, or a plane through the camera centre
+/// (d == 0, seen edge-on) -> kGrazing; z <= min_depth_mm -> kBehindCamera; z > max_depth_mm ->
+/// kTooFar. Precondition: the plane is normalised (|n| = 1, d >= 0; see makeLaserPlane).
 
 #include <cstdint>
 #include <string_view>

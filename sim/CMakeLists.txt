@@ -1,6 +1,18 @@
+# lscan::sim — the digital twin of the paper's rig: scenario, UR5 kinematics, image rendering
+# through the sensor model, and the dataset generators (docs/twin.md). It uses calib's camera
+# model and file writers, never its extractor or solvers. OpenCV, TBB and yaml-cpp stay private.
 add_library(lscan_sim)
 add_library(lscan::sim ALIAS lscan_sim)
-target_sources(lscan_sim PRIVATE placeholder.cpp)
+target_sources(lscan_sim PRIVATE
+  scenario.cpp
+  ur5_kinematics.cpp
+  image_renderer.cpp
+  procedure.cpp
+  dataset_generator.cpp
+)
 target_include_directories(lscan_sim PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(lscan_sim PUBLIC Eigen3::Eigen)
+target_link_libraries(lscan_sim
+  PUBLIC Eigen3::Eigen lscan::calib
+  PRIVATE ${OpenCV_LIBS} TBB::tbb yaml-cpp)
+target_include_directories(lscan_sim SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
 lscan_set_warnings(lscan_sim)

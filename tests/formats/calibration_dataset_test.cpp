@@ -1,1 +1,274 @@
+// The calibration dataset directory: write -> read for every board type and pose format/unit, and
+// every malformed dataset.yaml / captures.csv rejected naming file, line and field.
+#include "calib/calibration_dataset.hpp"
+
 #include <gtest/gtest.h>
+
+#include <string>
+
+#include "calib/pose.hpp"
+#include "format_test_util.hpp"
+
+namespace lscan::calib {
+namespace {
+
+using test::expectInputError;
+using test::expectNames;
+using test::TempDir;
+using test::writeText;
+
+CalibrationDataset sampleDataset(const std::filesystem::path& dir, PoseFormat format,
+                                 LengthUnit unit) {
+  CalibrationDataset d;
+  d.directory = dir;
+  d.board = {BoardType::kChessboard, 11, 8, 12.5, false};
+  d.robot_pose_format = format;
+  d.robot_pose_unit = unit;
+  d.image_width = 1280;
+  d.image_height = 1024;
+  for (int i = 0; i < 4; ++i) {
+    Capture c;
+    c.view = 10 + i;
+    c.board_image = "board/" + std::to_string(i) + ".png";
+    if (i != 1) c.laser_image = "laser/" + std::to_string(i) + ".png";
+    c.target = i / 2;
+    if (i != 2) {
+      c.T_base_end =
+          isometryFromAxisAngle({400.0 + i, -120.5 * i, 610.25}, {0.1 * i, -3.1 + 0.01 * i, 0.2});
+    }
+    d.captures.push_back(c);
+    writeText(dir / c.board_image, "png");
+    if (!c.laser_image.empty()) writeText(dir / c.laser_image, "png");
+  }
+  return d;
+}
+
+void expectSameDataset(const CalibrationDataset& a, const CalibrationDataset& b) {
+  EXPECT_EQ(a.board.type, b.board.type);
+  EXPECT_EQ(a.board.cols, b.board.cols);
+  EXPECT_EQ(a.board.rows, b.board.rows);
+  EXPECT_EQ(a.board.spacing_mm, b.board.spacing_mm);
+  EXPECT_EQ(a.board.inverted, b.board.inverted);
+  EXPECT_EQ(a.robot_pose_format, b.robot_pose_format);
+  EXPECT_EQ(a.robot_pose_unit, b.robot_pose_unit);
+  EXPECT_EQ(a.image_width, b.image_width);
+  EXPECT_EQ(a.image_height, b.image_height);
+  ASSERT_EQ(a.captures.size(), b.captures.size());
+  for (std::size_t i = 0; i < a.captures.size(); ++i) {
+    const Capture& x = a.captures[i];
+    const Capture& y = b.captures[i];
+    EXPECT_EQ(x.view, y.view);
+    EXPECT_EQ(x.board_image, y.board_image);
+    EXPECT_EQ(x.laser_image, y.laser_image);
+    EXPECT_EQ(x.target, y.target);
+    EXPECT_EQ(y.csv_line, static_cast<int>(i) + 2);
+    ASSERT_EQ(x.T_base_end.has_value(), y.T_base_end.has_value());
+    if (x.T_base_end) {
+      const PoseDifference d = poseDifference(*x.T_base_end, *y.T_base_end);
+      EXPECT_LT(d.translation_mm, 1e-9);
+      EXPECT_LT(d.rotation_rad, 1e-12);
+    }
+  }
+}
+
+TEST(CalibrationDataset, WriteThenReadEveryPoseFormatAndUnit) {
+  for (PoseFormat f : {PoseFormat::kAxisAngle, PoseFormat::kEulerZyxDeg,
+                       PoseFormat::kQuaternionWxyz, PoseFormat::kMatrix}) {
+    for (LengthUnit u : {LengthUnit::kMillimetre, LengthUnit::kMetre}) {
+      TempDir dir;
+      const CalibrationDataset d = sampleDataset(dir.path(), f, u);
+      writeCalibrationDataset(d);
+      EXPECT_FALSE(test::hasTemporaryFiles(dir.path()));
+      expectSameDataset(d, readCalibrationDataset(dir.path()));
+    }
+  }
+}
+
+TEST(CalibrationDataset, CircleBoardsRoundTrip) {
+  for (BoardType type : {BoardType::kCircles, BoardType::kAsymmetricCircles}) {
+    TempDir dir;
+    CalibrationDataset d =
+        sampleDataset(dir.path(), PoseFormat::kAxisAngle, LengthUnit::kMillimetre);
+    d.board = {type, 4, 11, 20.0, true};
+    writeCalibrationDataset(d);
+    expectSameDataset(d, readCalibrationDataset(dir.path()));
+  }
+}
+
+TEST(CalibrationDataset, ReadsAHandWrittenDatasetInMetres) {
+  TempDir dir;
+  writeText(dir / "dataset.yaml",
+            "format_version: 1\n"
+            "board: {type: chessboard, inner_corners: [9, 6], square_mm: 25}\n"
+            "robot_pose_format: axis_angle\nrobot_pose_unit: m\n"
+            "image_width: 640\nimage_height: 480\n");
+  writeText(dir / "captures.csv",
+            "view,board_image,laser_image,target,x,y,z,rx,ry,rz\r\n"
+            "0,b0.png,,0,0.4,-0.1,0.6,0,0,1.5707963267948966\r\n"
+            "1,b1.png,l1.png,0,,,,,,\r\n");
+  writeText(dir / "b0.png", "x");
+  writeText(dir / "b1.png", "x");
+  writeText(dir / "l1.png", "x");
+  const CalibrationDataset d = readCalibrationDataset(dir.path());
+  EXPECT_EQ(d.board.cols, 9);
+  EXPECT_EQ(d.board.rows, 6);
+  ASSERT_EQ(d.captures.size(), 2u);
+  ASSERT_TRUE(d.captures[0].T_base_end);
+  EXPECT_LT((d.captures[0].T_base_end->translation() - Eigen::Vector3d(400, -100, 600)).norm(),
+            1e-9);
+  EXPECT_NEAR(d.captures[0].T_base_end->linear()(1, 0), 1.0, 1e-15);
+  EXPECT_TRUE(d.captures[0].laser_image.empty());
+  EXPECT_FALSE(d.captures[1].T_base_end);
+  EXPECT_EQ(d.captures[1].laser_image, "l1.png");
+}
+
+/// A valid dataset on disk, then one file edited: `replace` in `file` (text substitution).
+class DatasetErrors : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    writeCalibrationDataset(
+        sampleDataset(dir_.path(), PoseFormat::kAxisAngle, LengthUnit::kMillimetre));
+  }
+  void edit(const std::string& file, const std::string& from, const std::string& to) {
+    std::string text = test::readText(dir_ / file);
+    const std::size_t pos = text.find(from);
+    ASSERT_NE(pos, std::string::npos) << from << " in\n" << text;
+    text.replace(pos, from.size(), to);
+    writeText(dir_ / file, text);
+  }
+  /// Replaces a whole line (1-based) of captures.csv.
+  void setCsvLine(int line, const std::string& content) {
+    std::string text = test::readText(dir_ / "captures.csv");
+    std::size_t begin = 0;
+    for (int i = 1; i < line; ++i) begin = text.find('\n', begin) + 1;
+    const std::size_t end = text.find('\n', begin);
+    text.replace(begin, end - begin, content);
+    writeText(dir_ / "captures.csv", text);
+  }
+  InputError readError() {
+    return expectInputError([&] { readCalibrationDataset(dir_.path()); });
+  }
+  TempDir dir_;
+};
+
+TEST_F(DatasetErrors, UnknownKeyListsTheAllowedKeys) {
+  edit("dataset.yaml", "image_width:", "image_widht: 3\nimage_width:");
+  const InputError e = readError();
+  expectNames(e, "dataset.yaml", 9, "image_widht");
+  EXPECT_NE(e.reason().find("allowed keys: format_version, board, robot_pose_format, "
+                            "robot_pose_unit, image_width, image_height"),
+            std::string::npos)
+      << e.what();
+}
+
+TEST_F(DatasetErrors, UnknownBoardKeyAndType) {
+  edit("dataset.yaml", "  square_mm:", "  pitch_mm: 3\n  square_mm:");
+  expectNames(readError(), "dataset.yaml", 6, "board.pitch_mm");
+  edit("dataset.yaml", "type: chessboard", "type: charuco");
+  expectNames(readError(), "dataset.yaml", 4, "board.type");
+}
+
+TEST_F(DatasetErrors, MissingKey) {
+  edit("dataset.yaml", "image_height: 1024\n", "");
+  expectNames(readError(), "dataset.yaml", 2, "image_height");
+}
+
+TEST_F(DatasetErrors, UnknownPoseFormatAndUnitNames) {
+  edit("dataset.yaml", "robot_pose_format: axis_angle", "robot_pose_format: rpy");
+  const InputError e = readError();
+  expectNames(e, "dataset.yaml", 7, "robot_pose_format");
+  EXPECT_NE(e.reason().find("quaternion_wxyz"), std::string::npos);
+  edit("dataset.yaml", "robot_pose_format: rpy", "robot_pose_format: axis_angle");
+  edit("dataset.yaml", "robot_pose_unit: mm", "robot_pose_unit: inch");
+  expectNames(readError(), "dataset.yaml", 8, "robot_pose_unit");
+}
+
+TEST_F(DatasetErrors, BadValuesAndSyntax) {
+  edit("dataset.yaml", "square_mm: 12.5", "square_mm: -1");
+  expectNames(readError(), "dataset.yaml", 6, "board.square_mm");
+  edit("dataset.yaml", "square_mm: -1", "square_mm: 12.5");
+  edit("dataset.yaml", "format_version: 1", "format_version: 2");
+  expectNames(readError(), "dataset.yaml", 2, "format_version");
+  edit("dataset.yaml", "format_version: 2", "format_version: 1");
+  edit("dataset.yaml", "inner_corners: [11, 8]", "inner_corners: [11, 8");
+  EXPECT_GT(readError().line(), 0);
+}
+
+TEST_F(DatasetErrors, MissingImagesNameLineAndColumn) {
+  std::filesystem::remove(dir_ / "board/2.png");
+  const InputError e = readError();
+  expectNames(e, "captures.csv", 4, "column board_image");
+  EXPECT_NE(e.reason().find("board/2.png"), std::string::npos);
+  writeText(dir_ / "board/2.png", "png");
+  std::filesystem::remove(dir_ / "laser/3.png");
+  expectNames(readError(), "captures.csv", 5, "column laser_image");
+}
+
+TEST_F(DatasetErrors, PartialPoseRowIsAnError) {
+  setCsvLine(3, "11,board/1.png,,0,401,-120.5,610.25,,,");
+  const InputError e = readError();
+  expectNames(e, "captures.csv", 3, "column rx");
+  EXPECT_NE(e.reason().find("partly"), std::string::npos);
+}
+
+TEST_F(DatasetErrors, DuplicateViewNamesBothLines) {
+  setCsvLine(5, "11,board/3.png,,1,,,,,,");
+  const InputError e = readError();
+  expectNames(e, "captures.csv", 5, "column view");
+  EXPECT_NE(e.reason().find("line 3"), std::string::npos) << e.what();
+}
+
+TEST_F(DatasetErrors, WrongFieldCountAndNonFiniteValues) {
+  setCsvLine(2, "10,board/0.png,laser/0.png,0,1,2,3,0,0");
+  expectNames(readError(), "captures.csv", 2, "");
+  setCsvLine(2, "10,board/0.png,laser/0.png,0,1,2,3,0,nan,0");
+  expectNames(readError(), "captures.csv", 2, "column ry");
+  setCsvLine(2, "10,board/0.png,laser/0.png,0,1,inf,3,0,0,0");
+  expectNames(readError(), "captures.csv", 2, "column y");
+  setCsvLine(2, "ten,board/0.png,laser/0.png,0,1,2,3,0,0,0");
+  expectNames(readError(), "captures.csv", 2, "column view");
+}
+
+TEST_F(DatasetErrors, HeaderMustFollowThePoseFormat) {
+  edit("dataset.yaml", "robot_pose_format: axis_angle", "robot_pose_format: quaternion_wxyz");
+  const InputError e = readError();
+  expectNames(e, "captures.csv", 1, "header column 8");
+  EXPECT_NE(e.reason().find("x,y,z,qw,qx,qy,qz"), std::string::npos) << e.what();
+}
+
+TEST(CalibrationDatasetPoses, NonUnitQuaternionAndNonRigidMatrixNameTheColumns) {
+  TempDir dir;
+  CalibrationDataset d =
+      sampleDataset(dir.path(), PoseFormat::kQuaternionWxyz, LengthUnit::kMillimetre);
+  d.captures.resize(1);
+  writeCalibrationDataset(d);
+  writeText(dir / "captures.csv",
+            "view,board_image,laser_image,target,x,y,z,qw,qx,qy,qz\n"
+            "10,board/0.png,,0,1,2,3,0.5,0.5,0.5,0.4\n");
+  const InputError q = expectInputError([&] { readCalibrationDataset(dir.path()); });
+  expectNames(q, "captures.csv", 2, "columns x,y,z,qw,qx,qy,qz");
+  EXPECT_NE(q.reason().find("norm"), std::string::npos);
+
+  d.robot_pose_format = PoseFormat::kMatrix;
+  writeCalibrationDataset(d);
+  std::string text = test::readText(dir / "captures.csv");
+  const std::size_t row = text.find('\n') + 1;
+  writeText(dir / "captures.csv",
+            text.substr(0, row) + "10,board/0.png,,0,2,0,0,1,0,1,0,2,0,0,1,3,0,0,0,1\n");
+  const InputError m = expectInputError([&] { readCalibrationDataset(dir.path()); });
+  expectNames(m, "captures.csv", 2,
+              "columns m00,m01,m02,m03,m10,m11,m12,m13,m20,m21,m22,m23,m30,m31,m32,m33");
+  EXPECT_NE(m.reason().find("orthonormal"), std::string::npos);
+}
+
+TEST(CalibrationDatasetFiles, MissingFilesAreErrors) {
+  TempDir dir;
+  expectNames(expectInputError([&] { readCalibrationDataset(dir.path()); }), "dataset.yaml", 0, "");
+  writeCalibrationDataset(
+      sampleDataset(dir.path(), PoseFormat::kAxisAngle, LengthUnit::kMillimetre));
+  std::filesystem::remove(dir / "captures.csv");
+  expectNames(expectInputError([&] { readCalibrationDataset(dir.path()); }), "captures.csv", 0, "");
+}
+
+}  // namespace
+}  // namespace lscan::calib

@@ -1,0 +1,306 @@
+// `lscan calibrate DATASET --out calib.yaml`: the paper's simultaneous calibration (camera, laser
+// plane, hand-eye) from one calibration dataset, via pipeline::runCalibrationStage.
+#include <CLI/CLI.hpp>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <ctime>
+#include <iostream>
+#include <sstream>
+
+#include "apps/cli_common.hpp"
+#include "calib/calibration_dataset.hpp"
+#include "calib/input_error.hpp"
+#include "calib/pose.hpp"
+#include "calib/sensor_model_io.hpp"
+#include "lscan/version.hpp"
+#include "pipeline/calibration_stage.hpp"
+
+namespace lscan::apps {
+namespace {
+
+struct CalibrateOptions {
+  std::string dataset;
+  std::string out;
+  bool json = false;
+  bool quiet = false;
+  std::string hand_eye_method = "tsai";
+};
+
+std::string utcNow() {
+  const std::time_t t = std::time(nullptr);
+  std::tm tm{};
+  gmtime_r(&t, &tm);
+  char buf[32];
+  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", &tm);
+  return buf;
+}
+
+std::string num(double v, int precision = 4) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.*f", precision, v);
+  return buf;
+}
+
+calib::HandEyeMethod methodOrThrow(const std::string& name) {
+  if (name == "tsai") return calib::HandEyeMethod::kTsaiLenz;
+  if (name == "opencv-tsai") return calib::HandEyeMethod::kOpenCvTsai;
+  if (name == "opencv-park") return calib::HandEyeMethod::kOpenCvPark;
+  if (name == "opencv-horaud") return calib::HandEyeMethod::kOpenCvHoraud;
+  if (name == "opencv-andreff") return calib::HandEyeMethod::kOpenCvAndreff;
+  if (name == "opencv-daniilidis") return calib::HandEyeMethod::kOpenCvDaniilidis;
+  throw CLI::ValidationError("--hand-eye-method", "unknown method '" + name + "'");
+}
+
+std::string statusText(const pipeline::StageStatus& s) {
+  if (s.ok) return "ok";
+  return (s.ran ? "failed: " : "not run: ") + s.reason;
+}
+
+void printText(const pipeline::CalibrationStageResult& r, const calib::CalibrationDataset& d,
+               double seconds) {
+  const auto& cam = r.closed_form.camera;
+  std::cout << "closed form (the paper's sequence)\n";
+  std::cout << "camera:    " << statusText(r.camera_status) << "\n";
+  if (r.camera_status.ok) {
+    std::cout << "  views used " << r.camera.views.size() << " of " << d.captures.size()
+              << ", reprojection RMS " << num(r.camera.rms_px, 3) << " px\n"
+              << "  fx " << num(cam.fx, 2) << " +- " << num(r.camera.fx_sigma_px, 2) << "  fy "
+              << num(cam.fy, 2) << " +- " << num(r.camera.fy_sigma_px, 2) << "  cx "
+              << num(cam.cx, 2) << " +- " << num(r.camera.cx_sigma_px, 2) << "  cy "
+              << num(cam.cy, 2) << " +- " << num(r.camera.cy_sigma_px, 2) << " px\n  distortion";
+    for (int i = 0; i < cam.distortionCount(); ++i) std::cout << " " << num(cam.distortion[i], 5);
+    std::cout << "\n";
+    for (const auto& s : r.camera.skipped) {
+      std::cout << "  skipped view " << s.view << ": " << s.reason << "\n";
+    }
+  }
+  std::cout << "laser plane: " << statusText(r.plane_status) << "\n";
+  if (r.plane) {
+    const auto& p = r.plane->plane;
+    std::cout << "  n = (" << num(p.normal_cam.x(), 6) << ", " << num(p.normal_cam.y(), 6) << ", "
+              << num(p.normal_cam.z(), 6) << "), d = " << num(p.distance_mm, 3) << " mm"
+              << "  (1 sigma: " << num(radToDeg(r.plane->normal_sigma_rad), 4) << " deg, "
+              << num(r.plane->distance_sigma_mm, 4) << " mm)\n";
+    if (const auto paper = calib::paperFormFromPlane(p)) {
+      std::cout << "  paper form: z = " << num(paper->l1, 4) << " x + " << num(paper->l2, 4)
+                << " y + " << num(paper->l3_mm, 3) << "\n";
+    }
+    std::cout << "  points " << r.plane->inliers << " inliers of "
+              << r.plane_points_cam_mm.size() << ", RMS " << num(r.plane->rms_mm, 4) << " mm\n";
+  }
+  for (const auto& lv : r.laser_views) {
+    std::cout << "  view " << lv.view << ": " << lv.stripe_points << " stripe points, "
+              << lv.on_board << " on the board, RMS " << num(lv.rms_mm, 4) << " mm"
+              << (lv.skipped.empty() ? "" : " (" + lv.skipped + ")") << "\n";
+  }
+  std::cout << "hand-eye:  " << statusText(r.hand_eye_status) << "\n";
+  if (r.hand_eye_status.ok) {
+    const Eigen::Vector3d t = r.closed_form.T_end_cam.translation();
+    const Eigen::Vector3d w = rotationVector(r.closed_form.T_end_cam.linear());
+    std::cout << "  T_end_cam t = (" << num(t.x(), 3) << ", " << num(t.y(), 3) << ", "
+              << num(t.z(), 3) << ") mm, rotvec (" << num(w.x(), 5) << ", " << num(w.y(), 5)
+              << ", " << num(w.z(), 5) << ") rad\n"
+              << "  pairs " << r.hand_eye.pairs_used.size() << ", residual RMS "
+              << num(radToDeg(r.hand_eye.rms_rotation_rad), 4) << " deg / "
+              << num(r.hand_eye.rms_translation_mm, 3) << " mm, axis spread "
+              << num(radToDeg(r.hand_eye.axis_spread_rad), 1) << " deg\n";
+  }
+  if (r.refined) {
+    const calib::JointRefinementResult& j = *r.refined;
+    std::cout << "joint refinement: " << (j.converged ? "ok" : "failed: " + j.reason) << "\n";
+    if (j.converged) {
+      const auto& c0 = r.closed_form.camera;
+      const auto& c1 = j.model.camera;
+      const Eigen::Vector3d t0 = r.closed_form.T_end_cam.translation();
+      const Eigen::Vector3d t1 = j.model.T_end_cam.translation();
+      const calib::JointSigmas& sg = j.sigmas;
+      std::cout << "  " << j.iterations << " iterations, " << j.residual_count << " residuals; "
+                << "reprojection RMS " << num(j.feature_rms_px, 3) << " px, stripe-to-plane RMS "
+                << num(j.stripe_rms_mm, 4) << " mm\n"
+                << "                 closed form -> refined (1 sigma)\n"
+                << "  fx [px]      " << num(c0.fx, 2) << " -> " << num(c1.fx, 2) << " ("
+                << num(sg.fx_px, 2) << ")\n"
+                << "  fy [px]      " << num(c0.fy, 2) << " -> " << num(c1.fy, 2) << " ("
+                << num(sg.fy_px, 2) << ")\n"
+                << "  cx [px]      " << num(c0.cx, 2) << " -> " << num(c1.cx, 2) << " ("
+                << num(sg.cx_px, 2) << ")\n"
+                << "  cy [px]      " << num(c0.cy, 2) << " -> " << num(c1.cy, 2) << " ("
+                << num(sg.cy_px, 2) << ")\n"
+                << "  plane d [mm] " << num(r.closed_form.laser_plane.distance_mm, 4) << " -> "
+                << num(j.model.laser_plane.distance_mm, 4) << " (" << num(sg.plane_distance_mm, 4)
+                << "), normal moved "
+                << num(radToDeg(calib::angleBetweenRad(r.closed_form.laser_plane,
+                                                       j.model.laser_plane)), 4)
+                << " deg (" << num(radToDeg(sg.plane_normal_rad), 4) << ")\n";
+      const char* axes = "xyz";
+      for (int a = 0; a < 3; ++a) {
+        std::cout << "  T_end_cam t" << axes[a] << " [mm] " << num(t0[a], 3) << " -> "
+                  << num(t1[a], 3) << " (" << num(sg.T_end_cam_translation_mm[a], 3) << ")\n";
+      }
+      std::cout << "  T_end_cam rotation moved "
+                << num(radToDeg(poseDifference(r.closed_form.T_end_cam, j.model.T_end_cam)
+                                    .rotation_rad), 4)
+                << " deg (1 sigma " << num(radToDeg(sg.T_end_cam_rotation_rad.x()), 4) << ", "
+                << num(radToDeg(sg.T_end_cam_rotation_rad.y()), 4) << ", "
+                << num(radToDeg(sg.T_end_cam_rotation_rad.z()), 4) << " deg)\n"
+                << "  predicted 1 sigma of a point at the working distance (end frame): "
+                << num(sg.point_end_mm.x(), 3) << ", " << num(sg.point_end_mm.y(), 3) << ", "
+                << num(sg.point_end_mm.z(), 3) << " mm\n";
+    }
+  }
+  for (const auto& w : r.warnings) std::cout << "warning: " << w << "\n";
+  std::cout << "time: " << num(seconds, 3) << " s\n";
+}
+
+void printJson(const pipeline::CalibrationStageResult& r, double seconds,
+               const std::string& out) {
+  std::ostringstream j;
+  j.precision(12);
+  const auto& cam = r.closed_form.camera;
+  auto status = [](const pipeline::StageStatus& s) {
+    return std::string("{\"ran\": ") + (s.ran ? "true" : "false") +
+           ", \"ok\": " + (s.ok ? "true" : "false") + ", \"reason\": \"" + jsonEscape(s.reason) +
+           "\"}";
+  };
+  j << "{\"output\": \"" << jsonEscape(out) << "\", \"seconds\": " << seconds;
+  j << ", \"camera\": {\"status\": " << status(r.camera_status);
+  if (r.camera_status.ok) {
+    j << ", \"fx_px\": " << cam.fx << ", \"fy_px\": " << cam.fy << ", \"cx_px\": " << cam.cx
+      << ", \"cy_px\": " << cam.cy << ", \"fx_sigma_px\": " << r.camera.fx_sigma_px
+      << ", \"fy_sigma_px\": " << r.camera.fy_sigma_px << ", \"cx_sigma_px\": "
+      << r.camera.cx_sigma_px << ", \"cy_sigma_px\": " << r.camera.cy_sigma_px
+      << ", \"rms_px\": " << r.camera.rms_px << ", \"views_used\": " << r.camera.views.size()
+      << ", \"distortion\": [";
+    for (int i = 0; i < cam.distortionCount(); ++i) j << (i ? ", " : "") << cam.distortion[i];
+    j << "]";
+  }
+  j << "}, \"laser_plane\": {\"status\": " << status(r.plane_status);
+  if (r.plane) {
+    const auto& p = r.plane->plane;
+    j << ", \"normal\": [" << p.normal_cam.x() << ", " << p.normal_cam.y() << ", "
+      << p.normal_cam.z() << "], \"distance_mm\": " << p.distance_mm
+      << ", \"normal_sigma_rad\": " << r.plane->normal_sigma_rad
+      << ", \"distance_sigma_mm\": " << r.plane->distance_sigma_mm
+      << ", \"rms_mm\": " << r.plane->rms_mm << ", \"inliers\": " << r.plane->inliers;
+  }
+  j << "}, \"hand_eye\": {\"status\": " << status(r.hand_eye_status);
+  if (r.hand_eye_status.ok) {
+    j << ", \"T_end_cam\": [";
+    const Eigen::Matrix4d M = r.closed_form.T_end_cam.matrix();
+    for (int i = 0; i < 16; ++i) j << (i ? ", " : "") << M(i / 4, i % 4);
+    j << "], \"rms_rotation_rad\": " << r.hand_eye.rms_rotation_rad
+      << ", \"rms_translation_mm\": " << r.hand_eye.rms_translation_mm
+      << ", \"pairs\": " << r.hand_eye.pairs_used.size()
+      << ", \"axis_spread_rad\": " << r.hand_eye.axis_spread_rad;
+  }
+  j << "}, \"joint_refinement\": ";
+  if (!r.refined) {
+    j << "null";
+  } else {
+    const calib::JointRefinementResult& jr = *r.refined;
+    const calib::JointSigmas& sg = jr.sigmas;
+    j << "{\"converged\": " << (jr.converged ? "true" : "false") << ", \"reason\": \""
+      << jsonEscape(jr.reason) << "\", \"iterations\": " << jr.iterations
+      << ", \"reprojection_rms_px\": " << jr.feature_rms_px
+      << ", \"stripe_rms_mm\": " << jr.stripe_rms_mm << ", \"sigmas\": {\"fx_px\": " << sg.fx_px
+      << ", \"fy_px\": " << sg.fy_px << ", \"cx_px\": " << sg.cx_px << ", \"cy_px\": " << sg.cy_px
+      << ", \"plane_normal_rad\": " << sg.plane_normal_rad
+      << ", \"plane_distance_mm\": " << sg.plane_distance_mm << ", \"T_end_cam_rotation_rad\": ["
+      << sg.T_end_cam_rotation_rad.x() << ", " << sg.T_end_cam_rotation_rad.y() << ", "
+      << sg.T_end_cam_rotation_rad.z() << "], \"T_end_cam_translation_mm\": ["
+      << sg.T_end_cam_translation_mm.x() << ", " << sg.T_end_cam_translation_mm.y() << ", "
+      << sg.T_end_cam_translation_mm.z() << "], \"point_end_mm\": [" << sg.point_end_mm.x()
+      << ", " << sg.point_end_mm.y() << ", " << sg.point_end_mm.z() << "]}}";
+  }
+  {
+    const auto& m = r.model;
+    j << ", \"model\": {\"fx_px\": " << m.camera.fx << ", \"fy_px\": " << m.camera.fy
+      << ", \"cx_px\": " << m.camera.cx << ", \"cy_px\": " << m.camera.cy
+      << ", \"laser_plane_normal\": [" << m.laser_plane.normal_cam.x() << ", "
+      << m.laser_plane.normal_cam.y() << ", " << m.laser_plane.normal_cam.z()
+      << "], \"laser_plane_distance_mm\": " << m.laser_plane.distance_mm << ", \"T_end_cam\": [";
+    const Eigen::Matrix4d M = m.T_end_cam.matrix();
+    for (int i = 0; i < 16; ++i) j << (i ? ", " : "") << M(i / 4, i % 4);
+    j << "]}";
+  }
+  j << ", \"warnings\": [";
+  for (std::size_t i = 0; i < r.warnings.size(); ++i) {
+    j << (i ? ", " : "") << "\"" << jsonEscape(r.warnings[i]) << "\"";
+  }
+  j << "]}";
+  std::cout << j.str() << "\n";
+}
+
+}  // namespace
+
+void registerCalibrateCommand(CLI::App& app) {
+  auto opts = std::make_shared<CalibrateOptions>();
+  CLI::App* cmd = app.add_subcommand(
+      "calibrate",
+      "Calibrate camera, laser plane and hand-eye at once from one calibration dataset "
+      "(docs/formats.md), as in the paper's section III: Zhang's method on every clear board "
+      "image, the laser plane from the stripes on the board, T_end_cam by Tsai-Lenz. Runs every "
+      "stage the data allows and writes the sensor model as OpenCV FileStorage YAML.\n"
+      "Example: lscan calibrate build/demo/calibration --out build/demo/calib.yaml");
+  cmd->add_option("dataset", opts->dataset, "calibration dataset directory")->required();
+  cmd->add_option("--out,-o", opts->out, "sensor model to write (YAML)")->required();
+  cmd->add_flag("--json", opts->json, "print the summary as one JSON object");
+  cmd->add_flag("--quiet,-q", opts->quiet, "no progress output");
+  cmd->add_option("--hand-eye-method", opts->hand_eye_method,
+                  "tsai (lscan's Tsai-Lenz, default), opencv-tsai, opencv-park, opencv-horaud, "
+                  "opencv-andreff, opencv-daniilidis")
+      ->capture_default_str();
+  cmd->callback([opts]() {
+    const auto t0 = std::chrono::steady_clock::now();
+    pipeline::CalibrationStageOptions options;
+    options.hand_eye.method = methodOrThrow(opts->hand_eye_method);
+    const calib::CalibrationDataset dataset = calib::readCalibrationDataset(opts->dataset);
+    const pipeline::CalibrationImages images =
+        pipeline::loadCalibrationImages(dataset, options.laser_channel);
+    std::string current_step;
+    std::unique_ptr<ProgressBar> bar;
+    const bool quiet = opts->quiet || opts->json;
+    auto progress = [&](const std::string& step, int done, int total) {
+      if (step != current_step) {
+        if (bar) bar->finish();
+        bar = std::make_unique<ProgressBar>(step, total, quiet);
+        current_step = step;
+      }
+      bar->update(done);
+    };
+    pipeline::CalibrationStageResult result =
+        pipeline::runCalibrationStage(dataset, images, options, progress);
+    if (bar) bar->finish();
+    const double seconds =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    if (!result.camera_status.ok) {
+      throw std::runtime_error("camera calibration failed: " + result.camera_status.reason +
+                               " (no output written)");
+    }
+    if (!result.complete()) {
+      // Partial calibrations are written too, but say what is missing in the file itself.
+      if (!result.plane_status.ok) {
+        result.info.warnings.push_back("laser plane not calibrated: " + result.plane_status.reason);
+      }
+      if (!result.hand_eye_status.ok) {
+        result.info.warnings.push_back("hand-eye not calibrated: " + result.hand_eye_status.reason);
+      }
+    }
+    result.info.date_utc = utcNow();
+    result.info.lscan_version = kVersion;
+    result.info.source = dataset.directory.string();
+    for (const auto& w : result.warnings) result.info.warnings.push_back(w);
+    result.info.residuals["compute_time_s"] = seconds;
+    calib::writeSensorModel(opts->out, result.model, result.info);
+    if (opts->json) {
+      printJson(result, seconds, opts->out);
+    } else {
+      printText(result, dataset, seconds);
+      std::cout << "wrote " << opts->out << "\n";
+    }
+  });
+}
+
+}  // namespace lscan::apps

@@ -1,0 +1,115 @@
+// `lscan simulate calibration|verification`: writes datasets of the digital twin (sim/,
+// docs/twin.md) in the documented formats, with truth.yaml beside them.
+#include <CLI/CLI.hpp>
+
+#include <chrono>
+#include <cstdint>
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+#include <memory>
+#include <string>
+#include <system_error>
+
+#include "apps/cli_common.hpp"
+#include "calib/input_error.hpp"
+#include "sim/dataset_generator.hpp"
+#include "sim/scenario.hpp"
+
+namespace lscan::apps {
+namespace {
+
+struct SimulateOptions {
+  std::string out;
+  std::string scenario;
+  std::uint64_t seed = 1;
+  bool noise_free = false;
+  bool force = false;
+  bool quiet = false;
+};
+
+void addCommonOptions(CLI::App* cmd, SimulateOptions& o) {
+  cmd->add_option("--out", o.out, "output directory (created; must be empty unless --force)")
+      ->required();
+  cmd->add_option("--scenario", o.scenario,
+                  "scenario YAML (default: the built-in paper rig, = config/scenario-paper.yaml)");
+  cmd->add_option("--seed", o.seed, "random seed; the output depends only on it and the scenario")
+      ->capture_default_str();
+  cmd->add_flag("--noise-free", o.noise_free,
+                "no sensor noise, speckle or robot pose error (imaging.noise_free)");
+  cmd->add_flag("--force", o.force, "write into a non-empty directory, overwriting its files");
+  cmd->add_flag("-q,--quiet", o.quiet, "no progress bar");
+}
+
+void checkOutputDirectory(const std::filesystem::path& dir, bool force) {
+  std::error_code ec;
+  if (!std::filesystem::exists(dir, ec)) return;
+  if (!std::filesystem::is_directory(dir, ec)) {
+    throw InputError(dir.string(), 0, "--out", "exists and is not a directory");
+  }
+  if (!force && !std::filesystem::is_empty(dir, ec)) {
+    throw InputError(dir.string(), 0, "--out",
+                     "directory is not empty (use --force to overwrite its files)");
+  }
+}
+
+using Generator = sim::GenerateSummary (*)(const sim::Scenario&, const sim::GenerateOptions&);
+
+void run(const SimulateOptions& o, const char* kind, Generator generate) {
+  sim::Scenario scenario = o.scenario.empty() ? sim::defaultScenario() : sim::readScenario(o.scenario);
+  if (o.noise_free) scenario.imaging.noise_free = true;
+  const std::filesystem::path dir(o.out);
+  checkOutputDirectory(dir, o.force);
+
+  std::unique_ptr<ProgressBar> sized;
+  sim::GenerateOptions g;
+  g.directory = dir;
+  g.seed = o.seed;
+  g.progress = [&](long done, long total) {
+    if (!sized) sized = std::make_unique<ProgressBar>(std::string("simulate ") + kind, total, o.quiet);
+    sized->update(done);
+  };
+  const auto t0 = std::chrono::steady_clock::now();
+  const sim::GenerateSummary s = generate(scenario, g);
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  if (sized) sized->finish();
+  if (!s.valid) {
+    throw InputError(o.scenario.empty() ? "<built-in scenario>" : o.scenario, 0, "", s.reason);
+  }
+  char line[512];
+  std::snprintf(line, sizeof(line),
+                "simulate %s: %d views, %d images in %s (seed %llu, %s), median render %.1f ms "
+                "an image, %.1f s in all",
+                kind, s.views, s.images, dir.string().c_str(),
+                static_cast<unsigned long long>(o.seed),
+                scenario.imaging.noise_free ? "noise-free" : "with noise", s.median_render_ms,
+                seconds);
+  std::cout << line << "\n";
+}
+
+}  // namespace
+
+void registerSimulateCommand(CLI::App& app) {
+  CLI::App* sim = app.add_subcommand(
+      "simulate", "Write datasets of the digital twin of the paper's rig (docs/twin.md)");
+  sim->require_subcommand(1);
+
+  auto cal = std::make_shared<SimulateOptions>();
+  CLI::App* c = sim->add_subcommand(
+      "calibration",
+      "The paper's calibration procedure (III-E): 4 target placements at pose I, then 6 robot "
+      "poses with a board and a laser image each; 16 images, truth.yaml");
+  addCommonOptions(c, *cal);
+  c->callback([cal]() { run(*cal, "calibration", &sim::generateCalibrationDataset); });
+
+  auto ver = std::make_shared<SimulateOptions>();
+  CLI::App* v = sim->add_subcommand(
+      "verification",
+      "The verification experiment (IV-C): board fixed, 4 robot poses 20 mm apart, the stripe "
+      "crossing the grid lines; truth.yaml");
+  addCommonOptions(v, *ver);
+  v->callback([ver]() { run(*ver, "verification", &sim::generateVerificationDataset); });
+}
+
+}  // namespace lscan::apps

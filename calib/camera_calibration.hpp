@@ -1,0 +1,127 @@
+#pragma once
+/// Camera calibration (the paper's section III-B): board detection with a canonical feature
+/// numbering, then Zhang's method (cv::calibrateCameraExtended).
+///
+/// Board frame (target): origin at feature 0, x along a row (feature index +1), y along a column
+/// (index +cols), z = x cross y. Feature k = r * cols + c sits at (c s, r s, 0) for chessboards and
+/// symmetric circle grids, at ((2c + r % 2) s, r s, 0) for asymmetric circle grids (OpenCV's
+/// layout; s = BoardSpec::spacing_mm), with 0 <= c < cols, 0 <= r < rows.
+///
+/// Canonical numbering rule (OpenCV may start a grid at either end), applied per image:
+///  1. handedness: among the renumberings that map the board layout onto itself, only those whose
+///     z axis points away from the camera, into the board, are kept (in the image, +x then +y turn
+///     clockwise, as u then v do). This removes mirrored numberings.
+///  2. colour (chessboards): the square spanned by features 0, 1, cols and cols + 1 is dark (light
+///     when BoardSpec::inverted). This decides the 180-degree ambiguity when cols + rows is odd
+///     (e.g. 11 x 8): such a board is not colour-symmetric under a half turn.
+///  3. otherwise the board looks the same after a half turn (symmetric circle grids, chessboards
+///     with cols + rows even, asymmetric grids with even rows): the image rule picks the numbering
+///     whose +x axis points right in the image (+u; +v on a tie) and the detection is flagged
+///     ambiguous_180. calibrateCamera then makes such views consistent within one target placement:
+///     with robot poses, each view's half turn is chosen so that its camera motion relative to the
+///     placement's first view rotates by the same angle as the flange does (rotation angles agree
+///     in A X = X B); without poses, so that its T_cam_target rotation is closest to the previous
+///     view's. A lone image cannot resolve it: only relative consistency is possible.
+/// Square grids (cols == rows) are rejected: they are ambiguous by a quarter turn.
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <array>
+#include <optional>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "calib/calibration_dataset.hpp"
+#include "calib/camera_model.hpp"
+#include "calib/image.hpp"
+
+namespace lscan::calib {
+
+struct BoardDetectionOptions {
+  bool use_sector_based = true;   ///< cv::findChessboardCornersSB first (chessboards)
+  bool fallback_classic = true;   ///< then cv::findChessboardCorners + cv::cornerSubPix
+  int subpix_half_window_px = 5;  ///< cornerSubPix half window of the classic detector
+};
+
+struct BoardDetection {
+  bool found = false;
+  std::string reason;                        ///< why not found; empty when found
+  std::vector<Eigen::Vector2d> features_px;  ///< canonical order, index r * cols + c
+  bool ambiguous_180 = false;                ///< rule 3 decided (see the header comment)
+};
+
+/// Board-frame coordinates (mm, z = 0) of the features in canonical order.
+std::vector<Eigen::Vector3d> boardPointsTargetMm(const BoardSpec& board);
+
+/// Finds the board and numbers its features canonically.
+BoardDetection detectBoard(const ImageView& image, const BoardSpec& board,
+                           const BoardDetectionOptions& options = {});
+
+/// Zhang's method settings (OpenCV calibrateCamera flags as named fields).
+struct CameraCalibrationOptions {
+  DistortionModel distortion_model = DistortionModel::kRadialTangential5;
+  bool fix_aspect_ratio = false;     ///< CALIB_FIX_ASPECT_RATIO (fx / fy = 1)
+  bool zero_tangential = false;      ///< CALIB_ZERO_TANGENT_DIST (p1 = p2 = 0)
+  bool fix_k3 = false;               ///< CALIB_FIX_K3 (k3 = 0)
+  bool fix_principal_point = false;  ///< CALIB_FIX_PRINCIPAL_POINT (at the image centre)
+  int max_iterations = 100;
+  int min_views = 3;  ///< fewer detected views -> valid = false
+  BoardDetectionOptions detection;
+};
+
+/// One board image (no laser) with what is known about it.
+struct CalibrationImage {
+  ImageView image;
+  int view = 0;                                 ///< the caller's view id (reported back)
+  int target = 0;                               ///< target placement id
+  std::optional<Eigen::Isometry3d> T_base_end;  ///< robot pose, when known (mm)
+};
+
+/// The same, already detected (calibrateCameraFromDetections skips detection).
+struct ViewFeatures {
+  int view = 0;
+  int target = 0;
+  std::optional<Eigen::Isometry3d> T_base_end;
+  std::vector<Eigen::Vector2d> features_px;  ///< canonical order
+  bool ambiguous_180 = false;
+};
+
+struct CalibratedView {
+  int view = 0;
+  int target = 0;
+  Eigen::Isometry3d T_cam_target = Eigen::Isometry3d::Identity();  ///< mm
+  double rms_px = 0.0;                       ///< RMS reprojection error of this view
+  bool half_turned = false;                  ///< renumbered by the consistency rule (rule 3)
+  std::vector<Eigen::Vector2d> features_px;  ///< canonical order (after any renumbering)
+};
+
+struct SkippedView {
+  int view = 0;
+  std::string reason;
+};
+
+struct CameraCalibrationResult {
+  bool valid = false;
+  std::string reason;                 ///< why not valid; empty when valid
+  CameraModel camera;                 ///< skew = 0 (OpenCV does not estimate it)
+  std::vector<CalibratedView> views;  ///< the views used, in input order
+  std::vector<SkippedView> skipped;   ///< the views not used, with reasons
+  double rms_px = 0.0;                ///< overall RMS reprojection error
+  /// 1-sigma of fx, fy, cx, cy (px) and of the distortion coefficients (OpenCV order).
+  double fx_sigma_px = 0.0, fy_sigma_px = 0.0, cx_sigma_px = 0.0, cy_sigma_px = 0.0;
+  std::array<double, 8> distortion_sigma{};
+};
+
+/// Detects the board in every image (views where it is not found are skipped and reported), then
+/// calibrates. All images must have the same size.
+CameraCalibrationResult calibrateCamera(std::span<const CalibrationImage> images,
+                                        const BoardSpec& board,
+                                        const CameraCalibrationOptions& options = {});
+
+/// Zhang's method on detected features (image size in pixels).
+CameraCalibrationResult calibrateCameraFromDetections(std::span<const ViewFeatures> views,
+                                                      const BoardSpec& board, int width, int height,
+                                                      const CameraCalibrationOptions& options = {});
+
+}  // namespace lscan::calib

@@ -1,0 +1,226 @@
+#include "calib/detail/sensor_model_nodes.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <opencv2/core.hpp>
+#include <optional>
+#include <vector>
+
+#include "calib/input_error.hpp"
+#include "calib/robot_pose_format.hpp"
+
+namespace lscan::calib {
+namespace {
+
+constexpr double kPlaneAgreementTolerance = 1e-6;
+constexpr double kIntrinsicZeroTolerance = 1e-12;
+
+/// A matrix read from a node: row-major values and its shape.
+struct NodeMatrix {
+  int rows = 0;
+  int cols = 0;
+  std::vector<double> values;
+};
+
+cv::FileNode requireNode(const cv::FileNode& root, const char* key, const std::string& file) {
+  cv::FileNode node = root[key];
+  if (node.empty() || node.isNone()) throw InputError(file, 0, key, "missing key");
+  return node;
+}
+
+/// An !!opencv-matrix (any element type) or a flat sequence of numbers (read as a column).
+NodeMatrix readMatrix(const cv::FileNode& node, const char* key, const std::string& file) {
+  NodeMatrix out;
+  if (node.isMap()) {
+    cv::Mat m;
+    try {
+      node >> m;
+    } catch (const cv::Exception& e) {
+      throw InputError(file, 0, key, "malformed !!opencv-matrix (" + std::string(e.err) + ")");
+    }
+    if (m.empty() || m.dims != 2 || m.channels() != 1) {
+      throw InputError(file, 0, key, "not a 2-D single-channel !!opencv-matrix");
+    }
+    cv::Mat m64;
+    m.convertTo(m64, CV_64F);
+    out.rows = m64.rows;
+    out.cols = m64.cols;
+    for (int r = 0; r < m64.rows; ++r) {
+      for (int c = 0; c < m64.cols; ++c) out.values.push_back(m64.at<double>(r, c));
+    }
+  } else if (node.isSeq()) {
+    for (const cv::FileNode element : node) {
+      if (!element.isReal() && !element.isInt()) {
+        throw InputError(file, 0, key, "sequence holds a value that is not a number");
+      }
+      out.values.push_back(static_cast<double>(element));
+    }
+    out.rows = static_cast<int>(out.values.size());
+    out.cols = 1;
+  } else {
+    throw InputError(file, 0, key, "expected an !!opencv-matrix or a sequence of numbers");
+  }
+  for (double v : out.values) {
+    if (!std::isfinite(v)) throw InputError(file, 0, key, "holds a value that is not finite");
+  }
+  return out;
+}
+
+std::string shape(const NodeMatrix& m) {
+  return std::to_string(m.rows) + "x" + std::to_string(m.cols);
+}
+
+/// A matrix of exactly rows x cols (a flat sequence of rows*cols numbers is accepted too).
+std::vector<double> readFixedMatrix(const cv::FileNode& root, const char* key, int rows, int cols,
+                                    const std::string& file) {
+  const NodeMatrix m = readMatrix(requireNode(root, key, file), key, file);
+  const bool exact = m.rows == rows && m.cols == cols;
+  const bool vector_either_way =
+      (rows == 1 || cols == 1) && m.rows * m.cols == rows * cols && (m.rows == 1 || m.cols == 1);
+  const bool flat_sequence = m.cols == 1 && m.rows == rows * cols;
+  if (!exact && !vector_either_way && !flat_sequence) {
+    throw InputError(file, 0, key,
+                     "expected a " + std::to_string(rows) + "x" + std::to_string(cols) +
+                         " matrix, found " + shape(m));
+  }
+  return m.values;
+}
+
+int readPositiveInt(const cv::FileNode& root, const char* key, const std::string& file) {
+  const cv::FileNode node = requireNode(root, key, file);
+  if (!node.isInt()) throw InputError(file, 0, key, "expected an integer");
+  const int value = static_cast<int>(node);
+  if (value <= 0) throw InputError(file, 0, key, "must be positive, is " + std::to_string(value));
+  return value;
+}
+
+double readReal(const cv::FileNode& root, const char* key, const std::string& file) {
+  const cv::FileNode node = requireNode(root, key, file);
+  if (!node.isReal() && !node.isInt()) throw InputError(file, 0, key, "expected a number");
+  const double value = static_cast<double>(node);
+  if (!std::isfinite(value)) throw InputError(file, 0, key, "value is not finite");
+  return value;
+}
+
+cv::Mat column(const std::vector<double>& values) {
+  return cv::Mat(values, true).reshape(1, static_cast<int>(values.size()));
+}
+
+}  // namespace
+
+void writeSensorModelNodes(cv::FileStorage& fs, const SensorModel& model) {
+  const CameraModel& cam = model.camera;
+  const cv::Matx33d K(cam.fx, cam.skew, cam.cx, 0.0, cam.fy, cam.cy, 0.0, 0.0, 1.0);
+  const int distortion_count = cam.distortion_model == DistortionModel::kRational8 ? 8 : 5;
+  const std::vector<double> distortion(cam.distortion.begin(),
+                                       cam.distortion.begin() + distortion_count);
+  fs << "image_width" << cam.width;
+  fs << "image_height" << cam.height;
+  fs << "camera_matrix" << cv::Mat(K);
+  fs << "distortion_coefficients" << column(distortion);
+  if (const std::optional<PaperPlane> paper = paperFormFromPlane(model.laser_plane)) {
+    fs << "laser_plane" << column({paper->l1, paper->l2, paper->l3_mm});
+  }
+  const Eigen::Vector3d& n = model.laser_plane.normal_cam;
+  fs << "laser_plane_normal" << column({n.x(), n.y(), n.z()});
+  fs << "laser_plane_distance_mm" << model.laser_plane.distance_mm;
+  cv::Mat T(4, 4, CV_64F);
+  const Eigen::Matrix4d M = model.T_end_cam.matrix();
+  for (int r = 0; r < 4; ++r) {
+    for (int c = 0; c < 4; ++c) T.at<double>(r, c) = M(r, c);
+  }
+  fs << "T_end_cam" << T;
+}
+
+SensorModel readSensorModelNodes(const cv::FileNode& root, const std::string& file) {
+  if (!root.isMap()) throw InputError(file, 0, "", "the document is not a map of keys");
+  SensorModel model;
+  CameraModel& cam = model.camera;
+  cam.width = readPositiveInt(root, "image_width", file);
+  cam.height = readPositiveInt(root, "image_height", file);
+
+  const std::vector<double> K = readFixedMatrix(root, "camera_matrix", 3, 3, file);
+  if (std::abs(K[3]) > kIntrinsicZeroTolerance || std::abs(K[6]) > kIntrinsicZeroTolerance ||
+      std::abs(K[7]) > kIntrinsicZeroTolerance || std::abs(K[8] - 1.0) > kIntrinsicZeroTolerance) {
+    throw InputError(file, 0, "camera_matrix", "not an intrinsic matrix [fx s cx; 0 fy cy; 0 0 1]");
+  }
+  cam.fx = K[0];
+  cam.skew = K[1];
+  cam.cx = K[2];
+  cam.fy = K[4];
+  cam.cy = K[5];
+  if (!(cam.fx > 0.0) || !(cam.fy > 0.0)) {
+    throw InputError(file, 0, "camera_matrix", "focal lengths fx, fy must be positive");
+  }
+
+  const NodeMatrix d = readMatrix(requireNode(root, "distortion_coefficients", file),
+                                  "distortion_coefficients", file);
+  const int count = d.rows * d.cols;
+  if (d.rows != 1 && d.cols != 1) {
+    throw InputError(file, 0, "distortion_coefficients",
+                     "expected a vector (Nx1 or 1xN), found " + shape(d));
+  }
+  if (count == 12 || count == 14) {
+    throw InputError(file, 0, "distortion_coefficients",
+                     std::to_string(count) +
+                         " coefficients (OpenCV's thin-prism/tilted model) are "
+                         "not supported: lscan reads 4, 5 or 8 (k1 k2 p1 p2 [k3 [k4 k5 k6]])");
+  }
+  if (count != 4 && count != 5 && count != 8) {
+    throw InputError(file, 0, "distortion_coefficients",
+                     std::to_string(count) +
+                         " coefficients: lscan reads 4, 5 or 8 "
+                         "(k1 k2 p1 p2 [k3 [k4 k5 k6]])");
+  }
+  cam.distortion.fill(0.0);
+  for (int i = 0; i < count; ++i)
+    cam.distortion[static_cast<std::size_t>(i)] = d.values[static_cast<std::size_t>(i)];
+  cam.distortion_model =
+      count == 8 ? DistortionModel::kRational8 : DistortionModel::kRadialTangential5;
+
+  const bool has_paper = !root["laser_plane"].empty() && !root["laser_plane"].isNone();
+  const bool has_normal =
+      !root["laser_plane_normal"].empty() && !root["laser_plane_normal"].isNone();
+  std::optional<LaserPlane> from_paper;
+  if (has_paper) {
+    const std::vector<double> l = readFixedMatrix(root, "laser_plane", 3, 1, file);
+    from_paper = planeFromPaperForm(PaperPlane{l[0], l[1], l[2]});
+  }
+  if (has_normal) {
+    const std::vector<double> n = readFixedMatrix(root, "laser_plane_normal", 3, 1, file);
+    const double distance = readReal(root, "laser_plane_distance_mm", file);
+    const Eigen::Vector3d normal(n[0], n[1], n[2]);
+    const std::optional<LaserPlane> plane = makeLaserPlane(normal, distance);
+    if (!plane) throw InputError(file, 0, "laser_plane_normal", "the normal is the zero vector");
+    model.laser_plane = *plane;
+    if (from_paper) {
+      const double normal_gap = (from_paper->normal_cam - model.laser_plane.normal_cam).norm();
+      const double distance_gap = std::abs(from_paper->distance_mm - model.laser_plane.distance_mm);
+      if (normal_gap > kPlaneAgreementTolerance ||
+          distance_gap > kPlaneAgreementTolerance * std::max(1.0, model.laser_plane.distance_mm)) {
+        throw InputError(
+            file, 0, "laser_plane",
+            "disagrees with laser_plane_normal/laser_plane_distance_mm (normal differs "
+            "by " +
+                std::to_string(normal_gap) + ", distance by " + std::to_string(distance_gap) +
+                " mm)");
+      }
+    }
+  } else if (from_paper) {
+    model.laser_plane = *from_paper;
+  } else {
+    throw InputError(file, 0, "laser_plane_normal",
+                     "missing key (neither laser_plane_normal + laser_plane_distance_mm nor "
+                     "laser_plane is given)");
+  }
+
+  const std::vector<double> T = readFixedMatrix(root, "T_end_cam", 4, 4, file);
+  const PoseParseResult pose = poseFromFields(T, PoseFormat::kMatrix, LengthUnit::kMillimetre);
+  if (!pose.pose) {
+    throw InputError(file, 0, "T_end_cam", "not a rigid transform: " + pose.error.reason);
+  }
+  model.T_end_cam = *pose.pose;
+  return model;
+}
+
+}  // namespace lscan::calib

@@ -1,0 +1,76 @@
+# The digital twin of the paper's rig (Wang et al., IEEE Sensors J. 2020, sections II-IV).
+# Every key is optional (the values below are the built-in defaults); an unknown key is an error.
+# Millimetres; angles in degrees where the key says _deg. See docs/twin.md.
+
+camera:                      # DAHENG MER-134-93U3M, Computar M1214-MP2
+  width: 1280
+  height: 1024
+  fx: 2545.694               # eq. (18)
+  fy: 2545.396
+  cx: 637.162
+  cy: 509.826
+  skew: 0.005
+  distortion: [-0.08, 0.12, 0.0005, -0.0003, 0.0]   # k1 k2 p1 p2 k3 (OpenCV order)
+  frame_rate_hz: 93
+  clear_white_dn: 200        # a white square, evenly lit, in a clear (laser-off) view
+
+board:                       # 9 rows x 12 columns of 10 mm squares: 8 x 11 inner corners
+  square_rows: 9
+  square_cols: 12
+  square_mm: 10
+  margin_mm: 8               # white border
+  white_reflectance: 0.85
+  black_reflectance: 0.08
+  thickness_mm: 3
+
+platform:                    # matte operation platform; its top surface centre in the base frame
+  reflectance: 0.30
+  half_size_mm: 400
+  centre_base_mm: [50, -200, 240]
+
+laser:                       # Anford 635 nm line projector
+  plane_paper: [0.020, 5.269, 167.335]   # eq. (19): z = l1 x + l2 y + l3 (camera frame)
+  origin_cam_mm: [0, -31.758, 0]         # the emitter (moved onto the plane)
+  wavelength_nm: 635
+  thickness_sigma_mm: 0.147              # 1.5 px at 250 mm
+  peak_white_dn_at_250mm: 320            # > 255: saturates on white at short range
+  speckle_contrast: 0.20
+  spurious_rate: 0.02                    # secondary peaks per column on shiny object parts
+  spurious_relative_intensity: 0.4
+
+imaging:
+  noise_free: false          # true: no shot/read noise, speckle, robot pose error, clock jitter
+  electrons_per_dn: 40       # shot noise variance = signal / 40 DN^2
+  read_noise_dn: 2
+  blur_sigma_px: 0.7
+  illumination_variation: 0.15
+  laser_image_ambient: 0.25  # scene brightness in calibration laser images (filter withdrawn)
+  scan_ambient_dn: 6         # background in scan frames (filter and dimmer in)
+  supersampling: 8           # n x n samples in pixels on an edge
+
+robot:                       # UR5, standard DH
+  dh_d_mm: [89.159, 0, 0, 109.15, 94.65, 82.3]
+  dh_a_mm: [0, -425, -392.25, 0, 0, 0]
+  pose_sigma_mm: 0.05        # reported vs true pose at distinct poses, per axis
+  pose_sigma_deg: 0.005
+  stream_jitter_mm: 0.01     # in a pose stream: jitter on a slowly drifting systematic error
+  stream_jitter_deg: 0.001
+  stream_drift_mm: 0.03
+  stream_drift_deg: 0.003
+  stream_rate_hz: 125
+  clock_offset_ns: 1500000   # robot clock + offset = camera clock
+  clock_jitter_ns: 200000
+
+procedure:                   # section III-E and IV-C
+  pose_i_distance_mm: 300
+  target_tilt_deg: 18
+  step2_distance_mm: 360
+  step2_rotation_deg: 25
+  verification_distance_mm: 350
+  verification_step_mm: 20
+
+hand_eye:                    # eq. (20), re-orthonormalised when read
+  T_end_cam: [-0.7009, -0.7132,  0.0132, 141.8965,
+               0.7130, -0.7010, -0.0149,  75.8074,
+               0.0199, -0.0011,  0.9998,  51.6516,
+               0,       0,       0,        1]

@@ -1,0 +1,434 @@
+#include "pipeline/calibration_stage.hpp"
+
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+#include <map>
+#include <mutex>
+
+#include <tbb/parallel_for.h>
+
+#include "calib/input_error.hpp"
+#include "calib/pose.hpp"
+
+namespace lscan::pipeline {
+namespace {
+
+constexpr double kRadToDeg = 57.295779513082320877;
+
+std::string fmt(double v, int precision = 3) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.*f", precision, v);
+  return buf;
+}
+
+void checkSize(const GrayImage& image, const calib::CalibrationDataset& dataset,
+               const calib::Capture& capture, const char* column) {
+  if (image.width == dataset.image_width && image.height == dataset.image_height) return;
+  throw InputError((dataset.directory / "captures.csv").string(), capture.csv_line, column,
+                   "image is " + std::to_string(image.width) + "x" + std::to_string(image.height) +
+                       ", dataset.yaml says " + std::to_string(dataset.image_width) + "x" +
+                       std::to_string(dataset.image_height));
+}
+
+/// Gain and offset that map the clear image onto the laser image's background: the two may be
+/// exposed differently (a dimmer or a shorter exposure for the laser image). Least squares on a
+/// pixel subsample, refitted once without the pixels more than 3 sigma above the fit (the stripe
+/// and its reflections, a small share of the image).
+struct Exposure {
+  double gain = 1.0;
+  double offset = 0.0;
+};
+Exposure matchExposure(const GrayImage& laser, const GrayImage& clear) {
+  Exposure e;
+  double sigma = 1e30;
+  for (int round = 0; round < 2; ++round) {
+    double n = 0, sx = 0, sy = 0, sxx = 0, sxy = 0, syy = 0;
+    for (int v = 0; v < laser.height; v += 4) {
+      const std::uint8_t* l = laser.pixels.data() + static_cast<std::size_t>(v) * laser.width;
+      const std::uint8_t* c = clear.pixels.data() + static_cast<std::size_t>(v) * clear.width;
+      for (int u = 0; u < laser.width; u += 4) {
+        const double x = c[u], y = l[u];
+        if (y >= 255 || x >= 255) continue;  // clipped pixels carry no gain information
+        if (y - (e.gain * x + e.offset) > 3.0 * sigma) continue;
+        n += 1;
+        sx += x;
+        sy += y;
+        sxx += x * x;
+        sxy += x * y;
+        syy += y * y;
+      }
+    }
+    const double det = n * sxx - sx * sx;
+    if (n < 100 || det <= 1e-9 * n * n) return {};  // featureless: fall back to a plain difference
+    e.gain = (n * sxy - sx * sy) / det;
+    e.offset = (sy - e.gain * sx) / n;
+    const double mse = (syy - 2 * e.gain * sxy - 2 * e.offset * sy + e.gain * e.gain * sxx +
+                        2 * e.gain * e.offset * sx + n * e.offset * e.offset) /
+                       n;
+    sigma = std::sqrt(std::max(mse, 0.25));
+  }
+  return e;
+}
+
+/// max(laser - (gain clear + offset), 0) per pixel: the stripe without the board's texture, the
+/// ambient light or the background, whatever the two exposures.
+void subtractBackground(const GrayImage& laser, const GrayImage& clear, GrayImage& out) {
+  const Exposure e = matchExposure(laser, clear);
+  out.width = laser.width;
+  out.height = laser.height;
+  out.pixels.resize(laser.pixels.size());
+  const std::uint8_t* a = laser.pixels.data();
+  const std::uint8_t* b = clear.pixels.data();
+  std::uint8_t* o = out.pixels.data();
+  for (std::size_t i = 0; i < out.pixels.size(); ++i) {
+    const double d = a[i] - (e.gain * b[i] + e.offset);
+    o[i] = d <= 0 ? 0 : static_cast<std::uint8_t>(std::min(255.0, d + 0.5));
+  }
+}
+
+/// Mean of rigid transforms: translations averaged, rotations by the normalised quaternion sum
+/// (the chordal L2 mean; exact for identical rotations, accurate for small spreads).
+Eigen::Isometry3d meanPose(const std::vector<Eigen::Isometry3d>& poses) {
+  Eigen::Vector3d t = Eigen::Vector3d::Zero();
+  Eigen::Vector4d q_sum = Eigen::Vector4d::Zero();
+  const Eigen::Quaterniond q0(poses.front().linear());
+  for (const auto& T : poses) {
+    t += T.translation();
+    Eigen::Quaterniond q(T.linear());
+    if (q.dot(q0) < 0) q.coeffs() = -q.coeffs();
+    q_sum += q.coeffs();
+  }
+  Eigen::Isometry3d mean = Eigen::Isometry3d::Identity();
+  mean.translation() = t / static_cast<double>(poses.size());
+  mean.linear() = Eigen::Quaterniond(q_sum.normalized()).toRotationMatrix();
+  return mean;
+}
+
+}  // namespace
+
+StripeExtractorOptions calibrationStripeOptions() {
+  StripeExtractorOptions o;
+  o.axis = ScanAxis::kPerColumn;
+  o.method = SubpixelMethod::kSteger;
+  o.policy = PeakPolicy::kStrongest;
+  o.min_peak_intensity = 25;
+  return o;
+}
+
+CalibrationImages loadCalibrationImages(const calib::CalibrationDataset& dataset,
+                                        GrayConversion laser_channel) {
+  const std::size_t n = dataset.captures.size();
+  CalibrationImages images;
+  images.board.resize(n);
+  images.laser.resize(n);
+  images.laser_clear.resize(n);
+  tbb::parallel_for(std::size_t{0}, n, [&](std::size_t i) {
+    const calib::Capture& c = dataset.captures[i];
+    images.board[i] = loadGrayImage(dataset.directory / c.board_image, GrayConversion::kLuma);
+    checkSize(images.board[i], dataset, c, "board_image");
+    if (c.laser_image.empty()) return;
+    images.laser[i] = loadGrayImage(dataset.directory / c.laser_image, laser_channel);
+    checkSize(images.laser[i], dataset, c, "laser_image");
+    // The clear twin in the laser's channel, so that the difference compares like with like.
+    images.laser_clear[i] = laser_channel == GrayConversion::kLuma
+                                ? images.board[i]
+                                : loadGrayImage(dataset.directory / c.board_image, laser_channel);
+  });
+  return images;
+}
+
+CalibrationStageResult runCalibrationStage(const calib::CalibrationDataset& dataset,
+                                           const CalibrationImages& images,
+                                           const CalibrationStageOptions& options,
+                                           const StageProgress& progress) {
+  CalibrationStageResult result;
+  const int n = static_cast<int>(dataset.captures.size());
+  auto report = [&](const std::string& step, int done, int total) {
+    if (progress) progress(step, done, total);
+  };
+
+  // 1. Camera: detect the board in every clear image, then Zhang's method.
+  std::vector<calib::BoardDetection> detections(n);
+  std::atomic<int> detected{0};
+  std::mutex progress_mutex;
+  report("detecting the board", 0, n);
+  tbb::parallel_for(0, n, [&](int i) {
+    detections[i] = calib::detectBoard(images.board[i].view(), dataset.board,
+                                       options.camera.detection);
+    const int done = ++detected;
+    std::lock_guard<std::mutex> lock(progress_mutex);
+    report("detecting the board", done, n);
+  });
+  std::vector<calib::ViewFeatures> features;
+  std::vector<calib::SkippedView> not_found;
+  for (int i = 0; i < n; ++i) {
+    const calib::Capture& c = dataset.captures[i];
+    if (!detections[i].found) {
+      not_found.push_back({c.view, detections[i].reason});
+      result.warnings.push_back("view " + std::to_string(c.view) + " (" +
+                                c.board_image.string() + "): board not found: " +
+                                detections[i].reason);
+      continue;
+    }
+    features.push_back({c.view, c.target, c.T_base_end, detections[i].features_px,
+                        detections[i].ambiguous_180});
+  }
+  report("calibrating the camera", 0, 1);
+  result.camera_status.ran = true;
+  result.camera = calib::calibrateCameraFromDetections(features, dataset.board, dataset.image_width,
+                                                       dataset.image_height, options.camera);
+  result.camera.skipped.insert(result.camera.skipped.begin(), not_found.begin(), not_found.end());
+  if (!result.camera.valid) {
+    result.camera_status.reason = result.camera.reason;
+    result.hand_eye_status.reason = "needs the camera";
+    result.plane_status.reason = "needs the camera";
+    return result;
+  }
+  result.camera_status.ok = true;
+  result.model.camera = result.camera.camera;
+  result.info.residuals["reprojection_rms_px"] = result.camera.rms_px;
+  result.info.sigmas["fx_px"] = result.camera.fx_sigma_px;
+  result.info.sigmas["fy_px"] = result.camera.fy_sigma_px;
+  result.info.sigmas["cx_px"] = result.camera.cx_sigma_px;
+  result.info.sigmas["cy_px"] = result.camera.cy_sigma_px;
+  report("calibrating the camera", 1, 1);
+
+  std::map<int, int> capture_of_view;  // view id -> index into dataset.captures
+  for (int i = 0; i < n; ++i) capture_of_view[dataset.captures[i].view] = i;
+
+  // 2. Hand-eye: calibrated views with robot poses, paired within each placement.
+  std::vector<calib::HandEyeView> hand_eye_views;
+  std::vector<int> hand_eye_view_index;  // into result.camera.views
+  std::map<int, int> posed_per_target;
+  for (std::size_t k = 0; k < result.camera.views.size(); ++k) {
+    const calib::CalibratedView& v = result.camera.views[k];
+    const calib::Capture& c = dataset.captures[capture_of_view.at(v.view)];
+    if (!c.T_base_end) continue;
+    hand_eye_views.push_back({*c.T_base_end, v.T_cam_target, v.target});
+    hand_eye_view_index.push_back(static_cast<int>(k));
+    ++posed_per_target[v.target];
+  }
+  const bool any_pair = std::any_of(posed_per_target.begin(), posed_per_target.end(),
+                                    [](const auto& kv) { return kv.second >= 2; });
+  if (!any_pair) {
+    result.hand_eye_status.reason =
+        "no target placement was seen from two or more robot poses (the paper's step 2 needs "
+        "the target fixed and at least 3 robot poses)";
+  } else {
+    report("hand-eye", 0, 1);
+    result.hand_eye_status.ran = true;
+    result.hand_eye = calib::calibrateHandEye(hand_eye_views, options.hand_eye);
+    if (result.hand_eye.valid) {
+      result.hand_eye_status.ok = true;
+      result.model.T_end_cam = result.hand_eye.T_end_cam;
+      result.info.residuals["hand_eye_rms_rotation_rad"] = result.hand_eye.rms_rotation_rad;
+      result.info.residuals["hand_eye_rms_translation_mm"] = result.hand_eye.rms_translation_mm;
+      if (result.hand_eye.axis_spread_rad < 3.0 * options.hand_eye.min_axis_spread_rad) {
+        result.warnings.push_back(
+            "hand-eye: the robot's rotation axes spread only " +
+            fmt(result.hand_eye.axis_spread_rad * kRadToDeg, 1) +
+            " deg; a pose rotating about end-frame axis (" +
+            fmt(result.hand_eye.weakest_axis_end.x(), 2) + ", " +
+            fmt(result.hand_eye.weakest_axis_end.y(), 2) + ", " +
+            fmt(result.hand_eye.weakest_axis_end.z(), 2) + ") would strengthen it");
+      }
+      // Board pose in the base frame per placement, eq. (2), averaged over its views.
+      std::map<int, std::vector<Eigen::Isometry3d>> per_target;
+      for (const auto& hv : hand_eye_views) {
+        per_target[hv.target].push_back(hv.T_base_end * result.hand_eye.T_end_cam *
+                                        hv.T_cam_target);
+      }
+      for (const auto& [target, poses] : per_target) {
+        if (posed_per_target[target] >= 2) {
+          result.T_base_target_by_placement.emplace_back(target, meanPose(poses));
+        }
+      }
+    } else {
+      result.hand_eye_status.reason = result.hand_eye.reason;
+    }
+    report("hand-eye", 1, 1);
+  }
+
+  // 3. Laser plane: stripe of (laser - clear), points on the board plane, TLS fit.
+  std::vector<int> laser_views;  // indices into result.camera.views
+  for (std::size_t k = 0; k < result.camera.views.size(); ++k) {
+    const int i = capture_of_view.at(result.camera.views[k].view);
+    if (!dataset.captures[i].laser_image.empty()) laser_views.push_back(static_cast<int>(k));
+  }
+  if (laser_views.empty()) {
+    result.plane_status.reason = "no calibrated view has a laser image";
+  } else {
+    result.plane_status.ran = true;
+    StripeExtractor extractor(dataset.image_width, dataset.image_height, options.stripe);
+    StripeProfile profile;
+    GrayImage difference;
+    std::vector<Eigen::Vector2d> pixels;
+    const double s = dataset.board.spacing_mm;
+    const double margin = options.board_margin_spacings * s;
+    const double x_max = (dataset.board.type == calib::BoardType::kAsymmetricCircles
+                              ? 2 * (dataset.board.cols - 1) + 1
+                              : dataset.board.cols - 1) * s + margin;
+    const double y_max = (dataset.board.rows - 1) * s + margin;
+    std::vector<Eigen::Vector3d> board_normals;  // one per entry of result.laser_views
+    int done = 0;
+    for (const int k : laser_views) {
+      report("laser stripes", done++, static_cast<int>(laser_views.size()));
+      const calib::CalibratedView& v = result.camera.views[k];
+      const int i = capture_of_view.at(v.view);
+      subtractBackground(images.laser[i], images.laser_clear[i], difference);
+      extractor.extract(difference.view(), profile);
+      filterProfile(profile, options.stripe_filter);
+      pixels.clear();
+      for (int line = 0; line < profile.line_count; ++line) {
+        const int slot = profile.index(line);
+        if (profile.valid(slot)) pixels.push_back(profile.pixel(slot));
+      }
+      LaserViewReport lv;
+      lv.view = v.view;
+      lv.stripe_points = static_cast<int>(pixels.size());
+      const calib::BoardPlanePoints on_plane =
+          calib::pointsOnBoardPlane(result.camera.camera, v.T_cam_target, pixels);
+      const Eigen::Isometry3d T_target_cam = v.T_cam_target.inverse();
+      const int normal_index = static_cast<int>(board_normals.size());
+      std::vector<Eigen::Vector2d>& used_pixels = result.plane_point_pixels.emplace_back();
+      for (std::size_t q = 0; q < on_plane.points_cam_mm.size(); ++q) {
+        const Eigen::Vector3d& p_cam = on_plane.points_cam_mm[q];
+        const Eigen::Vector3d p_target = T_target_cam * p_cam;
+        if (p_target.x() < -margin || p_target.x() > x_max || p_target.y() < -margin ||
+            p_target.y() > y_max) {
+          continue;
+        }
+        result.plane_points_cam_mm.push_back(p_cam);
+        result.plane_point_views.push_back(normal_index);
+        used_pixels.push_back(pixels[on_plane.source_index[q]]);
+        ++lv.on_board;
+      }
+      if (lv.on_board == 0) {
+        lv.skipped = lv.stripe_points == 0 ? "no laser stripe found" : "the stripe misses the board";
+        result.warnings.push_back("view " + std::to_string(v.view) + " (" +
+                                  dataset.captures[i].laser_image.string() + "): " + lv.skipped);
+      }
+      board_normals.push_back(v.T_cam_target.linear().col(2));
+      result.laser_views.push_back(lv);
+    }
+    report("laser stripes", done, static_cast<int>(laser_views.size()));
+    std::string reason;
+    result.plane = calib::fitLaserPlane(result.plane_points_cam_mm, result.plane_point_views,
+                                        board_normals, options.plane, &reason);
+    if (!result.plane) {
+      result.plane_status.reason = reason;
+    } else {
+      result.plane_status.ok = true;
+      result.model.laser_plane = result.plane->plane;
+      result.info.residuals["plane_rms_mm"] = result.plane->rms_mm;
+      result.info.sigmas["plane_normal_rad"] = result.plane->normal_sigma_rad;
+      result.info.sigmas["plane_distance_mm"] = result.plane->distance_sigma_mm;
+      // Per-view statistics and depth coverage.
+      std::vector<double> sum_sq(board_normals.size(), 0.0);
+      std::vector<int> count(board_normals.size(), 0), inliers(board_normals.size(), 0);
+      double z_min = 1e300, z_max = -1e300;
+      for (std::size_t p = 0; p < result.plane_points_cam_mm.size(); ++p) {
+        const int vi = result.plane_point_views[p];
+        const double r =
+            calib::signedDistanceMm(result.plane->plane, result.plane_points_cam_mm[p]);
+        sum_sq[vi] += r * r;
+        ++count[vi];
+        if (result.plane->inlier_mask[p]) {
+          ++inliers[vi];
+          z_min = std::min(z_min, result.plane_points_cam_mm[p].z());
+          z_max = std::max(z_max, result.plane_points_cam_mm[p].z());
+        }
+      }
+      for (std::size_t vi = 0; vi < board_normals.size(); ++vi) {
+        LaserViewReport& lv = result.laser_views[vi];
+        lv.inliers = inliers[vi];
+        lv.rms_mm = count[vi] ? std::sqrt(sum_sq[vi] / count[vi]) : 0.0;
+      }
+      result.info.residuals["plane_depth_span_mm"] = z_max - z_min;
+      if (z_max - z_min < 20.0) {
+        result.warnings.push_back("laser plane: the stripe points span only " +
+                                  fmt(z_max - z_min, 1) +
+                                  " mm in depth; views nearer or farther from the board would "
+                                  "constrain the plane's tilt better");
+      }
+    }
+  }
+  result.closed_form = result.model;
+
+  // 4. Joint refinement of everything (beyond the paper), from the closed-form start.
+  if (options.joint_refinement && result.complete()) {
+    report("joint refinement", 0, 1);
+    calib::JointRefinementInput in;
+    in.initial = result.model;
+    in.board_points_target_mm = calib::boardPointsTargetMm(dataset.board);
+    in.T_base_target = result.T_base_target_by_placement;
+    // Only the plane fit's RANSAC inliers take part (outliers are reflections or stray pixels).
+    std::vector<std::vector<Eigen::Vector2d>> inlier_pixels(result.plane_point_pixels.size());
+    std::vector<std::size_t> next(result.plane_point_pixels.size(), 0);
+    for (std::size_t p = 0; p < result.plane_points_cam_mm.size(); ++p) {
+      const int vi = result.plane_point_views[p];
+      const Eigen::Vector2d& uv = result.plane_point_pixels[vi][next[vi]++];
+      if (result.plane->inlier_mask[p]) inlier_pixels[vi].push_back(uv);
+    }
+    std::map<int, int> laser_entry;  // view id -> index into laser_views
+    for (std::size_t k = 0; k < result.plane_point_pixels.size(); ++k) {
+      laser_entry[result.laser_views[k].view] = static_cast<int>(k);
+    }
+    for (const calib::CalibratedView& v : result.camera.views) {
+      const calib::Capture& c = dataset.captures[capture_of_view.at(v.view)];
+      calib::JointView jv;
+      jv.view = v.view;
+      jv.target = v.target;
+      jv.T_base_end = c.T_base_end;
+      jv.features_px = v.features_px;
+      jv.T_cam_target = v.T_cam_target;
+      if (const auto it = laser_entry.find(v.view); it != laser_entry.end()) {
+        jv.stripe_px = inlier_pixels[it->second];
+      }
+      in.views.push_back(std::move(jv));
+    }
+    result.refined = calib::refineJointly(in, options.refinement);
+    const calib::JointRefinementResult& jr = *result.refined;
+    if (jr.converged) {
+      result.model = jr.model;
+      result.info.residuals["refined_reprojection_rms_px"] = jr.feature_rms_px;
+      result.info.residuals["refined_plane_rms_mm"] = jr.stripe_rms_mm;
+      if (jr.has_covariance) {
+        const calib::JointSigmas& sg = jr.sigmas;
+        result.info.sigmas["fx_px"] = sg.fx_px;
+        result.info.sigmas["fy_px"] = sg.fy_px;
+        result.info.sigmas["cx_px"] = sg.cx_px;
+        result.info.sigmas["cy_px"] = sg.cy_px;
+        result.info.sigmas["plane_normal_rad"] = sg.plane_normal_rad;
+        result.info.sigmas["plane_distance_mm"] = sg.plane_distance_mm;
+        const char* axes[3] = {"x", "y", "z"};
+        for (int a = 0; a < 3; ++a) {
+          result.info.sigmas[std::string("T_end_cam_r") + axes[a] + "_rad"] =
+              sg.T_end_cam_rotation_rad[a];
+          result.info.sigmas[std::string("T_end_cam_t") + axes[a] + "_mm"] =
+              sg.T_end_cam_translation_mm[a];
+          result.info.sigmas[std::string("point_end_") + axes[a] + "_mm"] = sg.point_end_mm[a];
+        }
+      } else {
+        result.warnings.push_back("joint refinement: no covariance: " + jr.reason);
+      }
+    } else {
+      result.warnings.push_back("joint refinement did not converge (" + jr.reason +
+                                "); the closed-form result is kept");
+    }
+    report("joint refinement", 1, 1);
+  }
+
+  // Laser views that could not take part: listed after the used ones.
+  for (int i = 0; i < n; ++i) {
+    const calib::Capture& c = dataset.captures[i];
+    if (!c.laser_image.empty() && !detections[i].found) {
+      result.laser_views.push_back(
+          {c.view, 0, 0, 0, 0.0, "the board was not found in its clear image"});
+    }
+  }
+  return result;
+}
+
+}  // namespace lscan::pipeline

@@ -1,0 +1,117 @@
+#pragma once
+/// The calibration stage: one calibration dataset in, the sensor model out (the paper's
+/// section III-E, Fig. 5). It feeds calib's pure math with what it needs:
+///  1. camera (III-B): the board is detected in every clear image (in parallel), Zhang's method on
+///     all of them (both steps of the paper's procedure);
+///  2. hand-eye (III-D): views with robot poses, paired within each target placement, AX = XB;
+///  3. laser plane (III-C): in every view with a laser image the stripe is extracted (the frame
+///     pipeline's own StripeExtractor) from the laser image minus its clear twin, which removes
+///     board texture, ambient light and background; stripe points are placed on the board plane by
+///     the view's extrinsics, only those on the board are kept, and the plane is fitted (TLS in
+///     RANSAC).
+/// Every stage runs that the data allows: board images only give the camera; with robot poses of
+/// one placement also the hand-eye; with laser images also the plane. What could not run says why.
+
+#include <functional>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "calib/calibration_dataset.hpp"
+#include "calib/camera_calibration.hpp"
+#include "calib/hand_eye.hpp"
+#include "calib/joint_refinement.hpp"
+#include "calib/image.hpp"
+#include "calib/plane_fit.hpp"
+#include "calib/sensor_model.hpp"
+#include "pipeline/profile_filter.hpp"
+#include "pipeline/stripe_extractor.hpp"
+
+namespace lscan::pipeline {
+
+/// Stripe settings for calibration images: Steger, strongest peak, a low threshold (the difference
+/// image has no background).
+StripeExtractorOptions calibrationStripeOptions();
+
+struct CalibrationStageOptions {
+  calib::CameraCalibrationOptions camera;
+  calib::HandEyeOptions hand_eye;
+  calib::PlaneFitOptions plane;
+  StripeExtractorOptions stripe = calibrationStripeOptions();
+  ProfileFilterOptions stripe_filter;
+  /// Channel of colour laser images (and of their clear twins, for the difference): red for a
+  /// 635 nm laser. Clear images for board detection always use luma.
+  GrayConversion laser_channel = GrayConversion::kRed;
+  /// Stripe points are kept when they fall on the board's grid of features extended by this many
+  /// grid spacings on every side (0.5: half a square beyond the outer inner corners).
+  double board_margin_spacings = 0.5;
+  /// Refine camera, plane and hand-eye jointly after the closed-form stages (when all three ran).
+  bool joint_refinement = true;
+  calib::JointRefinementOptions refinement;
+};
+
+/// The images of a dataset, decoded once. board[i] belongs to dataset.captures[i]; laser[i] and
+/// laser_clear[i] (the clear image converted with the laser channel) are empty without a laser
+/// image.
+struct CalibrationImages {
+  std::vector<GrayImage> board;
+  std::vector<GrayImage> laser;
+  std::vector<GrayImage> laser_clear;
+};
+
+/// Decodes every image of the dataset (in parallel). Throws InputError naming the image and the
+/// captures.csv line when one is unreadable or not of the dataset's image size.
+CalibrationImages loadCalibrationImages(const calib::CalibrationDataset& dataset,
+                                        GrayConversion laser_channel);
+
+/// What the stripe of one laser view gave.
+struct LaserViewReport {
+  int view = 0;
+  int stripe_points = 0;    ///< valid stripe points after the profile filter
+  int on_board = 0;         ///< of those, on the board (used for the fit)
+  int inliers = 0;          ///< of those, inliers of the final plane
+  double rms_mm = 0.0;      ///< RMS distance of this view's used points to the final plane
+  std::string skipped;      ///< why the view gave no points (empty when it did)
+};
+
+/// Whether a stage ran, and if not, why.
+struct StageStatus {
+  bool ran = false;
+  bool ok = false;
+  std::string reason;  ///< why it did not run or failed; empty when ok
+};
+
+struct CalibrationStageResult {
+  calib::SensorModel model;  ///< refined when the refinement converged, else the closed form
+  calib::SensorModel closed_form;  ///< the paper's sequential solution
+  std::optional<calib::JointRefinementResult> refined;  ///< when the refinement ran
+  calib::CalibrationInfo info;
+  StageStatus camera_status, hand_eye_status, plane_status;
+  calib::CameraCalibrationResult camera;
+  calib::HandEyeResult hand_eye;
+  std::optional<calib::PlaneFit> plane;
+  std::vector<LaserViewReport> laser_views;
+  /// Stripe points used for the fit (camera frame) and, per point, the index of its view in
+  /// laser_views.
+  std::vector<Eigen::Vector3d> plane_points_cam_mm;
+  std::vector<int> plane_point_views;
+  /// Per entry of laser_views: the stripe pixels behind its plane points.
+  std::vector<std::vector<Eigen::Vector2d>> plane_point_pixels;
+  /// Per placement with robot poses and a valid hand-eye: mean T_base_target over its views.
+  std::vector<std::pair<int, Eigen::Isometry3d>> T_base_target_by_placement;
+  std::vector<std::string> warnings;
+
+  bool complete() const { return camera_status.ok && hand_eye_status.ok && plane_status.ok; }
+};
+
+/// Progress of the stage: `done` of `total` work units, with a label for the current step.
+using StageProgress = std::function<void(const std::string& step, int done, int total)>;
+
+/// Runs every stage the dataset allows. Never throws on weak data: each stage's status says what
+/// happened. Precondition: images come from loadCalibrationImages(dataset, ...).
+CalibrationStageResult runCalibrationStage(const calib::CalibrationDataset& dataset,
+                                           const CalibrationImages& images,
+                                           const CalibrationStageOptions& options = {},
+                                           const StageProgress& progress = {});
+
+}  // namespace lscan::pipeline

@@ -1,0 +1,59 @@
+#pragma once
+/// The coarse stripe peak of every image line: the brightest pixel of each column (or row), found
+/// in one pass that reads every byte once.
+///
+/// Per column (the default, for a near-horizontal stripe) the pass runs over rows and processes
+/// all columns of a row together, so it vectorises with unsigned byte max: the image is cut into
+/// blocks of `block_len` rows, and block_max[b][u] is the maximum of column u inside block b.
+/// A second vector pass reduces the blocks to the column maximum and the first block holding it;
+/// a scalar pass then finds the first row with that value inside that block (block_len bytes per
+/// column). The result equals a plain running argmax (first row of the maximum). The block maxima
+/// stay available for multi-peak searches (reflections).
+///
+/// Per row (a near-vertical stripe) the same quantities are computed along each row, scalar.
+///
+/// Instruction sets are chosen at run time (SSE2 is the x86-64 baseline, AVX2 when the CPU has
+/// it); all levels give identical results.
+
+#include <cstdint>
+#include <string_view>
+#include <vector>
+
+#include "calib/image.hpp"
+
+namespace lscan::pipeline {
+
+enum class SimdLevel : std::uint8_t { kScalar, kSse2, kAvx2 };
+std::string_view toString(SimdLevel level);
+
+/// The widest level this CPU and this build support.
+SimdLevel detectSimdLevel();
+/// Whether `level` can run here.
+bool simdLevelSupported(SimdLevel level);
+
+/// One point per image column (stripe roughly horizontal) or per image row.
+enum class ScanAxis : std::uint8_t { kPerColumn, kPerRow };
+
+/// Coarse peaks of every line, with the block maxima they came from. Sized once with resize();
+/// finding peaks afterwards does not allocate.
+struct CoarsePeaks {
+  ScanAxis axis = ScanAxis::kPerColumn;
+  int line_count = 0;   ///< columns (per column) or rows (per row)
+  int along_count = 0;  ///< pixels along each line: the image height (per column) or width
+  int block_len = 0;    ///< pixels along a line per block (>= requested so that blocks <= 255)
+  int block_count = 0;  ///< ceil(along_count / block_len)
+  std::vector<std::uint8_t> block_max;    ///< [block * line_count + line]
+  std::vector<std::uint8_t> block_index;  ///< first block holding the line's maximum
+  std::vector<std::uint8_t> max_value;    ///< the line's maximum
+  std::vector<std::uint16_t> peak;        ///< first along-line position of the maximum
+
+  /// Sizes the buffers for images of width x height. Precondition: width, height in [1, 65535],
+  /// requested_block_len >= 1.
+  void resize(ScanAxis scan_axis, int width, int height, int requested_block_len = 8);
+};
+
+/// Fills `peaks` (sized for this image's width and height and peaks.axis) from `image`.
+/// Precondition: simdLevelSupported(level); the image matches the sizes given to resize().
+void findCoarsePeaks(const ImageView& image, SimdLevel level, CoarsePeaks& peaks);
+
+}  // namespace lscan::pipeline

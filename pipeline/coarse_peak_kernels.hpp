@@ -1,0 +1,28 @@
+#pragma once
+// Private to lscan_pipeline: the instruction-set specific kernels behind findCoarsePeaks().
+// Plain pointers and no templates, so that the -mavx2 translation unit shares no inline code with
+// the others (no ODR-merged AVX2 instantiations reach SSE2-only machines).
+
+#include <cstddef>
+#include <cstdint>
+
+namespace lscan::pipeline::detail {
+
+// block_max[b * width + u] = max of column u over rows [b * block_len, min(height, (b+1) * block_len)).
+void blockMaxScalar(const std::uint8_t* data, std::ptrdiff_t stride, int width, int height,
+                    int block_len, std::uint8_t* block_max);
+void blockMaxSse2(const std::uint8_t* data, std::ptrdiff_t stride, int width, int height,
+                  int block_len, std::uint8_t* block_max);
+void blockMaxAvx2(const std::uint8_t* data, std::ptrdiff_t stride, int width, int height,
+                  int block_len, std::uint8_t* block_max);
+
+// max_value[i] = max_b block_max[b * count + i]; block_index[i] = the first b attaining it.
+// Precondition: 1 <= block_count <= 255.
+void reduceBlocksScalar(const std::uint8_t* block_max, int count, int block_count,
+                        std::uint8_t* max_value, std::uint8_t* block_index);
+void reduceBlocksSse2(const std::uint8_t* block_max, int count, int block_count,
+                      std::uint8_t* max_value, std::uint8_t* block_index);
+void reduceBlocksAvx2(const std::uint8_t* block_max, int count, int block_count,
+                      std::uint8_t* max_value, std::uint8_t* block_index);
+
+}  // namespace lscan::pipeline::detail

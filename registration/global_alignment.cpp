@@ -1,0 +1,318 @@
+#include "registration/global_alignment.hpp"
+
+#include <pcl/features/normal_3d.h>
+#include <pcl/point_cloud.h>
+#include <pcl/point_types.h>
+#include <pcl/search/kdtree.h>
+
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+#include <optional>
+#include <random>
+#include <unordered_map>
+#include <vector>
+
+namespace lscan::registration {
+
+/// The model's downsampled oriented points and the hash of their point pair features.
+struct GlobalAligner::PairTable {
+  struct Entry {
+    int32_t reference;  // model point the pair starts at
+    float alpha_bins;   // angle of the second point about the reference normal, in angle bins
+  };
+  std::vector<Eigen::Vector3d> points;
+  std::vector<Eigen::Vector3d> normals;
+  std::unordered_map<uint64_t, std::vector<Entry>> pairs;
+  double voxel_mm = 0.0;
+  double max_distance_mm = 0.0;
+};
+
+namespace {
+
+struct VoxelKeyHash {
+  size_t operator()(const Eigen::Vector3i& k) const {
+    return static_cast<size_t>(k.x()) * 73856093u ^ static_cast<size_t>(k.y()) * 19349663u ^
+           static_cast<size_t>(k.z()) * 83492791u;
+  }
+};
+
+/// Mean point (and mean normal if given) per voxel, in first-seen voxel order (deterministic).
+void voxelDownsample(std::span<const Eigen::Vector3d> points,
+                     const std::vector<Eigen::Vector3d>* normals, double voxel,
+                     std::vector<Eigen::Vector3d>& out_points,
+                     std::vector<Eigen::Vector3d>& out_normals) {
+  std::unordered_map<Eigen::Vector3i, int, VoxelKeyHash> slot;
+  std::vector<int> counts;
+  out_points.clear();
+  out_normals.clear();
+  for (size_t i = 0; i < points.size(); ++i) {
+    if (!points[i].allFinite()) continue;
+    const Eigen::Vector3i key = (points[i] / voxel).array().floor().cast<int>();
+    const auto [it, inserted] = slot.try_emplace(key, static_cast<int>(out_points.size()));
+    if (inserted) {
+      out_points.push_back(Eigen::Vector3d::Zero());
+      out_normals.push_back(Eigen::Vector3d::Zero());
+      counts.push_back(0);
+    }
+    const auto s = static_cast<size_t>(it->second);
+    out_points[s] += points[i];
+    if (normals) out_normals[s] += (*normals)[i];
+    ++counts[s];
+  }
+  for (size_t s = 0; s < out_points.size(); ++s) {
+    out_points[s] /= counts[s];
+    if (normals && out_normals[s].norm() > 0) out_normals[s].normalize();
+  }
+}
+
+/// Rotation taking n onto the x axis.
+Eigen::Matrix3d rotationToX(const Eigen::Vector3d& n) {
+  return Eigen::Quaterniond::FromTwoVectors(n, Eigen::Vector3d::UnitX()).toRotationMatrix();
+}
+
+/// Angle of the pair's second point about the x axis once the reference sits at the origin with
+/// its normal along x (Drost et al. 2010, section 3.3).
+double pairAngle(const Eigen::Matrix3d& R_ref, const Eigen::Vector3d& ref,
+                 const Eigen::Vector3d& other) {
+  const Eigen::Vector3d p = R_ref * (other - ref);
+  return std::atan2(p.z(), p.y());
+}
+
+double angleBetween(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
+  return std::atan2(a.cross(b).norm(), a.dot(b));
+}
+
+/// Quantised point pair feature F = (|d|, angle(n1, d), angle(n2, d), angle(n1, n2)), eq. (1) of
+/// Drost et al. 2010; nullopt for coincident points.
+std::optional<uint64_t> pairKey(const Eigen::Vector3d& p1, const Eigen::Vector3d& n1,
+                                const Eigen::Vector3d& p2, const Eigen::Vector3d& n2,
+                                double distance_step, double angle_step) {
+  const Eigen::Vector3d d = p2 - p1;
+  const double len = d.norm();
+  if (len <= 0.0) return std::nullopt;
+  const auto q = [&](double v, double step) {
+    return static_cast<uint64_t>(std::max(0.0, v / step));
+  };
+  return q(len, distance_step) | q(angleBetween(n1, d), angle_step) << 16 |
+         q(angleBetween(n2, d), angle_step) << 24 | q(angleBetween(n1, n2), angle_step) << 32;
+}
+
+struct Hypothesis {
+  Eigen::Isometry3d T_model_scan;
+  int votes;
+};
+
+/// Same object pose (compared at the model point `at_model_mm`, in the scan frame)?
+bool samePose(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b,
+              const Eigen::Vector3d& at_model_mm, double mm, double rad) {
+  const double moved = (a.inverse() * at_model_mm - b.inverse() * at_model_mm).norm();
+  const double angle = Eigen::AngleAxisd(a.linear().transpose() * b.linear()).angle();
+  return moved < mm && angle < rad;
+}
+
+}  // namespace
+
+GlobalAligner::GlobalAligner(const RegistrationModel& model, const GlobalAlignmentOptions& options)
+    : model_(model), options_(options), table_(std::make_unique<PairTable>()) {
+  Eigen::Vector3d lo = model.points_mm().front(), hi = lo;
+  for (const auto& p : model.points_mm()) {
+    lo = lo.cwiseMin(p);
+    hi = hi.cwiseMax(p);
+  }
+  const double diagonal = (hi - lo).norm();
+  table_->voxel_mm = options_.voxel_mm > 0.0 ? options_.voxel_mm : 0.05 * diagonal;
+  table_->max_distance_mm = diagonal;
+  std::vector<Eigen::Vector3d> points, normals;
+  voxelDownsample(model.points_mm(), &model.normals(), table_->voxel_mm, points, normals);
+  for (size_t i = 0; i < points.size(); ++i) {
+    if (normals[i].norm() < 0.5) continue;  // opposite normals averaged away (a thin wall)
+    table_->points.push_back(points[i]);
+    table_->normals.push_back(normals[i]);
+  }
+  const double angle_step = 2.0 * std::numbers::pi / options_.angle_bins;
+  const auto n = table_->points.size();
+  for (size_t r = 0; r < n; ++r) {
+    const Eigen::Matrix3d R = rotationToX(table_->normals[r]);
+    for (size_t i = 0; i < n; ++i) {
+      if (i == r) continue;
+      const auto key = pairKey(table_->points[r], table_->normals[r], table_->points[i],
+                               table_->normals[i], table_->voxel_mm, angle_step);
+      if (!key) continue;
+      table_->pairs[*key].push_back(
+          {static_cast<int32_t>(r),
+           static_cast<float>(pairAngle(R, table_->points[r], table_->points[i]) / angle_step)});
+    }
+  }
+}
+
+GlobalAligner::~GlobalAligner() = default;
+
+GlobalAlignmentResult GlobalAligner::align(
+    std::span<const Eigen::Vector3d> points_scan_mm,
+    const std::optional<Eigen::Vector3d>& viewpoint_scan_mm) const {
+  GlobalAlignmentResult result;
+  const double voxel = table_->voxel_mm;
+  std::vector<Eigen::Vector3d> points, unused_normals;
+  voxelDownsample(points_scan_mm, nullptr, voxel, points, unused_normals);
+  if (points.size() < 10) {
+    result.icp.reason = "the scan has too few points for global alignment (" +
+                        std::to_string(points.size()) + " voxels of " + std::to_string(voxel) +
+                        " mm)";
+    return result;
+  }
+  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
+  for (const auto& p : points) centroid += p;
+  centroid /= static_cast<double>(points.size());
+  const Eigen::Vector3d viewpoint =
+      viewpoint_scan_mm.value_or(centroid + Eigen::Vector3d(0, 0, 1000));
+
+  // Scan normals by local PCA of the full scan around each downsampled point, oriented towards
+  // the sensor.
+  std::vector<Eigen::Vector3d> scan_points, scan_normals;
+  {
+    auto surface = pcl::make_shared<pcl::PointCloud<pcl::PointNormal>>();
+    for (const auto& p : points_scan_mm) {
+      if (!p.allFinite()) continue;
+      pcl::PointNormal q;
+      q.getVector3fMap() = p.cast<float>();
+      surface->push_back(q);
+    }
+    auto keypoints = pcl::make_shared<pcl::PointCloud<pcl::PointNormal>>();
+    for (const auto& p : points) {
+      pcl::PointNormal q;
+      q.getVector3fMap() = p.cast<float>();
+      keypoints->push_back(q);
+    }
+    pcl::NormalEstimation<pcl::PointNormal, pcl::PointNormal> estimator;
+    estimator.setInputCloud(keypoints);
+    estimator.setSearchSurface(surface);
+    estimator.setSearchMethod(pcl::make_shared<pcl::search::KdTree<pcl::PointNormal>>());
+    estimator.setRadiusSearch(options_.normal_radius_mm > 0 ? options_.normal_radius_mm
+                                                            : 2.0 * voxel);
+    estimator.setViewPoint(static_cast<float>(viewpoint.x()), static_cast<float>(viewpoint.y()),
+                           static_cast<float>(viewpoint.z()));
+    pcl::PointCloud<pcl::PointNormal> with_normals;
+    estimator.compute(with_normals);
+    for (size_t i = 0; i < with_normals.size(); ++i) {
+      const Eigen::Vector3d nrm = with_normals[i].getNormalVector3fMap().cast<double>();
+      if (!nrm.allFinite() || nrm.norm() < 0.5) continue;
+      scan_points.push_back(points[i]);
+      scan_normals.push_back(nrm.normalized());
+    }
+  }
+  if (scan_points.size() < 10) {
+    result.icp.reason = "too few scan points with a normal for global alignment";
+    return result;
+  }
+
+  // Voting (Drost et al. 2010, section 3.4): per reference point, an accumulator over
+  // (model reference point, rotation angle bin).
+  const int bins = options_.angle_bins;
+  const double angle_step = 2.0 * std::numbers::pi / bins;
+  const size_t n_model = table_->points.size();
+  std::vector<int> accumulator(n_model * static_cast<size_t>(bins));
+  std::vector<Hypothesis> hypotheses;
+  const double max2 = table_->max_distance_mm * table_->max_distance_mm;
+  for (size_t r = 0; r < scan_points.size();
+       r += static_cast<size_t>(std::max(1, options_.reference_stride))) {
+    std::fill(accumulator.begin(), accumulator.end(), 0);
+    const Eigen::Matrix3d R_s = rotationToX(scan_normals[r]);
+    for (size_t i = 0; i < scan_points.size(); ++i) {
+      if (i == r || (scan_points[i] - scan_points[r]).squaredNorm() > max2) continue;
+      const auto key = pairKey(scan_points[r], scan_normals[r], scan_points[i], scan_normals[i],
+                               voxel, angle_step);
+      if (!key) continue;
+      const auto found = table_->pairs.find(*key);
+      if (found == table_->pairs.end()) continue;
+      // Rotation taking the model pair onto the scan pair: alpha_s - alpha_m in (-2 pi, 2 pi),
+      // shifted by 2 pi to bins [0, 2 bins) and wrapped; bin b covers [b, b + 1) steps.
+      const float shifted = static_cast<float>(
+          (pairAngle(R_s, scan_points[r], scan_points[i]) + 2.0 * std::numbers::pi) / angle_step);
+      for (const PairTable::Entry& e : found->second) {
+        int bin = static_cast<int>(shifted - e.alpha_bins);
+        bin = bin >= bins ? bin - bins : bin;
+        bin = std::clamp(bin, 0, bins - 1);
+        ++accumulator[static_cast<size_t>(e.reference) * static_cast<size_t>(bins) +
+                      static_cast<size_t>(bin)];
+      }
+    }
+    const auto peak = std::max_element(accumulator.begin(), accumulator.end());
+    if (*peak < 3) continue;
+    const auto flat = static_cast<size_t>(peak - accumulator.begin());
+    const size_t m = flat / static_cast<size_t>(bins);
+    const double alpha = (static_cast<double>(flat % static_cast<size_t>(bins)) + 0.5) * angle_step;
+    // p_scan = s_r + R_s^T R_x(alpha) R_m (p_model - m_r)
+    const Eigen::Matrix3d R =
+        R_s.transpose() * Eigen::AngleAxisd(alpha, Eigen::Vector3d::UnitX()).toRotationMatrix() *
+        rotationToX(table_->normals[m]);
+    Eigen::Isometry3d T_scan_model = Eigen::Isometry3d::Identity();
+    T_scan_model.linear() = R;
+    T_scan_model.translation() = scan_points[r] - R * table_->points[m];
+    hypotheses.push_back({T_scan_model.inverse(), *peak});
+  }
+
+  // Pose clustering: greedy, strongest first; a cluster's weight is the sum of its votes.
+  std::sort(hypotheses.begin(), hypotheses.end(),
+            [](const Hypothesis& a, const Hypothesis& b) { return a.votes > b.votes; });
+  const Eigen::Vector3d model_centre = model_.centroid_mm();
+  std::vector<Hypothesis> clusters;
+  for (const Hypothesis& h : hypotheses) {
+    auto it = std::find_if(clusters.begin(), clusters.end(), [&](const Hypothesis& c) {
+      return samePose(c.T_model_scan, h.T_model_scan, model_centre, 2.0 * voxel, 2.0 * angle_step);
+    });
+    if (it == clusters.end())
+      clusters.push_back(h);
+    else
+      it->votes += h.votes;
+  }
+  std::stable_sort(clusters.begin(), clusters.end(),
+                   [](const Hypothesis& a, const Hypothesis& b) { return a.votes > b.votes; });
+  result.hypotheses_scored = static_cast<int>(clusters.size());
+  if (clusters.empty()) {
+    result.icp.reason =
+        "no pose hypothesis from the voting (the scan shares no feature with the model)";
+    return result;
+  }
+
+  // Screen the strongest clusters with a quick ICP on a subset of the scan, then refine the best
+  // on every point. The ambiguity test compares the screening fitness of distinct poses.
+  std::vector<Eigen::Vector3d> subset;
+  const size_t stride = std::max<size_t>(1, points_scan_mm.size() / 3000);
+  for (size_t i = 0; i < points_scan_mm.size(); i += stride) subset.push_back(points_scan_mm[i]);
+  IcpOptions quick = options_.icp;
+  quick.max_iterations = std::min(quick.max_iterations, 30);
+  quick.translation_tolerance_mm = std::max(quick.translation_tolerance_mm, 1e-3);
+  quick.rotation_tolerance_rad = std::max(quick.rotation_tolerance_rad, 1e-5);
+  std::vector<IcpResult> screened;
+  const size_t refine =
+      std::min(clusters.size(), static_cast<size_t>(std::max(1, options_.hypotheses_refined)));
+  for (size_t k = 0; k < refine; ++k) {
+    screened.push_back(alignScanToModel(model_, subset, clusters[k].T_model_scan, quick));
+    ++result.hypotheses_refined;
+  }
+  std::sort(screened.begin(), screened.end(), [](const IcpResult& x, const IcpResult& y) {
+    if (x.registered != y.registered) return x.registered;
+    return x.fitness > y.fitness;
+  });
+  for (size_t k = 1; k < screened.size(); ++k) {
+    if (!screened[k].converged) continue;
+    if (samePose(screened[k].T_model_scan, screened.front().T_model_scan, model_centre, 2.0,
+                 2.0 * std::numbers::pi / 180.0))
+      continue;
+    result.runner_up_fitness = std::max(result.runner_up_fitness, screened[k].fitness);
+  }
+  result.icp =
+      alignScanToModel(model_, points_scan_mm, screened.front().T_model_scan, options_.icp);
+  if (result.icp.registered &&
+      result.runner_up_fitness > screened.front().fitness - options_.min_fitness_margin) {
+    result.icp.registered = false;
+    result.icp.reason = "ambiguous: a different pose fits almost as well (fitness " +
+                        std::to_string(result.runner_up_fitness) + " vs " +
+                        std::to_string(screened.front().fitness) + ")";
+  }
+  return result;
+}
+
+}  // namespace lscan::registration

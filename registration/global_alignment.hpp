@@ -1,0 +1,76 @@
+#pragma once
+/// Registration without an initial guess, by point pair feature voting (Drost, Ulrich, Navab and
+/// Ilic, "Model globally, match locally", CVPR 2010): suited to CAD parts made of planes, where
+/// local descriptors such as FPFH are all alike. The model's oriented point pairs are hashed once;
+/// for sampled scan reference points, every pair they form votes for (model point, rotation about
+/// the normal); the peaks give pose hypotheses, which are clustered. The strongest clusters are
+/// screened by a quick ICP on a ~3000-point subset of the scan, and the fittest is refined by ICP
+/// on every point (alignScanToModel). The result is rejected as ambiguous when a different pose
+/// fits the subset almost as well (a symmetric part, or a view that shows too little of it).
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <span>
+
+#include "registration/icp.hpp"
+#include "registration/registration_model.hpp"
+
+namespace lscan::registration {
+
+struct GlobalAlignmentOptions {
+  /// Sampling distance of both clouds for the voting (mm); 0 = 5 % of the model's bounding-box
+  /// diagonal. Also the distance quantum of the features.
+  double voxel_mm = 0.0;
+  /// Angle bins over 2 pi for the feature angles and the voted rotation.
+  int angle_bins = 30;
+  /// Every n-th downsampled scan point is a reference point.
+  int reference_stride = 5;
+  /// Scan normal estimation radius (mm); 0 = 2 x voxel_mm.
+  double normal_radius_mm = 0.0;
+  /// Strongest pose clusters screened by ICP.
+  int hypotheses_refined = 8;
+  /// A second pose (more than 2 mm or 2 deg away) whose fitness is within this margin of the best
+  /// makes the result ambiguous (not registered).
+  double min_fitness_margin = 0.02;
+  IcpOptions icp;
+};
+
+struct GlobalAlignmentResult {
+  /// The best refined hypothesis; `icp.registered` false (with the reason) if none passed or the
+  /// answer is ambiguous.
+  IcpResult icp;
+  int hypotheses_scored = 0;   ///< pose clusters from the voting
+  int hypotheses_refined = 0;  ///< screening ICP runs
+  /// Best screening fitness among poses distinct from the result (0 if none).
+  double runner_up_fitness = 0.0;
+};
+
+/// Holds the model's hashed point pairs; build once per model and reuse for every scan. `model`
+/// must outlive the aligner. align() is const and may run concurrently.
+class GlobalAligner {
+ public:
+  explicit GlobalAligner(const RegistrationModel& model,
+                         const GlobalAlignmentOptions& options = {});
+  ~GlobalAligner();
+  GlobalAligner(const GlobalAligner&) = delete;
+  GlobalAligner& operator=(const GlobalAligner&) = delete;
+
+  /// Pose of the model relative to the scan from no initial guess (see IcpResult::T_model_scan).
+  /// `viewpoint_scan_mm`: a sensor position in the scan frame, to orient the scan normals towards
+  /// it (visible surfaces face the sensor); default 1 m above the scan centroid along +z.
+  GlobalAlignmentResult align(std::span<const Eigen::Vector3d> points_scan_mm,
+                              const std::optional<Eigen::Vector3d>& viewpoint_scan_mm = {}) const;
+
+  const GlobalAlignmentOptions& options() const { return options_; }
+
+ private:
+  struct PairTable;
+  const RegistrationModel& model_;
+  GlobalAlignmentOptions options_;
+  std::unique_ptr<PairTable> table_;
+};
+
+}  // namespace lscan::registration

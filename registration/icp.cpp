@@ -1,0 +1,301 @@
+#include "registration/icp.hpp"
+
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_reduce.h>
+
+#include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
+#include <algorithm>
+#include <cassert>
+#include <cmath>
+#include <sstream>
+#include <vector>
+
+namespace lscan::registration {
+
+namespace {
+
+using Matrix6d = Eigen::Matrix<double, 6, 6>;
+using Vector6d = Eigen::Matrix<double, 6, 1>;
+
+// The grid-seed stage ends when a step is below these.
+constexpr double kCoarseTranslationTolMm = 1e-3;
+constexpr double kCoarseRotationTolRad = 1e-5;
+// Next gate = clamp(kGateFactor * RMS point distance of the gated pairs, floor, current gate).
+constexpr double kGateFactor = 3.0;
+
+/// Sums of one pass over (a subset of) the scan at a fixed pose.
+struct Accumulator {
+  Matrix6d H = Matrix6d::Zero();
+  Vector6d b = Vector6d::Zero();
+  Eigen::Vector3d sum_p = Eigen::Vector3d::Zero();  // gated points minus the linearisation centre
+  double sum_pp = 0.0;                              // sum |p - c|^2 of the gated points
+  double sum_d2 = 0.0;                              // point-to-point distance^2 of gated pairs
+  long gated = 0;
+  long inliers = 0;        // closest model point within inlier_distance_mm
+  double inlier_r2 = 0.0;  // point-to-plane residual^2 of the inliers
+
+  Accumulator& operator+=(const Accumulator& o) {
+    H += o.H;
+    b += o.b;
+    sum_p += o.sum_p;
+    sum_pp += o.sum_pp;
+    sum_d2 += o.sum_d2;
+    gated += o.gated;
+    inliers += o.inliers;
+    inlier_r2 += o.inlier_r2;
+    return *this;
+  }
+};
+
+double robustWeight(RobustKernel kernel, double r, double scale) {
+  const double a = std::abs(r);
+  switch (kernel) {
+    case RobustKernel::kNone:
+      return 1.0;
+    case RobustKernel::kHuber:
+      return a <= scale ? 1.0 : scale / a;
+    case RobustKernel::kTukey: {
+      if (a >= scale) return 0.0;
+      const double u = 1.0 - (r / scale) * (r / scale);
+      return u * u;
+    }
+  }
+  return 1.0;
+}
+
+struct PassSettings {
+  double gate2;
+  double inlier2;
+  double kernel_scale;
+  RobustKernel kernel;
+  bool exact;  // closest points by descent (else the grid seed alone)
+};
+
+/// Last exact answer per scan point (-1: none yet), the start of the next descent.
+using CorrespondenceCache = std::vector<int32_t>;
+
+/// Accumulates points[idx] for idx in [begin, end) of `indices` (or of all points if empty).
+void accumulateRange(const RegistrationModel& model, std::span<const Eigen::Vector3d> points,
+                     const std::vector<std::size_t>& indices, std::size_t begin, std::size_t end,
+                     const Eigen::Matrix3d& R, const Eigen::Vector3d& t, const Eigen::Vector3d& c,
+                     const PassSettings& s, CorrespondenceCache& cache, Accumulator& acc) {
+  const auto& model_points = model.points_mm();
+  const auto& model_normals = model.normals();
+  for (std::size_t k = begin; k < end; ++k) {
+    const std::size_t i = indices.empty() ? k : indices[k];
+    const Eigen::Vector3d p = R * points[i] + t;
+    int j;
+    if (s.exact) {
+      j = model.closestPointFrom(p, cache[i]);
+      cache[i] = j;
+    } else {
+      j = model.approximateClosestPoint(p);
+    }
+    if (j < 0) continue;
+    const Eigen::Vector3d& q = model_points[static_cast<std::size_t>(j)];
+    const Eigen::Vector3d& n = model_normals[static_cast<std::size_t>(j)];
+    const double d2 = (p - q).squaredNorm();
+    const double r = n.dot(p - q);
+    if (d2 <= s.inlier2) {
+      ++acc.inliers;
+      acc.inlier_r2 += r * r;
+    }
+    if (d2 > s.gate2) continue;
+    const double w = robustWeight(s.kernel, r, s.kernel_scale);
+    const Eigen::Vector3d pc = p - c;
+    Vector6d J;
+    J.head<3>() = pc.cross(n);  // d r / d omega for p -> p + omega x (p - c)
+    J.tail<3>() = n;            // d r / d v
+    acc.H.noalias() += (w * J) * J.transpose();
+    acc.b += (w * r) * J;
+    acc.sum_p += pc;
+    acc.sum_pp += pc.squaredNorm();
+    acc.sum_d2 += d2;
+    ++acc.gated;
+  }
+}
+
+Accumulator accumulate(const RegistrationModel& model, std::span<const Eigen::Vector3d> points,
+                       const std::vector<std::size_t>& indices, const Eigen::Isometry3d& T,
+                       const Eigen::Vector3d& c, const PassSettings& s, Execution execution,
+                       CorrespondenceCache& cache) {
+  const std::size_t count = indices.empty() ? points.size() : indices.size();
+  const Eigen::Matrix3d R = T.linear();
+  const Eigen::Vector3d t = T.translation();
+  Accumulator acc;
+  if (execution == Execution::kSerial) {
+    accumulateRange(model, points, indices, 0, count, R, t, c, s, cache, acc);
+  } else {
+    acc = tbb::parallel_deterministic_reduce(
+        tbb::blocked_range<std::size_t>(0, count, 2048), Accumulator{},
+        [&](const tbb::blocked_range<std::size_t>& range, Accumulator a) {
+          accumulateRange(model, points, indices, range.begin(), range.end(), R, t, c, s, cache, a);
+          return a;
+        },
+        [](Accumulator a, const Accumulator& o) {
+          a += o;
+          return a;
+        });
+  }
+  return acc;
+}
+
+/// xi_y = A xi_x for the perturbation about point x re-expressed about point y:
+/// omega x (p - x) + v_x = omega x (p - y) + v_y  =>  v_y = v_x + omega x (y - x).
+Matrix6d movePerturbation(const Eigen::Vector3d& y_minus_x) {
+  Matrix6d A = Matrix6d::Identity();
+  // omega x d = -[d]x omega
+  A.block<3, 3>(3, 0) << 0, y_minus_x.z(), -y_minus_x.y(),  //
+      -y_minus_x.z(), 0, y_minus_x.x(),                     //
+      y_minus_x.y(), -y_minus_x.x(), 0;
+  return A;
+}
+
+}  // namespace
+
+IcpResult alignScanToModel(const RegistrationModel& model,
+                           std::span<const Eigen::Vector3d> points_scan_mm,
+                           const Eigen::Isometry3d& T_model_scan_guess, const IcpOptions& options) {
+  assert(options.max_correspondence_mm > 0.0 && options.max_iterations > 0);
+  IcpResult result;
+  result.T_model_scan = T_model_scan_guess;
+  if (points_scan_mm.size() < 6) {
+    result.reason = "the scan has " + std::to_string(points_scan_mm.size()) + " points (< 6)";
+    return result;
+  }
+  const double gate_floor = std::max(options.min_correspondence_mm, 2.0 * model.spacing_mm());
+  double gate = std::min(std::max(options.max_correspondence_mm, gate_floor), model.band_mm());
+  const Eigen::Vector3d c = model.centroid_mm();
+
+  std::vector<std::size_t> coarse;
+  const auto n = points_scan_mm.size();
+  if (options.coarse_point_count > 0 && n > static_cast<std::size_t>(options.coarse_point_count)) {
+    const std::size_t stride = (n + static_cast<std::size_t>(options.coarse_point_count) - 1) /
+                               static_cast<std::size_t>(options.coarse_point_count);
+    coarse.reserve(n / stride + 1);
+    for (std::size_t i = 0; i < n; i += stride) coarse.push_back(i);
+  }
+  // Stages: subset with grid seeds -> subset with exact closest points -> every point, exact.
+  enum class Stage { kSubsetGrid, kSubsetExact, kFull };
+  Stage stage = Stage::kSubsetGrid;
+  static const std::vector<std::size_t> kAll;  // empty = every point
+  CorrespondenceCache cache(n, -1);
+
+  Eigen::Isometry3d T = T_model_scan_guess;
+  Accumulator last;
+  bool have_last_full = false;
+  int stage_iterations = 0;
+  for (int it = 0; it < options.max_iterations; ++it) {
+    const bool full = stage == Stage::kFull || (coarse.empty() && stage == Stage::kSubsetExact);
+    const bool exact = stage != Stage::kSubsetGrid;
+    const bool at_floor = gate <= gate_floor * (1.0 + 1e-12);
+    const PassSettings settings{
+        gate * gate, options.inlier_distance_mm * options.inlier_distance_mm,
+        at_floor ? options.kernel_scale_mm : std::max(options.kernel_scale_mm, gate),
+        options.kernel, exact};
+    const Accumulator acc = accumulate(model, points_scan_mm, full ? kAll : coarse, T, c, settings,
+                                       options.execution, cache);
+    result.iterations = it + 1;
+    ++stage_iterations;
+    if (acc.gated < 6) {
+      result.T_model_scan = T;
+      result.reason = "only " + std::to_string(acc.gated) + " scan points within " +
+                      std::to_string(gate) + " mm of the model (iteration " +
+                      std::to_string(it + 1) + ")";
+      return result;
+    }
+    if (full) {
+      last = acc;
+      have_last_full = true;
+    }
+    // Gauss-Newton step; a tiny Levenberg damping keeps exactly singular systems (a plane) finite.
+    const double damping = 1e-12 * std::max(acc.H.diagonal().maxCoeff(), 1e-300);
+    const Vector6d xi = -(acc.H + damping * Matrix6d::Identity()).ldlt().solve(acc.b);
+    if (!xi.allFinite()) {
+      result.T_model_scan = T;
+      result.reason = "the normal equations could not be solved (non-finite step)";
+      return result;
+    }
+    const Eigen::Vector3d omega = xi.head<3>();
+    const Eigen::Vector3d v = xi.tail<3>();
+    // p -> exp(omega) (p - c) + c + v, applied on the left of T.
+    const double angle = omega.norm();
+    const Eigen::Matrix3d dR = angle > 0.0
+                                   ? Eigen::AngleAxisd(angle, omega / angle).toRotationMatrix()
+                                   : Eigen::Matrix3d::Identity();
+    Eigen::Isometry3d T_new = Eigen::Isometry3d::Identity();
+    T_new.linear() = dR * T.linear();
+    T_new.translation() = dR * (T.translation() - c) + c + v;
+    // Keep R orthonormal over many products.
+    T_new.linear() = Eigen::Quaterniond(T_new.linear()).normalized().toRotationMatrix();
+    T = T_new;
+
+    const double rms_d = std::sqrt(acc.sum_d2 / static_cast<double>(acc.gated));
+    const double new_gate = std::clamp(kGateFactor * rms_d, gate_floor, gate);
+    const bool gate_settled = new_gate > gate * (1.0 - 1e-3);
+    gate = new_gate;
+
+    const bool small_step =
+        stage == Stage::kSubsetGrid
+            ? (v.norm() < kCoarseTranslationTolMm && angle < kCoarseRotationTolRad)
+            : (v.norm() < options.translation_tolerance_mm &&
+               angle < options.rotation_tolerance_rad);
+    if (full && small_step && gate_settled) {
+      result.converged = true;
+      break;
+    }
+    // Next stage once this one has settled (or has used a third of the iteration budget).
+    if (!full && (small_step || stage_iterations >= std::max(1, options.max_iterations / 3))) {
+      stage = stage == Stage::kSubsetGrid ? Stage::kSubsetExact : Stage::kFull;
+      stage_iterations = 0;
+    }
+  }
+  result.T_model_scan = T;
+
+  if (!have_last_full) {
+    const PassSettings settings{gate * gate,
+                                options.inlier_distance_mm * options.inlier_distance_mm,
+                                options.kernel_scale_mm, options.kernel, true};
+    last = accumulate(model, points_scan_mm, kAll, T, c, settings, options.execution, cache);
+  }
+  // Statistics of the last full pass (taken before its step, which was below the tolerances).
+  result.inlier_count = static_cast<int>(last.inliers);
+  result.fitness = static_cast<double>(last.inliers) / static_cast<double>(n);
+  result.inlier_rmse_mm =
+      last.inliers > 0 ? std::sqrt(last.inlier_r2 / static_cast<double>(last.inliers)) : 0.0;
+  // Information about the model origin: xi_c = A xi_o, H_o = A^T H_c A.
+  const Matrix6d A_c_from_o = movePerturbation(c);  // perturbation about 0 expressed about c
+  result.information = A_c_from_o.transpose() * last.H * A_c_from_o;
+  if (last.gated >= 6) {
+    const Eigen::Vector3d m = last.sum_p / static_cast<double>(last.gated);  // centroid - c
+    const double radius2 = last.sum_pp / static_cast<double>(last.gated) - m.squaredNorm();
+    const Matrix6d A_c_from_m = movePerturbation(-m);
+    Matrix6d H_m = A_c_from_m.transpose() * last.H * A_c_from_m;
+    const double L = std::sqrt(std::max(radius2, 1e-300));
+    H_m.topRows<3>() /= L;
+    H_m.leftCols<3>() /= L;
+    const Eigen::SelfAdjointEigenSolver<Matrix6d> eig(H_m, Eigen::EigenvaluesOnly);
+    const double lmax = eig.eigenvalues()(5);
+    result.condition_ratio = lmax > 0.0 ? std::max(eig.eigenvalues()(0), 0.0) / lmax : 0.0;
+  }
+
+  std::ostringstream why;
+  if (!result.converged)
+    why << "did not converge in " << options.max_iterations << " iterations";
+  else if (result.fitness < options.min_fitness)
+    why << "fitness " << result.fitness << " below " << options.min_fitness
+        << " (the scan does not match the model here)";
+  else if (result.condition_ratio < options.min_condition_ratio)
+    why << "ill-conditioned: information eigenvalue ratio " << result.condition_ratio << " below "
+        << options.min_condition_ratio
+        << " (the scanned surface does not constrain all 6 degrees of freedom)";
+  else if (result.inlier_rmse_mm > options.max_inlier_rmse_mm)
+    why << "inlier RMSE " << result.inlier_rmse_mm << " mm above " << options.max_inlier_rmse_mm
+        << " mm";
+  result.reason = why.str();
+  result.registered = result.reason.empty();
+  return result;
+}
+
+}  // namespace lscan::registration

@@ -1,0 +1,85 @@
+#pragma once
+/// Point-to-plane ICP of a scan against a prepared model (paper IV-D: the scanned cloud is
+/// registered to the target's CAD model; the result is the target's pose in the scan's frame).
+///
+/// Frames: the scan is in frame "scan" (the robot base in the pipeline), the model in the object
+/// frame. The result T_model_scan maps scan points into the model: p_model = T_model_scan * p_scan,
+/// so the measured object pose is T_base_object = T_model_scan.inverse().
+///
+/// Each iteration: correspondences q_i = closest model point to T p_i within a gate that shrinks
+/// from max_correspondence_mm to its floor; residual r_i = n_i . (T p_i - q_i); robust weights
+/// (IRLS); Gauss-Newton step on a left perturbation, solved from a 6x6 system reduced in parallel.
+/// Stages: a stride subset of the scan with grid-seed correspondences until the step is small, the
+/// subset with exact closest points until the step is below the tolerances, then every point
+/// (each descent starting from that point's previous answer) until the step is below them again.
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <span>
+#include <string>
+
+#include "registration/registration_model.hpp"
+
+namespace lscan::registration {
+
+enum class RobustKernel { kNone, kHuber, kTukey };
+/// kParallel reduces with TBB (deterministic for a given thread count); kSerial is the reference.
+enum class Execution { kSerial, kParallel };
+
+struct IcpOptions {
+  int max_iterations = 60;
+  /// Gate of the first iteration (mm); must not exceed the model's band_mm.
+  double max_correspondence_mm = 15.0;
+  /// Floor of the shrinking gate (mm); raised to 2 x the model spacing if that is larger.
+  double min_correspondence_mm = 1.0;
+  RobustKernel kernel = RobustKernel::kTukey;
+  /// Huber threshold / Tukey width on the point-to-plane residual (mm) once the gate is at its
+  /// floor; while the gate is wider the width is max(kernel_scale_mm, gate).
+  double kernel_scale_mm = 1.0;
+  /// Scan points used for the coarse iterations (a stride subset); 0 = always all points.
+  int coarse_point_count = 15000;
+  /// Converged when one step moves less than both (translation measured at the model centroid).
+  double translation_tolerance_mm = 1e-4;
+  double rotation_tolerance_rad = 1e-6;
+  /// A scan point is an inlier if its closest model point is within this distance (mm).
+  double inlier_distance_mm = 2.0;
+  /// Acceptance: fitness, conditioning and residual thresholds (see IcpResult). A correct pose
+  /// puts nearly every scan point on the model; crop clutter (table, fixture) from the scan or
+  /// lower min_fitness accordingly. Wrong poses that lay a large face on another reach ~0.7.
+  double min_fitness = 0.75;
+  double min_condition_ratio = 1e-3;
+  double max_inlier_rmse_mm = 1.0;
+  Execution execution = Execution::kParallel;
+};
+
+struct IcpResult {
+  /// The estimate after the last iteration; a measurement only if `registered`.
+  Eigen::Isometry3d T_model_scan = Eigen::Isometry3d::Identity();
+  /// converged and every acceptance test passed; otherwise `reason` says which failed.
+  bool registered = false;
+  bool converged = false;
+  int iterations = 0;
+  int inlier_count = 0;
+  /// Point-to-plane RMS over the inliers (mm).
+  double inlier_rmse_mm = 0.0;
+  /// inlier_count / scan size.
+  double fitness = 0.0;
+  /// Smallest / largest eigenvalue of the information with rotations scaled by the RMS radius of
+  /// the inliers about their centroid (both blocks in mm); ~0 for a plane, a cylinder, a sphere.
+  double condition_ratio = 0.0;
+  /// sum_i w_i J_i^T J_i at the result for xi = [omega (rad), v (mm)], the left perturbation
+  /// p -> exp(omega) p + v in the model frame. Divide by the residual variance for the Fisher
+  /// information; its inverse then is the pose covariance.
+  Eigen::Matrix<double, 6, 6> information = Eigen::Matrix<double, 6, 6>::Zero();
+  std::string reason;  ///< empty when registered
+};
+
+/// Registers the scan to the model starting from T_model_scan_guess. Never fails silently: a
+/// result that is not `registered` carries the reason (too few correspondences, no convergence,
+/// low fitness, ill-conditioned geometry, high residual).
+IcpResult alignScanToModel(const RegistrationModel& model,
+                           std::span<const Eigen::Vector3d> points_scan_mm,
+                           const Eigen::Isometry3d& T_model_scan_guess,
+                           const IcpOptions& options = {});
+
+}  // namespace lscan::registration

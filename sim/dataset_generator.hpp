@@ -1,0 +1,43 @@
+#pragma once
+/// Writes the twin's datasets in lscan's documented formats (docs/formats.md), each with a
+/// truth.yaml beside it (docs/twin.md, "Truth file"): the true sensor model, the noise settings,
+/// and per view the true T_base_end, T_base_target and T_cam_target (4x4, mm).
+///   calibration:  dataset.yaml, captures.csv, images/  (the paper's 16 images, III-E)
+///   verification: the same layout, 4 views 20 mm apart (IV-C)
+/// Images are rendered in parallel (TBB, one image per task); the output depends only on the
+/// scenario and the seed.
+
+#include <cstdint>
+#include <filesystem>
+#include <functional>
+#include <string>
+
+#include "sim/scenario.hpp"
+
+namespace lscan::sim {
+
+struct GenerateOptions {
+  std::filesystem::path directory;  ///< created if missing; existing files are overwritten
+  std::uint64_t seed = 1;
+  /// Called after each image with (done, total); serialised, possibly from a worker thread.
+  std::function<void(long done, long total)> progress;
+};
+
+struct GenerateSummary {
+  bool valid = false;
+  std::string reason;  ///< why nothing was written (a pose the UR5 cannot reach)
+  int views = 0;
+  int images = 0;
+  double median_render_ms = 0.0;  ///< wall time of one image's rendering, median
+};
+
+GenerateSummary generateCalibrationDataset(const Scenario& scenario, const GenerateOptions& options);
+GenerateSummary generateVerificationDataset(const Scenario& scenario,
+                                            const GenerateOptions& options);
+
+/// The reported pose of a distinct static robot pose: the true one perturbed by N(0, pose_sigma)
+/// per axis in translation and rotation (base frame); the true one when noise_free.
+Eigen::Isometry3d reportedStaticPose(const Scenario& scenario, const Eigen::Isometry3d& T_true,
+                                     std::uint64_t seed, int robot_pose);
+
+}  // namespace lscan::sim

@@ -1,0 +1,171 @@
+#include "sim/procedure.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+
+#include "calib/pose.hpp"
+
+namespace lscan::sim {
+namespace {
+
+Eigen::Isometry3d rotation(const Eigen::Vector3d& axis, double angle_rad) {
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear() = Eigen::AngleAxisd(angle_rad, axis.normalized()).toRotationMatrix();
+  return T;
+}
+Eigen::Isometry3d translation(double x, double y, double z) {
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.translation() = Eigen::Vector3d(x, y, z);
+  return T;
+}
+
+/// The centre of the board's squares in the target frame.
+Eigen::Vector3d boardCentreTarget(const BoardSpec& b) {
+  return {0.5 * (b.square_cols - 2) * b.square_mm, 0.5 * (b.square_rows - 2) * b.square_mm, 0.0};
+}
+
+Ur5Dh dhOf(const Scenario& s) { return Ur5Dh{s.robot.dh_d_mm, s.robot.dh_a_mm}; }
+
+/// Fills joints and the true T_base_end of a view from the desired camera pose; false when the
+/// UR5 cannot reach it.
+bool reach(const Scenario& s, const Eigen::Isometry3d& T_base_cam, PlannedView& view,
+           ProcedurePlan& plan) {
+  const Eigen::Isometry3d T_base_end_wanted = T_base_cam * s.T_end_cam.inverse();
+  const auto q = ur5InverseNearest(dhOf(s), T_base_end_wanted, ur5HomeJoints());
+  if (!q) {
+    plan.valid = false;
+    plan.reason = "view " + std::to_string(view.view) + ": the UR5 cannot reach the pose";
+    return false;
+  }
+  view.joints = *q;
+  view.T_base_end = ur5Forward(dhOf(s), *q);
+  view.T_cam_target = (view.T_base_end * s.T_end_cam).inverse() * view.T_base_target;
+  return true;
+}
+
+}  // namespace
+
+SceneView viewScene(const Scenario& s, const ProcedurePlan& plan, const PlannedView& v) {
+  SceneView scene;
+  scene.T_cam_target = v.T_cam_target;
+  scene.T_cam_platform = (v.T_base_end * s.T_end_cam).inverse() * plan.T_base_platform;
+  return scene;
+}
+
+JointAngles ur5HomeJoints() {
+  constexpr double h = std::numbers::pi / 2;
+  return {h, -h, h, -h, -h, 0.0};
+}
+
+Eigen::Isometry3d flatBoardPose(const Scenario& s) {
+  // Target x along base x, y along base -y, z (into the board) along base -z: a camera looking
+  // down sees the board upright. The printed face lies thickness_mm above the platform.
+  Eigen::Isometry3d T_base_centre = Eigen::Isometry3d::Identity();
+  T_base_centre.linear() << 1, 0, 0, 0, -1, 0, 0, 0, -1;
+  T_base_centre.translation() =
+      s.platform.centre_base_mm + Eigen::Vector3d(0.0, 0.0, s.board.thickness_mm);
+  return T_base_centre * translation(-boardCentreTarget(s.board).x(),
+                                     -boardCentreTarget(s.board).y(), 0.0);
+}
+
+ProcedurePlan planCalibration(const Scenario& s) {
+  ProcedurePlan plan;
+  plan.valid = true;
+  plan.T_base_platform = translation(s.platform.centre_base_mm.x(), s.platform.centre_base_mm.y(),
+                                     s.platform.centre_base_mm.z());
+  const ProcedureSpec& p = s.procedure;
+  const Eigen::Isometry3d T_base_flat = flatBoardPose(s);
+  const Eigen::Vector3d c = boardCentreTarget(s.board);
+  // "look" frame: at the board centre, oriented like the flat target (z down).
+  const Eigen::Isometry3d T_base_look = T_base_flat * translation(c.x(), c.y(), 0.0);
+
+  // Step 1: pose I, camera right above the board; the target propped up and tilted 4 ways.
+  const Eigen::Isometry3d T_base_cam_i = T_base_look * translation(0, 0, -p.pose_i_distance_mm);
+  const double tilt = degToRad(p.target_tilt_deg);
+  const Eigen::Vector3d tilt_axes[4] = {{1, 0, 0}, {0, 1, 0}, {1, 1, 0}, {1, -1, 0}};
+  const double tilt_signs[4] = {1, -1, -1, 1};
+  const double spins_deg[4] = {4, -3, 6, -5};
+  const double shifts_mm[4][2] = {{-3, -3}, {-5, 2}, {3, 4}, {-2, -4}};
+  // Raised so the tilted board clears the platform.
+  const double lift = 0.5 * s.board.square_cols * s.board.square_mm * std::sin(tilt) + 2.0;
+  for (int k = 0; k < 4; ++k) {
+    PlannedView v;
+    v.view = k;
+    v.target = k;
+    v.robot_pose = 0;
+    v.laser_image = false;
+    v.T_base_target = T_base_look * translation(shifts_mm[k][0], shifts_mm[k][1], -lift) *
+                      rotation(tilt_axes[k], tilt_signs[k] * tilt) *
+                      rotation({0, 0, 1}, degToRad(spins_deg[k])) * translation(-c.x(), -c.y(), 0);
+    if (!reach(s, T_base_cam_i, v, plan)) return plan;
+    plan.views.push_back(v);
+  }
+
+  // Step 2: the target fixed flat (id 4), 6 robot poses around it (Fig. 3).
+  const double a = degToRad(p.step2_rotation_deg);
+  struct Orbit {
+    Eigen::Vector3d axis;
+    double angle;
+    double roll_deg;
+  };
+  const Orbit orbits[6] = {{{1, 0, 0}, a, 8},       {{1, 0, 0}, -a, -8},
+                           {{0, 1, 0}, a, -10},     {{0, 1, 0}, -a, 10},
+                           {{1, 1, 0}, 0.9 * a, 8}, {{1, -1, 0}, -0.9 * a, -8}};
+  // The laser plane meets the board off the optical axis (camera y = y_stripe, below the image
+  // centre): aim a little below the board centre (towards the stripe) so that the stripe crosses
+  // the squares rather than the margin, while the whole board stays in view.
+  const calib::LaserPlane& L = s.laser.plane;
+  const double D2 = p.step2_distance_mm;
+  const double y_stripe = (L.distance_mm - L.normal_cam.z() * D2) / L.normal_cam.y();
+  const double quarter = 0.25 * (s.board.square_rows - 2) * s.board.square_mm;
+  const double aim_y = -0.6 * std::clamp(y_stripe, 0.0, quarter);
+  const Eigen::Isometry3d T_base_aim = T_base_look * translation(0.0, aim_y, 0.0);
+  for (int k = 0; k < 6; ++k) {
+    PlannedView v;
+    v.view = 4 + k;
+    v.target = 4;
+    v.robot_pose = 1 + k;
+    v.laser_image = true;
+    v.T_base_target = T_base_flat;
+    const Eigen::Isometry3d T_base_cam = T_base_aim * rotation(orbits[k].axis, orbits[k].angle) *
+                                         translation(0, 0, -D2) *
+                                         rotation({0, 0, 1}, degToRad(orbits[k].roll_deg));
+    if (!reach(s, T_base_cam, v, plan)) return plan;
+    plan.views.push_back(v);
+  }
+  return plan;
+}
+
+ProcedurePlan planVerification(const Scenario& s) {
+  ProcedurePlan plan;
+  plan.valid = true;
+  plan.T_base_platform = translation(s.platform.centre_base_mm.x(), s.platform.centre_base_mm.y(),
+                                     s.platform.centre_base_mm.z());
+  const ProcedureSpec& p = s.procedure;
+  const Eigen::Isometry3d T_base_flat = flatBoardPose(s);
+  const Eigen::Vector3d c = boardCentreTarget(s.board);
+  // Where the stripe meets a flat board at this distance, as an offset along camera y from the
+  // optical axis: z = l1 x + l2 y + l3 at x = 0 in the paper's form, or in general the plane's
+  // point on the axis-parallel line x = 0, z = D.
+  const calib::LaserPlane& L = s.laser.plane;
+  const double D = p.verification_distance_mm;
+  const double y_stripe = (L.distance_mm - L.normal_cam.z() * D) / L.normal_cam.y();
+  for (int k = 0; k < 4; ++k) {
+    PlannedView v;
+    v.view = k;
+    v.target = 0;
+    v.robot_pose = k;
+    v.laser_image = true;
+    v.T_base_target = T_base_flat;
+    // Stripes verification_step_mm apart, centred on the board (by default in the middle of
+    // square rows: target y = 5, 25, 45, 65 mm), crossing the grid's vertical lines.
+    const double y_target = c.y() + (k - 1.5) * p.verification_step_mm;
+    const Eigen::Isometry3d T_base_cam = T_base_flat * translation(c.x(), y_target - y_stripe, -D);
+    if (!reach(s, T_base_cam, v, plan)) return plan;
+    plan.views.push_back(v);
+  }
+  return plan;
+}
+
+}  // namespace lscan::sim

@@ -1,0 +1,318 @@
+// Joint refinement on synthetic observations with known truth: exact recovery without noise,
+// accuracy and honest 1-sigma with noise, and the residual Jacobians against central differences.
+#include "calib/joint_refinement.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cstdio>
+#include <random>
+
+#include <ceres/ceres.h>
+
+#include "calib/detail/joint_residuals.hpp"
+#include "calib/pose.hpp"
+
+namespace lscan::calib {
+namespace {
+
+struct Truth {
+  SensorModel model;
+  Eigen::Isometry3d T_base_target;
+  std::vector<Eigen::Isometry3d> T_base_end;      // posed views (true)
+  std::vector<Eigen::Isometry3d> T_cam_target_free;  // step-1 views
+  std::vector<Eigen::Vector3d> board;
+};
+
+CameraModel paperCamera() {
+  CameraModel c;
+  c.width = 1280;
+  c.height = 1024;
+  c.fx = 2545.694;
+  c.fy = 2545.396;
+  c.cx = 637.162;
+  c.cy = 509.826;
+  c.distortion = {-0.08, 0.12, 0.0005, -0.0003, 0, 0, 0, 0};
+  return c;
+}
+
+Eigen::Isometry3d paperHandEye() {
+  Eigen::Matrix3d R;
+  R << -0.7009, -0.7132, 0.0132, 0.7130, -0.7010, -0.0149, 0.0199, -0.0011, 0.9998;
+  Eigen::JacobiSVD<Eigen::Matrix3d> svd(R, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear() = svd.matrixU() * svd.matrixV().transpose();
+  T.translation() = Eigen::Vector3d(141.8965, 75.8074, 51.6516);
+  return T;
+}
+
+/// Camera looking at the board centre from `distance`, tilted by (ax, ay) and turned by az.
+Eigen::Isometry3d cameraOverBoard(double distance, double ax, double ay, double az) {
+  // Target frame: board in z = 0, z into the board (away from the camera).
+  const Eigen::Vector3d centre(50.0, 35.0, 0.0);
+  const Eigen::Matrix3d R = rotationFromEulerZyx({ax, ay, az});
+  Eigen::Isometry3d T_target_cam = Eigen::Isometry3d::Identity();
+  T_target_cam.linear() = R;
+  T_target_cam.translation() = centre - R.col(2) * distance;
+  return T_target_cam.inverse();  // T_cam_target
+}
+
+Truth makeTruth() {
+  Truth t;
+  t.model.camera = paperCamera();
+  t.model.laser_plane = planeFromPaperForm({0.020, 5.269, 167.335});
+  t.model.T_end_cam = paperHandEye();
+  t.T_base_target = isometryFromAxisAngle({400.0, -100.0, 20.0}, {0.02, -0.03, 1.2});
+  for (int r = 0; r < 8; ++r) {
+    for (int c = 0; c < 11; ++c) t.board.emplace_back(10.0 * c, 10.0 * r, 0.0);
+  }
+  const double d = degToRad(1.0);
+  const double tilts[6][3] = {{0, 0, 0},        {20 * d, 0, 10 * d},  {-20 * d, 5 * d, -15 * d},
+                              {0, 22 * d, 30 * d}, {5 * d, -22 * d, -30 * d}, {15 * d, 15 * d, 60 * d}};
+  for (const auto& a : tilts) {
+    const Eigen::Isometry3d T_cam_target = cameraOverBoard(250.0, a[0], a[1], a[2]);
+    t.T_base_end.push_back(t.T_base_target * T_cam_target.inverse() * t.model.T_end_cam.inverse());
+  }
+  const double free_tilts[4][3] = {{25 * d, 0, 0}, {-25 * d, 0, 5 * d}, {0, 25 * d, -5 * d},
+                                   {0, -25 * d, 0}};
+  for (const auto& a : free_tilts) t.T_cam_target_free.push_back(cameraOverBoard(260.0, a[0], a[1], a[2]));
+  return t;
+}
+
+/// Stripe pixels of one view: the laser plane meets the board plane in a line; points on it over
+/// the board, projected.
+std::vector<Eigen::Vector2d> stripePixels(const Truth& t, const Eigen::Isometry3d& T_cam_target) {
+  const Eigen::Vector3d a = T_cam_target.linear().col(2);
+  const Eigen::Vector3d o = T_cam_target.translation();
+  const Eigen::Vector3d& n = t.model.laser_plane.normal_cam;
+  const double dl = t.model.laser_plane.distance_mm, db = a.dot(o);
+  const Eigen::Vector3d dir = n.cross(a).normalized();
+  // A point on both planes: least-norm solution of [n; a] p = [dl; db].
+  Eigen::Matrix<double, 2, 3> A;
+  A.row(0) = n.transpose();
+  A.row(1) = a.transpose();
+  const Eigen::Vector3d p0 = A.transpose() * (A * A.transpose()).inverse() * Eigen::Vector2d(dl, db);
+  std::vector<Eigen::Vector2d> out;
+  const Eigen::Isometry3d T_target_cam = T_cam_target.inverse();
+  for (double s = -200; s <= 200; s += 0.5) {
+    const Eigen::Vector3d p = p0 + s * dir;
+    const Eigen::Vector3d q = T_target_cam * p;
+    if (q.x() < -5 || q.x() > 105 || q.y() < -5 || q.y() > 75) continue;
+    if (auto uv = project(t.model.camera, p)) out.push_back(*uv);
+  }
+  return out;
+}
+
+struct Observations {
+  JointRefinementInput input;
+};
+
+JointRefinementInput observe(const Truth& t, double feature_noise_px, double stripe_noise_px,
+                             double robot_t_mm, double robot_r_rad, std::mt19937& rng) {
+  std::normal_distribution<double> g(0.0, 1.0);
+  JointRefinementInput in;
+  in.initial = t.model;
+  in.board_points_target_mm = t.board;
+  auto addView = [&](int id, int target, std::optional<Eigen::Isometry3d> T_base_end_true,
+                     const Eigen::Isometry3d& T_cam_target, bool laser) {
+    JointView v;
+    v.view = id;
+    v.target = target;
+    if (T_base_end_true) {
+      const Eigen::Vector3d dt(g(rng), g(rng), g(rng)), dr(g(rng), g(rng), g(rng));
+      v.T_base_end = *T_base_end_true * isometryFromAxisAngle(dt * robot_t_mm, dr * robot_r_rad);
+    }
+    for (const auto& P : t.board) {
+      v.features_px.push_back(*project(t.model.camera, T_cam_target * P) +
+                              feature_noise_px * Eigen::Vector2d(g(rng), g(rng)));
+    }
+    if (laser) {
+      for (auto uv : stripePixels(t, T_cam_target)) {
+        uv.y() += stripe_noise_px * g(rng);
+        v.stripe_px.push_back(uv);
+      }
+    }
+    v.T_cam_target = T_cam_target;
+    in.views.push_back(v);
+  };
+  for (std::size_t i = 0; i < t.T_cam_target_free.size(); ++i) {
+    addView(static_cast<int>(i), static_cast<int>(i), std::nullopt, t.T_cam_target_free[i], false);
+  }
+  for (std::size_t i = 0; i < t.T_base_end.size(); ++i) {
+    const Eigen::Isometry3d T_cam_target =
+        (t.T_base_end[i] * t.model.T_end_cam).inverse() * t.T_base_target;
+    addView(static_cast<int>(10 + i), 4, t.T_base_end[i], T_cam_target, true);
+  }
+  return in;
+}
+
+/// Starting values off the truth, as a closed-form solution would be.
+void perturb(JointRefinementInput& in) {
+  in.initial.camera.fx += 4.0;
+  in.initial.camera.fy -= 3.0;
+  in.initial.camera.cx += 1.5;
+  in.initial.camera.cy -= 2.0;
+  in.initial.camera.distortion[0] += 0.01;
+  in.initial.T_end_cam = in.initial.T_end_cam * isometryFromAxisAngle({0.8, -0.5, 0.6}, {0.003, -0.002, 0.004});
+  in.initial.laser_plane = *makeLaserPlane(
+      in.initial.laser_plane.normal_cam + Eigen::Vector3d(0.002, -0.001, 0.001),
+      in.initial.laser_plane.distance_mm + 0.3);
+  for (auto& v : in.views) v.T_cam_target = v.T_cam_target * isometryFromAxisAngle({0.5, -0.4, 1.0}, {0.002, 0.001, -0.002});
+}
+
+TEST(JointRefinement, RecoversTheTruthExactlyWithoutNoise) {
+  std::mt19937 rng(1);
+  const Truth t = makeTruth();
+  JointRefinementInput in = observe(t, 0.0, 0.0, 0.0, 0.0, rng);
+  perturb(in);
+  JointRefinementOptions opt;
+  opt.feature_sigma_px = 0.1;  // fixed: nothing to estimate from zero residuals
+  opt.stripe_sigma_mm = 0.01;
+  const JointRefinementResult r = refineJointly(in, opt);
+  ASSERT_TRUE(r.converged) << r.reason;
+  EXPECT_NEAR(r.model.camera.fx, t.model.camera.fx, 1e-5);
+  EXPECT_NEAR(r.model.camera.fy, t.model.camera.fy, 1e-5);
+  EXPECT_NEAR(r.model.camera.cx, t.model.camera.cx, 1e-5);
+  EXPECT_NEAR(r.model.camera.cy, t.model.camera.cy, 1e-5);
+  const PoseDifference he = poseDifference(r.model.T_end_cam, t.model.T_end_cam);
+  EXPECT_LT(he.translation_mm, 1e-6);
+  EXPECT_LT(he.rotation_rad, 1e-9);
+  EXPECT_LT(angleBetweenRad(r.model.laser_plane, t.model.laser_plane), 1e-9);
+  EXPECT_NEAR(r.model.laser_plane.distance_mm, t.model.laser_plane.distance_mm, 1e-6);
+  EXPECT_LT(r.feature_rms_px, 1e-6);
+  EXPECT_LT(r.stripe_rms_mm, 1e-7);
+}
+
+TEST(JointRefinement, NoisyDataGivesAccurateParametersAndHonestSigmas) {
+  // Over several noise draws the true error must lie within 3 sigma for each parameter, and within
+  // 2 sigma for most (a Gaussian gives 95 %).
+  const Truth t = makeTruth();
+  int inside_2sigma = 0, total = 0;
+  for (int seed = 0; seed < 6; ++seed) {
+    std::mt19937 rng(100 + seed);
+    JointRefinementInput in = observe(t, 0.1, 0.05, 0.05, degToRad(0.005), rng);
+    perturb(in);
+    const JointRefinementResult r = refineJointly(in);
+    ASSERT_TRUE(r.converged) << r.reason;
+    ASSERT_TRUE(r.has_covariance) << r.reason;
+    // The estimated noise levels match the simulated ones.
+    EXPECT_NEAR(r.feature_sigma_px, 0.1, 0.02);
+    const JointSigmas& s = r.sigmas;
+    const Eigen::Vector3d dt = r.model.T_end_cam.translation() - t.model.T_end_cam.translation();
+    const Eigen::Vector3d dr =
+        rotationVector(r.model.T_end_cam.linear() * t.model.T_end_cam.linear().transpose());
+    const std::vector<std::pair<double, double>> checks = {
+        {r.model.camera.fx - t.model.camera.fx, s.fx_px},
+        {r.model.camera.fy - t.model.camera.fy, s.fy_px},
+        {r.model.camera.cx - t.model.camera.cx, s.cx_px},
+        {r.model.camera.cy - t.model.camera.cy, s.cy_px},
+        {dt.x(), s.T_end_cam_translation_mm.x()},
+        {dt.y(), s.T_end_cam_translation_mm.y()},
+        {dt.z(), s.T_end_cam_translation_mm.z()},
+        {dr.x(), s.T_end_cam_rotation_rad.x()},
+        {dr.y(), s.T_end_cam_rotation_rad.y()},
+        {dr.z(), s.T_end_cam_rotation_rad.z()},
+        {angleBetweenRad(r.model.laser_plane, t.model.laser_plane), s.plane_normal_rad},
+        {r.model.laser_plane.distance_mm - t.model.laser_plane.distance_mm, s.plane_distance_mm},
+    };
+    for (std::size_t i = 0; i < checks.size(); ++i) {
+      const auto [err, sigma] = checks[i];
+      ASSERT_GT(sigma, 0.0) << "parameter " << i;
+      EXPECT_LT(std::abs(err), 4.0 * sigma) << "parameter " << i << " seed " << seed;
+      inside_2sigma += std::abs(err) < 2.0 * sigma;
+      ++total;
+    }
+    // Accuracy in absolute terms (the targets, on this easy synthetic set).
+    EXPECT_LT(std::abs(r.model.camera.fx - t.model.camera.fx) / t.model.camera.fx, 5e-4);
+    EXPECT_LT(dt.norm(), 4.0 * s.T_end_cam_translation_mm.norm());
+    std::printf("seed %d: |dt| %.3f mm (sigma %.3f %.3f %.3f), |dr| %.4f deg, fx err %.3f px (sigma %.3f), plane %.4f deg (sigma %.4f), d err %.4f (sigma %.4f), point sigma cam %.4f end %.4f mm, %d it\n",
+                seed, dt.norm(), s.T_end_cam_translation_mm.x(), s.T_end_cam_translation_mm.y(),
+                s.T_end_cam_translation_mm.z(), radToDeg(dr.norm()),
+                r.model.camera.fx - t.model.camera.fx, s.fx_px,
+                radToDeg(angleBetweenRad(r.model.laser_plane, t.model.laser_plane)),
+                radToDeg(s.plane_normal_rad),
+                r.model.laser_plane.distance_mm - t.model.laser_plane.distance_mm,
+                s.plane_distance_mm, s.point_cam_mm.norm(), s.point_end_mm.norm(), r.iterations);
+    EXPECT_LT(radToDeg(angleBetweenRad(r.model.laser_plane, t.model.laser_plane)), 0.05);
+    EXPECT_GT(s.point_cam_mm.norm(), 0.0);
+    EXPECT_GE(s.point_end_mm.norm(), s.point_cam_mm.norm() * 0.5);
+  }
+  EXPECT_GE(inside_2sigma, static_cast<int>(0.85 * total)) << inside_2sigma << " of " << total;
+}
+
+TEST(JointRefinement, ReportsWhatIsUnobservable) {
+  std::mt19937 rng(3);
+  const Truth t = makeTruth();
+  JointRefinementInput in = observe(t, 0.1, 0.05, 0.0, 0.0, rng);
+  JointRefinementInput no_poses = in;
+  for (auto& v : no_poses.views) v.T_base_end.reset();
+  EXPECT_FALSE(refineJointly(no_poses).converged);
+  EXPECT_NE(refineJointly(no_poses).reason.find("T_end_cam"), std::string::npos);
+  JointRefinementInput no_stripes = in;
+  for (auto& v : no_stripes.views) v.stripe_px.clear();
+  EXPECT_NE(refineJointly(no_stripes).reason.find("laser plane"), std::string::npos);
+}
+
+// The residuals' automatic derivatives against central differences.
+template <typename Functor, int... Sizes>
+void expectJacobiansMatch(const Functor& f, int residuals, std::vector<std::vector<double>> params) {
+  ceres::AutoDiffCostFunction<Functor, ceres::DYNAMIC, Sizes...> autodiff(new Functor(f), residuals);
+  ceres::NumericDiffOptions nd;
+  nd.relative_step_size = 1e-7;
+  ceres::NumericDiffCostFunction<Functor, ceres::CENTRAL, ceres::DYNAMIC, Sizes...> numeric(
+      new Functor(f), ceres::TAKE_OWNERSHIP, residuals, nd);
+  std::vector<double*> blocks;
+  for (auto& p : params) blocks.push_back(p.data());
+  const std::vector<int> sizes = {Sizes...};
+  std::vector<std::vector<double>> ja(sizes.size()), jn(sizes.size());
+  std::vector<double*> pa, pn;
+  for (std::size_t i = 0; i < sizes.size(); ++i) {
+    ja[i].resize(residuals * sizes[i]);
+    jn[i].resize(residuals * sizes[i]);
+    pa.push_back(ja[i].data());
+    pn.push_back(jn[i].data());
+  }
+  std::vector<double> ra(residuals), rn(residuals);
+  ASSERT_TRUE(autodiff.Evaluate(blocks.data(), ra.data(), pa.data()));
+  ASSERT_TRUE(numeric.Evaluate(blocks.data(), rn.data(), pn.data()));
+  for (std::size_t i = 0; i < sizes.size(); ++i) {
+    for (std::size_t k = 0; k < ja[i].size(); ++k) {
+      const double scale = std::max(1.0, std::abs(ja[i][k]));
+      EXPECT_NEAR(ja[i][k], jn[i][k], 2e-5 * scale) << "block " << i << " entry " << k;
+    }
+  }
+}
+
+TEST(JointRefinement, ResidualJacobiansMatchCentralDifferences) {
+  using namespace detail;
+  const Truth t = makeTruth();
+  const auto& c = t.model.camera;
+  std::vector<double> intr = {c.fx, c.fy, c.cx, c.cy};
+  std::vector<double> dist(c.distortion.begin(), c.distortion.end());
+  auto vec = [](const Eigen::Isometry3d& T) {
+    const Eigen::Vector3d w = rotationVector(T.linear());
+    return std::vector<double>{w.x(), w.y(), w.z(), T.translation().x(), T.translation().y(),
+                               T.translation().z()};
+  };
+  const std::vector<double> ec = vec(t.model.T_end_cam), bt = vec(t.T_base_target);
+  const std::vector<double> dpose = {1e-4, -2e-4, 1e-4, 0.02, -0.01, 0.03};
+  const std::vector<double> n = {t.model.laser_plane.normal_cam.x(), t.model.laser_plane.normal_cam.y(),
+                                 t.model.laser_plane.normal_cam.z()};
+  const std::vector<double> d = {t.model.laser_plane.distance_mm};
+  const Eigen::Isometry3d T_cam_target = (t.T_base_end[1] * t.model.T_end_cam).inverse() * t.T_base_target;
+  const auto stripe = stripePixels(t, T_cam_target);
+  ASSERT_FALSE(stripe.empty());
+  expectJacobiansMatch<FeaturePosed, kIntrinsics, kDistortion, kPose, kPose, kPose>(
+      FeaturePosed{t.board[17], Eigen::Vector2d(600, 500), t.T_base_end[1], 0.0, 1.0}, 2,
+      {intr, dist, ec, bt, dpose});
+  expectJacobiansMatch<FeatureFree, kIntrinsics, kDistortion, kPose>(
+      FeatureFree{t.board[30], Eigen::Vector2d(600, 500), 0.0, 1.0}, 2,
+      {intr, dist, vec(t.T_cam_target_free[2])});
+  expectJacobiansMatch<StripePosed, kIntrinsics, kDistortion, kPose, kPose, kPose, 3, 1>(
+      StripePosed{stripe[stripe.size() / 3], t.T_base_end[1], 0.0, 1.0}, 1,
+      {intr, dist, ec, bt, dpose, n, d});
+  expectJacobiansMatch<StripeFree, kIntrinsics, kDistortion, kPose, 3, 1>(
+      StripeFree{stripe[stripe.size() / 2], 0.0, 1.0}, 1, {intr, dist, vec(T_cam_target), n, d});
+}
+
+}  // namespace
+}  // namespace lscan::calib

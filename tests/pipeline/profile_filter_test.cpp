@@ -1,0 +1,152 @@
+// The profile filter removes injected outliers for the right reason and keeps every true point.
+#include "pipeline/profile_filter.hpp"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <random>
+#include <vector>
+
+#include "pipeline/stripe_extractor.hpp"
+#include "synthetic_stripe.hpp"
+
+namespace lscan::pipeline {
+namespace {
+
+double truePosition(int line) { return 300.0 + 0.3 * line + 20.0 * std::sin(line * 0.004); }
+
+StripeProfile cleanProfile(int lines) {
+  StripeProfile p;
+  p.reset(ScanAxis::kPerColumn, lines, 1);
+  for (int l = 0; l < lines; ++l) {
+    p.position_px[l] = truePosition(l);
+    p.width_px[l] = 4.0f;
+    p.peak_intensity[l] = 200;
+    p.saturated_count[l] = 0;
+    p.status[l] = PointStatus::kValid;
+    p.candidate_count[l] = 1;
+  }
+  return p;
+}
+
+TEST(ProfileFilter, RemovesInjectedOutliersForTheirReasonAndKeepsTruePoints) {
+  const int lines = 1000;
+  StripeProfile p = cleanProfile(lines);
+  // Injected lines at least 12 apart (one bad point per continuity window), away from 470..540.
+  std::vector<int> slots;
+  for (int l = 24; l < 960; l += 12)
+    if (l < 470 || l > 540) slots.push_back(l);
+  std::mt19937 rng(11);
+  std::shuffle(slots.begin(), slots.end(), rng);
+  std::uniform_real_distribution<double> jump(8.0, 40.0);
+  std::vector<PointStatus> expected(lines, PointStatus::kValid);
+  for (int j = 0; j < 20; ++j) {  // off-stripe points (reflections), above and below
+    p.position_px[slots[j]] += (j % 2 ? 1.0 : -1.0) * jump(rng);
+    expected[slots[j]] = PointStatus::kDiscontinuous;
+  }
+  for (int j = 20; j < 30; ++j) {
+    p.peak_intensity[slots[j]] = 25;
+    expected[slots[j]] = PointStatus::kLowIntensity;
+  }
+  for (int j = 30; j < 35; ++j) {
+    p.width_px[slots[j]] = 25.0f;
+    expected[slots[j]] = PointStatus::kBadWidth;
+  }
+  for (int j = 35; j < 40; ++j) {
+    p.width_px[slots[j]] = 0.5f;
+    expected[slots[j]] = PointStatus::kBadWidth;
+  }
+  // An isolated 3-line segment in a gap of the stripe, and lines without a point around it.
+  for (int l = 480; l < 520; ++l) p.status[l] = PointStatus::kNoPeak;
+  for (int l = 480; l < 520; ++l) expected[l] = PointStatus::kNoPeak;
+  for (int l = 499; l < 502; ++l) {
+    p.status[l] = PointStatus::kValid;
+    expected[l] = PointStatus::kIsolated;
+  }
+
+  const ProfileFilterStats stats = filterProfile(p);
+  for (int l = 0; l < lines; ++l) EXPECT_EQ(p.status[l], expected[l]) << "line " << l;
+  EXPECT_EQ(stats.input, lines - 40 + 3);
+  EXPECT_EQ(stats.discontinuous, 20);
+  EXPECT_EQ(stats.low_intensity, 10);
+  EXPECT_EQ(stats.bad_width, 10);
+  EXPECT_EQ(stats.isolated, 3);
+  EXPECT_EQ(stats.saturated, 0);
+  EXPECT_EQ(stats.rescued, 0);
+  EXPECT_EQ(stats.kept, lines - 40 - 40);
+  EXPECT_EQ(stats.kept, p.validCount());
+}
+
+TEST(ProfileFilter, SaturationGateOnlyWhenAsked) {
+  StripeProfile p = cleanProfile(50);
+  p.saturated_count[10] = 3;
+  StripeProfile q = p;
+  EXPECT_EQ(filterProfile(p).saturated, 0);
+  ProfileFilterOptions options;
+  options.reject_saturated = true;
+  const ProfileFilterStats stats = filterProfile(q, options);
+  EXPECT_EQ(stats.saturated, 1);
+  EXPECT_EQ(q.status[10], PointStatus::kSaturated);
+  EXPECT_EQ(stats.kept, 49);
+}
+
+TEST(ProfileFilter, EmptyAndAllInvalidProfiles) {
+  StripeProfile empty;
+  empty.reset(ScanAxis::kPerColumn, 0, 1);
+  EXPECT_EQ(filterProfile(empty).kept, 0);
+  StripeProfile none;
+  none.reset(ScanAxis::kPerColumn, 100, 2);
+  const ProfileFilterStats stats = filterProfile(none);
+  EXPECT_EQ(stats.input, 0);
+  EXPECT_EQ(stats.kept, 0);
+}
+
+// The extractor's reflection frame: true stripe, plus a reflection 40 rows lower that is weaker in
+// columns 100..399 and brighter in 600..607.
+GrayImage reflectionImage(std::vector<double>& centre) {
+  const int w = 800, h = 200;
+  centre.resize(w);
+  for (int u = 0; u < w; ++u) centre[u] = 60.0 + 0.02 * u + 3.0 * std::sin(u * 0.01);
+  test::Canvas canvas(w, h, 8.0);
+  test::addStripeAcrossColumns(canvas, centre, 1.5, 200.0);
+  std::vector<double> weak(w, NAN), strong(w, NAN);
+  for (int u = 100; u < 400; ++u) weak[u] = centre[u] + 40.0;
+  for (int u = 600; u < 608; ++u) strong[u] = centre[u] + 40.0;
+  test::addStripeAcrossColumns(canvas, weak, 1.5, 120.0);
+  test::addStripeAcrossColumns(canvas, strong, 1.5, 240.0);
+  return test::quantize(canvas, 2.0, 80);
+}
+
+TEST(ProfileFilter, ContinuityRemovesOrRescuesAPickedReflection) {
+  std::vector<double> centre;
+  const GrayImage image = reflectionImage(centre);
+  for (PeakPolicy policy : {PeakPolicy::kStrongest, PeakPolicy::kKeepAll}) {
+    StripeExtractorOptions options;
+    options.policy = policy;
+    options.max_candidates = 3;
+    StripeExtractor extractor(image.width, image.height, options);
+    StripeProfile p;
+    extractor.extract(image.view(), p);
+    const ProfileFilterStats stats = filterProfile(p);
+    EXPECT_EQ(stats.input, 800);
+    if (policy == PeakPolicy::kStrongest) {
+      EXPECT_EQ(stats.discontinuous, 8);  // the reflection picked in 600..607
+      EXPECT_EQ(stats.rescued, 0);
+      EXPECT_EQ(stats.kept, 792);
+    } else {
+      EXPECT_EQ(stats.discontinuous, 0);
+      EXPECT_EQ(stats.rescued, 8);  // the true stripe moved from slot 1 to slot 0
+      EXPECT_EQ(stats.kept, 800);
+    }
+    EXPECT_EQ(stats.isolated, 0);
+    for (int u = 0; u < 800; ++u) {
+      const int i = p.index(u);
+      if (p.valid(i)) EXPECT_LT(std::abs(p.position_px[i] - centre[u]), 0.2) << u;
+      else EXPECT_TRUE(u >= 600 && u < 608) << u;
+    }
+  }
+}
+
+}  // namespace
+}  // namespace lscan::pipeline

@@ -1,0 +1,274 @@
+// Stripe extraction against analytic stripes with known sub-pixel centres (synthetic_stripe.hpp):
+// a Gaussian cross-section integrated over each pixel, random centre per column.
+#include "pipeline/stripe_extractor.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <iostream>
+#include <vector>
+
+#include "synthetic_stripe.hpp"
+
+namespace lscan::pipeline {
+namespace {
+
+struct Errors {
+  int valid = 0;
+  double max_abs = 0.0;
+  double rms = 0.0;
+};
+
+Errors compare(const StripeProfile& profile, const std::vector<double>& truth) {
+  Errors e;
+  double sum2 = 0.0;
+  for (int l = 0; l < profile.line_count; ++l) {
+    const int i = profile.index(l);
+    if (!profile.valid(i)) continue;
+    const double d = profile.position_px[i] - truth[l];
+    ++e.valid;
+    sum2 += d * d;
+    e.max_abs = std::max(e.max_abs, std::abs(d));
+  }
+  e.rms = e.valid > 0 ? std::sqrt(sum2 / e.valid) : 0.0;
+  return e;
+}
+
+const char* name(SubpixelMethod m) { return m == SubpixelMethod::kSteger ? "steger" : "centroid"; }
+
+struct Frame {
+  GrayImage image;
+  std::vector<double> centre;
+};
+
+Frame renderFrame(int width, int height, double sigma, double amplitude, double noise_dn,
+                  std::uint32_t seed, double background = 10.0) {
+  Frame f;
+  f.centre = test::randomCentres(width, 40.0, height - 40.0, seed);
+  test::Canvas canvas(width, height, background);
+  test::addStripeAcrossColumns(canvas, f.centre, sigma, amplitude);
+  f.image = test::quantize(canvas, noise_dn, seed + 1000);
+  return f;
+}
+
+Errors run(const Frame& f, SubpixelMethod method, StripeProfile& profile) {
+  StripeExtractorOptions options;
+  options.method = method;
+  StripeExtractor extractor(f.image.width, f.image.height, options);
+  extractor.extract(f.image.view(), profile);
+  return compare(profile, f.centre);
+}
+
+// Accuracy measured by these tests (1280 columns per case, random centre per column, Gaussian
+// sigma 1.0-2.5 px integrated over pixels, 200 DN peak, 10 DN background, 8-bit rounding):
+//   noise-free        centroid max 0.015 px (rms <= 0.007), Steger max 0.008 px (rms <= 0.003)
+//   2 DN noise        centroid max 0.075 px (rms <= 0.023), Steger max 0.076 px (rms <= 0.021)
+//   saturated (600 DN peak clipped to 255, 2 DN noise)
+//                     centroid max 0.067 px (rms <= 0.030), Steger max 0.099 px (rms <= 0.049)
+//   FWHM width        within 0.22 px of 2.3548 sqrt(sigma^2 + 1/12)
+// The bounds below sit just above these numbers.
+TEST(StripeExtractor, NoiseFreeSubpixelAccuracy) {
+  std::uint32_t seed = 10;
+  for (double sigma : {1.0, 1.5, 2.0, 2.5}) {
+    const Frame f = renderFrame(1280, 200, sigma, 200.0, 0.0, seed++);
+    for (SubpixelMethod method : {SubpixelMethod::kGrayCentroid, SubpixelMethod::kSteger}) {
+      StripeProfile profile;
+      const Errors e = run(f, method, profile);
+      std::cout << "noise-free sigma " << sigma << " " << name(method) << ": max " << e.max_abs
+                << " rms " << e.rms << " px\n";
+      EXPECT_EQ(e.valid, 1280);
+      EXPECT_LT(e.max_abs, method == SubpixelMethod::kSteger ? 0.01 : 0.02) << sigma;
+    }
+  }
+}
+
+TEST(StripeExtractor, NoisySubpixelAccuracy) {
+  std::uint32_t seed = 20;
+  for (double sigma : {1.0, 1.5, 2.0, 2.5}) {
+    const Frame f = renderFrame(1280, 200, sigma, 200.0, 2.0, seed++);
+    for (SubpixelMethod method : {SubpixelMethod::kGrayCentroid, SubpixelMethod::kSteger}) {
+      StripeProfile profile;
+      const Errors e = run(f, method, profile);
+      std::cout << "noise 2 DN sigma " << sigma << " " << name(method) << ": max " << e.max_abs
+                << " rms " << e.rms << " px\n";
+      EXPECT_EQ(e.valid, 1280);
+      EXPECT_LT(e.rms, 0.03) << sigma;
+      EXPECT_LT(e.max_abs, 0.1) << sigma;
+    }
+  }
+}
+
+TEST(StripeExtractor, SaturatedStripesStayCentredAndAreFlagged) {
+  std::uint32_t seed = 30;
+  for (double sigma : {1.0, 2.0}) {
+    const Frame f = renderFrame(1280, 200, sigma, 600.0, 2.0, seed++);
+    for (SubpixelMethod method : {SubpixelMethod::kGrayCentroid, SubpixelMethod::kSteger}) {
+      StripeProfile profile;
+      const Errors e = run(f, method, profile);
+      std::cout << "saturated sigma " << sigma << " " << name(method) << ": max " << e.max_abs
+                << " rms " << e.rms << " px\n";
+      EXPECT_EQ(e.valid, 1280);
+      EXPECT_LT(e.max_abs, 0.15);
+      EXPECT_LT(e.rms, 0.06);
+      for (int l = 0; l < profile.line_count; ++l) {
+        EXPECT_TRUE(profile.saturated(l));
+        EXPECT_GE(profile.saturated_count[l], 2);
+        EXPECT_EQ(profile.peak_intensity[l], 255);
+      }
+    }
+  }
+}
+
+TEST(StripeExtractor, WidthIsTheFullWidthAtHalfMaximum) {
+  // A pixel-integrated Gaussian has variance sigma^2 + 1/12, FWHM = 2.3548 sqrt(sigma^2 + 1/12).
+  std::uint32_t seed = 40;
+  for (double sigma : {1.0, 1.5, 2.5}) {
+    const Frame f = renderFrame(1280, 200, sigma, 200.0, 0.0, seed++, 0.0);
+    StripeProfile profile;
+    run(f, SubpixelMethod::kSteger, profile);
+    const double expected = 2.3548 * std::sqrt(sigma * sigma + 1.0 / 12.0);
+    double worst = 0.0;
+    for (int l = 0; l < profile.line_count; ++l)
+      worst = std::max(worst, std::abs(profile.width_px[l] - expected));
+    std::cout << "FWHM sigma " << sigma << ": worst |width - " << expected << "| = " << worst
+              << " px\n";
+    EXPECT_LT(worst, 0.25);
+    for (int l = 0; l < profile.line_count; ++l) EXPECT_EQ(profile.saturated_count[l], 0);
+  }
+}
+
+TEST(StripeExtractor, PerRowOnTheTransposeEqualsPerColumn) {
+  const Frame f = renderFrame(300, 160, 1.8, 180.0, 2.0, 50);
+  const GrayImage t = test::transpose(f.image);
+  for (SubpixelMethod method : {SubpixelMethod::kGrayCentroid, SubpixelMethod::kSteger}) {
+    StripeExtractorOptions options;
+    options.method = method;
+    StripeExtractor columns(f.image.width, f.image.height, options);
+    options.axis = ScanAxis::kPerRow;
+    StripeExtractor rows(t.width, t.height, options);
+    StripeProfile a, b;
+    columns.extract(f.image.view(), a);
+    rows.extract(t.view(), b);
+    ASSERT_EQ(b.axis, ScanAxis::kPerRow);
+    ASSERT_EQ(a.line_count, b.line_count);
+    for (int l = 0; l < a.line_count; ++l) {
+      ASSERT_EQ(a.status[l], b.status[l]);
+      EXPECT_DOUBLE_EQ(a.position_px[l], b.position_px[l]);
+      EXPECT_FLOAT_EQ(a.width_px[l], b.width_px[l]);
+      EXPECT_EQ(a.pixel(l).x(), b.pixel(l).y());
+      EXPECT_EQ(a.pixel(l).y(), b.pixel(l).x());
+    }
+  }
+}
+
+TEST(StripeExtractor, ColumnsWithoutStripeGiveNoPoint) {
+  std::vector<double> centre = test::randomCentres(200, 40.0, 60.0, 60);
+  for (int u = 50; u < 80; ++u) centre[u] = NAN;
+  test::Canvas canvas(200, 100, 10.0);
+  test::addStripeAcrossColumns(canvas, centre, 1.5, 200.0);
+  const GrayImage image = test::quantize(canvas, 2.0, 61);
+  for (SubpixelMethod method : {SubpixelMethod::kGrayCentroid, SubpixelMethod::kSteger}) {
+    for (PeakPolicy policy :
+         {PeakPolicy::kStrongest, PeakPolicy::kNearestToNeighbours, PeakPolicy::kKeepAll}) {
+      StripeExtractorOptions options;
+      options.method = method;
+      options.policy = policy;
+      StripeExtractor extractor(200, 100, options);
+      StripeProfile profile;
+      extractor.extract(image.view(), profile);
+      for (int u = 0; u < 200; ++u) {
+        const bool stripe = std::isfinite(centre[u]);
+        EXPECT_EQ(profile.valid(profile.index(u)), stripe) << u;
+        EXPECT_EQ(profile.candidate_count[u], stripe ? 1 : 0) << u;
+        for (int k = 1; k < profile.slots_per_line; ++k)
+          EXPECT_EQ(profile.status[profile.index(u, k)], PointStatus::kNoPeak);
+      }
+    }
+  }
+}
+
+TEST(StripeExtractor, ExtractReusesItsBuffers) {
+  const Frame f = renderFrame(640, 120, 1.5, 200.0, 2.0, 70);
+  const Frame g = renderFrame(640, 120, 2.0, 150.0, 2.0, 71);
+  StripeExtractorOptions options;
+  options.policy = PeakPolicy::kKeepAll;
+  StripeExtractor extractor(640, 120, options);
+  StripeProfile profile;
+  extractor.extract(f.image.view(), profile);
+  const double* positions = profile.position_px.data();
+  const std::uint8_t* blocks = extractor.coarsePeaks().block_max.data();
+  extractor.extract(g.image.view(), profile);
+  EXPECT_EQ(profile.position_px.data(), positions);
+  EXPECT_EQ(extractor.coarsePeaks().block_max.data(), blocks);
+  EXPECT_LT(compare(profile, g.centre).max_abs, 0.2);
+}
+
+// A weaker secondary stripe (a reflection) 40 rows below the true one in columns 100..399, and a
+// stronger one in columns 600..607.
+struct ReflectionFrame {
+  GrayImage image;
+  std::vector<double> centre;
+  std::vector<double> reflection;
+};
+
+ReflectionFrame reflectionFrame() {
+  ReflectionFrame f;
+  const int w = 800, h = 200;
+  f.centre.resize(w);
+  f.reflection.assign(w, NAN);
+  for (int u = 0; u < w; ++u) f.centre[u] = 60.0 + 0.02 * u + 3.0 * std::sin(u * 0.01);
+  test::Canvas canvas(w, h, 8.0);
+  test::addStripeAcrossColumns(canvas, f.centre, 1.5, 200.0);
+  std::vector<double> weak(w, NAN), strong(w, NAN);
+  for (int u = 100; u < 400; ++u) weak[u] = f.reflection[u] = f.centre[u] + 40.0;
+  for (int u = 600; u < 608; ++u) strong[u] = f.reflection[u] = f.centre[u] + 40.0;
+  test::addStripeAcrossColumns(canvas, weak, 1.5, 120.0);
+  test::addStripeAcrossColumns(canvas, strong, 1.5, 240.0);
+  f.image = test::quantize(canvas, 2.0, 80);
+  return f;
+}
+
+TEST(StripeExtractor, ReflectionPolicies) {
+  const ReflectionFrame f = reflectionFrame();
+  const int w = f.image.width;
+  const auto near = [](double a, double b) { return std::abs(a - b) < 0.2; };
+  for (SubpixelMethod method : {SubpixelMethod::kGrayCentroid, SubpixelMethod::kSteger}) {
+    StripeExtractorOptions options;
+    options.method = method;
+    StripeProfile strongest, nearest, all;
+    options.policy = PeakPolicy::kStrongest;
+    StripeExtractor(w, f.image.height, options).extract(f.image.view(), strongest);
+    options.policy = PeakPolicy::kNearestToNeighbours;
+    StripeExtractor(w, f.image.height, options).extract(f.image.view(), nearest);
+    options.policy = PeakPolicy::kKeepAll;
+    options.max_candidates = 2;
+    StripeExtractor(w, f.image.height, options).extract(f.image.view(), all);
+    ASSERT_EQ(all.slots_per_line, 2);
+    for (int u = 0; u < w; ++u) {
+      SCOPED_TRACE(::testing::Message() << name(method) << " column " << u);
+      const bool strong_reflection = u >= 600 && u < 608;
+      const bool any_reflection = std::isfinite(f.reflection[u]);
+      // Strongest: the brighter stripe, which is the reflection in 600..607.
+      EXPECT_TRUE(near(strongest.position_px[u], strong_reflection ? f.reflection[u] : f.centre[u]));
+      // Nearest to the neighbours: always the true stripe.
+      EXPECT_TRUE(near(nearest.position_px[u], f.centre[u]));
+      EXPECT_EQ(nearest.candidate_count[u], any_reflection ? 2 : 1);
+      // Keep all: both, brightest first.
+      EXPECT_EQ(all.candidate_count[u], any_reflection ? 2 : 1);
+      if (any_reflection) {
+        ASSERT_TRUE(all.valid(all.index(u, 1)));
+        const double first = strong_reflection ? f.reflection[u] : f.centre[u];
+        const double second = strong_reflection ? f.centre[u] : f.reflection[u];
+        EXPECT_TRUE(near(all.position_px[all.index(u, 0)], first));
+        EXPECT_TRUE(near(all.position_px[all.index(u, 1)], second));
+        EXPECT_GE(all.peak_intensity[all.index(u, 0)], all.peak_intensity[all.index(u, 1)]);
+      } else {
+        EXPECT_FALSE(all.valid(all.index(u, 1)));
+        EXPECT_TRUE(near(all.position_px[all.index(u, 0)], f.centre[u]));
+      }
+    }
+  }
+}
+
+}  // namespace
+}  // namespace lscan::pipeline

@@ -1,0 +1,118 @@
+// The closest-point structure against brute force.
+
+#include "registration/registration_model.hpp"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cstdio>
+#include <random>
+#include <stdexcept>
+
+#include "registration/model_sampling.hpp"
+#include "test_shapes.hpp"
+
+namespace lscan::registration {
+namespace {
+
+int bruteForceClosest(const std::vector<Eigen::Vector3d>& points, const Eigen::Vector3d& q) {
+  int best = 0;
+  double best_d2 = (points[0] - q).squaredNorm();
+  for (size_t i = 1; i < points.size(); ++i) {
+    const double d2 = (points[i] - q).squaredNorm();
+    if (d2 < best_d2) {
+      best_d2 = d2;
+      best = static_cast<int>(i);
+    }
+  }
+  return best;
+}
+
+struct Agreement {
+  double exact_share;
+  double worst_excess_mm;
+};
+
+/// Share of queries (model points moved by up to `offset_mm` per axis) where closestPoint finds a
+/// point as close as brute force does, and the worst extra distance otherwise.
+Agreement agreement(const RegistrationModel& model, double offset_mm, uint64_t seed) {
+  const std::vector<Eigen::Vector3d>& points = model.points_mm();
+  std::mt19937_64 rng(seed);
+  std::uniform_int_distribution<size_t> pick(0, points.size() - 1);
+  std::uniform_real_distribution<double> offset(-offset_mm, offset_mm);
+  int exact = 0;
+  double worst = 0.0;
+  const int queries = 3000;
+  for (int k = 0; k < queries; ++k) {
+    const Eigen::Vector3d q =
+        points[pick(rng)] + Eigen::Vector3d(offset(rng), offset(rng), offset(rng));
+    const int got = model.closestPoint(q);
+    const int want = bruteForceClosest(points, q);
+    EXPECT_GE(got, 0);
+    if (got < 0) continue;
+    const double excess = (points[static_cast<size_t>(got)] - q).norm() -
+                          (points[static_cast<size_t>(want)] - q).norm();
+    if (excess <= 0.0) ++exact;
+    worst = std::max(worst, excess);
+  }
+  return {static_cast<double>(exact) / queries, worst};
+}
+
+TEST(RegistrationModel, ClosestPointMatchesBruteForce) {
+  const OrientedCloud cloud =
+      sampleSurface(test::makeNotchedPrism(), {.point_count = 8000, .seed = 5});
+  RegistrationModelOptions options;
+  options.band_mm = 10.0;
+  const RegistrationModel model(cloud, options);
+  EXPECT_GT(model.spacing_mm(), 0.1);
+  EXPECT_LT(model.spacing_mm(), 2.0);
+  // Near the surface (where ICP's final iterations query): exact.
+  const Agreement near = agreement(model, 1.0, 11);
+  EXPECT_GE(near.exact_share, 0.999) << "worst excess " << near.worst_excess_mm << " mm";
+  EXPECT_LT(near.worst_excess_mm, 1e-12);
+  // Far from it the greedy descent may stop in a local minimum a few mm off (only the first,
+  // wide-gated ICP iterations query there).
+  const Agreement far = agreement(model, 6.0, 12);
+  EXPECT_GE(far.exact_share, 0.95);
+  EXPECT_LT(far.worst_excess_mm, 4.0);
+  std::printf(
+      "[ closest ] exact share: %.4f within 1 mm (worst excess %.3f mm), %.4f within 6 mm "
+      "(worst excess %.2f mm)\n",
+      near.exact_share, near.worst_excess_mm, far.exact_share, far.worst_excess_mm);
+  // A point of the model is its own closest point; the model holds the same points, reordered.
+  ASSERT_EQ(model.size(), cloud.size());
+  for (size_t i = 0; i < model.size(); i += 97)
+    EXPECT_EQ(model.closestPoint(model.points_mm()[i]), static_cast<int>(i));
+  std::vector<Eigen::Vector3d> a = cloud.points_mm, b = model.points_mm();
+  auto lexical = [](const Eigen::Vector3d& u, const Eigen::Vector3d& v) {
+    return std::lexicographical_compare(u.data(), u.data() + 3, v.data(), v.data() + 3);
+  };
+  std::sort(a.begin(), a.end(), lexical);
+  std::sort(b.begin(), b.end(), lexical);
+  EXPECT_EQ(a, b);
+}
+
+TEST(RegistrationModel, QueriesOutsideTheBandHaveNoAnswer) {
+  const OrientedCloud cloud =
+      sampleSurface(test::makeNotchedPrism(), {.point_count = 2000, .seed = 5});
+  RegistrationModelOptions options;
+  options.band_mm = 5.0;
+  const RegistrationModel model(cloud, options);
+  EXPECT_EQ(model.closestPoint(Eigen::Vector3d(40, 25, 100)), -1);
+  EXPECT_EQ(model.closestPoint(Eigen::Vector3d(-1000, 0, 0)), -1);
+  EXPECT_EQ(model.closestPoint(Eigen::Vector3d(std::nan(""), 0, 0)), -1);
+  EXPECT_GE(model.closestPoint(Eigen::Vector3d(40, 25, 33)), 0);
+}
+
+TEST(RegistrationModel, RejectsUnusableClouds) {
+  OrientedCloud tiny;
+  tiny.points_mm = {{0, 0, 0}, {1, 0, 0}};
+  tiny.normals = {{0, 0, 1}, {0, 0, 1}};
+  EXPECT_THROW(RegistrationModel{tiny}, std::invalid_argument);
+  OrientedCloud cloud = sampleSurface(test::makeNotchedPrism(), {.point_count = 100, .seed = 5});
+  cloud.normals[3] *= 2.0;
+  EXPECT_THROW(RegistrationModel{cloud}, std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace lscan::registration
