@@ -6,6 +6,8 @@ add_executable(lscan
   cmd_poses.cpp
   cmd_simulate.cpp
   cmd_calibrate.cpp
+  cmd_compare.cpp
+  cmd_verify.cpp
 )
 target_link_libraries(lscan PRIVATE lscan::calib lscan::pipeline lscan::registration lscan::sim
                                     lscan::version CLI11::CLI11)

@@ -18,6 +18,8 @@ void registerInfoCommand(CLI::App& app);
 void registerPosesCommand(CLI::App& app);
 void registerSimulateCommand(CLI::App& app);
 void registerCalibrateCommand(CLI::App& app);
+void registerCompareCommand(CLI::App& app);
+void registerVerifyCommand(CLI::App& app);
 
 /// Escapes a string for a JSON string literal (without the quotes).
 std::string jsonEscape(const std::string& s);

@@ -1,7 +1,6 @@
 // `lscan simulate calibration|verification`: writes datasets of the digital twin (sim/,
 // docs/twin.md) in the documented formats, with truth.yaml beside them.
 #include <CLI/CLI.hpp>
-
 #include <chrono>
 #include <cstdint>
 #include <cstdio>
@@ -56,7 +55,8 @@ void checkOutputDirectory(const std::filesystem::path& dir, bool force) {
 using Generator = sim::GenerateSummary (*)(const sim::Scenario&, const sim::GenerateOptions&);
 
 void run(const SimulateOptions& o, const char* kind, Generator generate) {
-  sim::Scenario scenario = o.scenario.empty() ? sim::defaultScenario() : sim::readScenario(o.scenario);
+  sim::Scenario scenario =
+      o.scenario.empty() ? sim::defaultScenario() : sim::readScenario(o.scenario);
   if (o.noise_free) scenario.imaging.noise_free = true;
   const std::filesystem::path dir(o.out);
   checkOutputDirectory(dir, o.force);
@@ -66,7 +66,8 @@ void run(const SimulateOptions& o, const char* kind, Generator generate) {
   g.directory = dir;
   g.seed = o.seed;
   g.progress = [&](long done, long total) {
-    if (!sized) sized = std::make_unique<ProgressBar>(std::string("simulate ") + kind, total, o.quiet);
+    if (!sized)
+      sized = std::make_unique<ProgressBar>(std::string("simulate ") + kind, total, o.quiet);
     sized->update(done);
   };
   const auto t0 = std::chrono::steady_clock::now();
@@ -78,13 +79,12 @@ void run(const SimulateOptions& o, const char* kind, Generator generate) {
     throw InputError(o.scenario.empty() ? "<built-in scenario>" : o.scenario, 0, "", s.reason);
   }
   char line[512];
-  std::snprintf(line, sizeof(line),
-                "simulate %s: %d views, %d images in %s (seed %llu, %s), median render %.1f ms "
-                "an image, %.1f s in all",
-                kind, s.views, s.images, dir.string().c_str(),
-                static_cast<unsigned long long>(o.seed),
-                scenario.imaging.noise_free ? "noise-free" : "with noise", s.median_render_ms,
-                seconds);
+  std::snprintf(
+      line, sizeof(line),
+      "simulate %s: %d views, %d images in %s (seed %llu, %s), median render %.1f ms "
+      "an image, %.1f s in all",
+      kind, s.views, s.images, dir.string().c_str(), static_cast<unsigned long long>(o.seed),
+      scenario.imaging.noise_free ? "noise-free" : "with noise", s.median_render_ms, seconds);
   std::cout << line << "\n";
 }
 

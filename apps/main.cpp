@@ -22,6 +22,8 @@ int main(int argc, char** argv) {
   lscan::apps::registerPosesCommand(app);
   lscan::apps::registerSimulateCommand(app);
   lscan::apps::registerCalibrateCommand(app);
+  lscan::apps::registerCompareCommand(app);
+  lscan::apps::registerVerifyCommand(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -70,8 +70,10 @@ std::uint64_t sumBytesSse2(const std::uint8_t* p, std::size_t n) {
   const __m128i zero = _mm_setzero_si128();
   std::size_t i = 0;
   for (; i + 32 <= n; i += 32) {
-    acc0 = _mm_add_epi64(acc0, _mm_sad_epu8(_mm_loadu_si128(reinterpret_cast<const __m128i*>(p + i)), zero));
-    acc1 = _mm_add_epi64(acc1, _mm_sad_epu8(_mm_loadu_si128(reinterpret_cast<const __m128i*>(p + i + 16)), zero));
+    acc0 = _mm_add_epi64(
+        acc0, _mm_sad_epu8(_mm_loadu_si128(reinterpret_cast<const __m128i*>(p + i)), zero));
+    acc1 = _mm_add_epi64(
+        acc1, _mm_sad_epu8(_mm_loadu_si128(reinterpret_cast<const __m128i*>(p + i + 16)), zero));
   }
   const __m128i acc = _mm_add_epi64(acc0, acc1);
   std::uint64_t sum = static_cast<std::uint64_t>(_mm_cvtsi128_si64(acc)) +
@@ -85,8 +87,11 @@ __attribute__((target("avx2"))) std::uint64_t sumBytesAvx2(const std::uint8_t* p
   const __m256i zero = _mm256_setzero_si256();
   std::size_t i = 0;
   for (; i + 64 <= n; i += 64) {
-    acc0 = _mm256_add_epi64(acc0, _mm256_sad_epu8(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(p + i)), zero));
-    acc1 = _mm256_add_epi64(acc1, _mm256_sad_epu8(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(p + i + 32)), zero));
+    acc0 = _mm256_add_epi64(
+        acc0, _mm256_sad_epu8(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(p + i)), zero));
+    acc1 = _mm256_add_epi64(
+        acc1,
+        _mm256_sad_epu8(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(p + i + 32)), zero));
   }
   alignas(32) std::uint64_t lanes[4];
   _mm256_store_si256(reinterpret_cast<__m256i*>(lanes), _mm256_add_epi64(acc0, acc1));
@@ -97,8 +102,7 @@ __attribute__((target("avx2"))) std::uint64_t sumBytesAvx2(const std::uint8_t* p
 
 const std::uint8_t* frameFor(bool cold, std::int64_t iteration) {
   if (!cold) return hotFrame().data();
-  return coldFrames().data() +
-         static_cast<std::size_t>(iteration % kColdFrames) * kWidth * kHeight;
+  return coldFrames().data() + static_cast<std::size_t>(iteration % kColdFrames) * kWidth * kHeight;
 }
 
 void finish(benchmark::State& state) {
@@ -176,13 +180,20 @@ BENCHMARK_CAPTURE(BM_CoarsePeak, scalar_hot, kScalar, false);
 BENCHMARK_CAPTURE(BM_CoarsePeak, sse2_hot, kSse2, false);
 BENCHMARK_CAPTURE(BM_CoarsePeak, avx2_hot, kAvx2, false);
 BENCHMARK_CAPTURE(BM_CoarsePeak, avx2_cold, kAvx2, true);
-BENCHMARK_CAPTURE(BM_Extract, centroid_sse2_hot, kCentroid, PeakPolicy::kStrongest, kSse2, false, false);
-BENCHMARK_CAPTURE(BM_Extract, centroid_avx2_hot, kCentroid, PeakPolicy::kStrongest, kAvx2, false, false);
-BENCHMARK_CAPTURE(BM_Extract, steger_sse2_hot, kSteger, PeakPolicy::kStrongest, kSse2, false, false);
-BENCHMARK_CAPTURE(BM_Extract, steger_avx2_hot, kSteger, PeakPolicy::kStrongest, kAvx2, false, false);
-BENCHMARK_CAPTURE(BM_Extract, steger_avx2_cold, kSteger, PeakPolicy::kStrongest, kAvx2, true, false);
-BENCHMARK_CAPTURE(BM_Extract, steger_nearest_avx2_hot, kSteger, PeakPolicy::kNearestToNeighbours, kAvx2, false, false);
-BENCHMARK_CAPTURE(BM_Extract, steger_filter_avx2_hot, kSteger, PeakPolicy::kStrongest, kAvx2, false, true);
+BENCHMARK_CAPTURE(BM_Extract, centroid_sse2_hot, kCentroid, PeakPolicy::kStrongest, kSse2, false,
+                  false);
+BENCHMARK_CAPTURE(BM_Extract, centroid_avx2_hot, kCentroid, PeakPolicy::kStrongest, kAvx2, false,
+                  false);
+BENCHMARK_CAPTURE(BM_Extract, steger_sse2_hot, kSteger, PeakPolicy::kStrongest, kSse2, false,
+                  false);
+BENCHMARK_CAPTURE(BM_Extract, steger_avx2_hot, kSteger, PeakPolicy::kStrongest, kAvx2, false,
+                  false);
+BENCHMARK_CAPTURE(BM_Extract, steger_avx2_cold, kSteger, PeakPolicy::kStrongest, kAvx2, true,
+                  false);
+BENCHMARK_CAPTURE(BM_Extract, steger_nearest_avx2_hot, kSteger, PeakPolicy::kNearestToNeighbours,
+                  kAvx2, false, false);
+BENCHMARK_CAPTURE(BM_Extract, steger_filter_avx2_hot, kSteger, PeakPolicy::kStrongest, kAvx2, false,
+                  true);
 
 }  // namespace
 

@@ -326,6 +326,9 @@ ImageView FrameReader::frame(int index) {
 struct ScanRecordingWriter::Impl {
   std::filesystem::path directory;
   SequenceInfo info;
+  std::filesystem::path raw_path;  ///< paths kept so that writing a frame allocates nothing
+  std::filesystem::path frames_csv_path;
+  std::filesystem::path robot_csv_path;
   std::FILE* raw = nullptr;
   std::FILE* frames_csv = nullptr;
   std::FILE* robot_csv = nullptr;
@@ -380,14 +383,17 @@ ScanRecordingWriter::ScanRecordingWriter(const std::filesystem::path& directory,
                        "cannot create the directory: " + ec.message());
     }
   } else {
-    s.raw = openForWrite(directory / s.info.frames);
+    s.raw_path = directory / s.info.frames;
+    s.raw = openForWrite(s.raw_path);
   }
-  s.frames_csv = openForWrite(directory / "frames.csv");
-  s.robot_csv = openForWrite(directory / "robot.csv");
+  s.frames_csv_path = directory / "frames.csv";
+  s.robot_csv_path = directory / "robot.csv";
+  s.frames_csv = openForWrite(s.frames_csv_path);
+  s.robot_csv = openForWrite(s.robot_csv_path);
   s.line = "frame,t_ns\n";
-  writeAll(s.frames_csv, s.line.data(), s.line.size(), directory / "frames.csv");
+  writeAll(s.frames_csv, s.line.data(), s.line.size(), s.frames_csv_path);
   s.line = "t_ns" + detail::poseHeader(info.robot_pose_format) + "\n";
-  writeAll(s.robot_csv, s.line.data(), s.line.size(), directory / "robot.csv");
+  writeAll(s.robot_csv, s.line.data(), s.line.size(), s.robot_csv_path);
   s.line.reserve(512);
 }
 
@@ -395,7 +401,7 @@ ScanRecordingWriter::~ScanRecordingWriter() { impl_->closeAll(); }
 
 void ScanRecordingWriter::addFrame(const ImageView& image, std::int64_t t_ns) {
   Impl& s = *impl_;
-  assert(!s.finished);
+  if (s.finished) throw std::logic_error("ScanRecordingWriter::addFrame after finish()");
   if (image.width != s.info.width || image.height != s.info.height) {
     throw std::invalid_argument("ScanRecordingWriter::addFrame: image size differs from info");
   }
@@ -403,12 +409,11 @@ void ScanRecordingWriter::addFrame(const ImageView& image, std::int64_t t_ns) {
     throw std::invalid_argument("ScanRecordingWriter::addFrame: t_ns must increase strictly");
   }
   if (s.info.storage == FrameStorage::kRaw) {
-    const std::filesystem::path& name = s.info.frames;
     if (image.stride_bytes == image.width) {
-      writeAll(s.raw, image.data, frameBytes(s.info), s.directory / name);
+      writeAll(s.raw, image.data, frameBytes(s.info), s.raw_path);
     } else {
       for (int v = 0; v < image.height; ++v) {
-        writeAll(s.raw, image.row(v), static_cast<std::size_t>(image.width), s.directory / name);
+        writeAll(s.raw, image.row(v), static_cast<std::size_t>(image.width), s.raw_path);
       }
     }
   } else {
@@ -420,14 +425,14 @@ void ScanRecordingWriter::addFrame(const ImageView& image, std::int64_t t_ns) {
   s.line += ',';
   s.line.append(buf, std::to_chars(buf, buf + sizeof(buf), t_ns).ptr);
   s.line += '\n';
-  writeAll(s.frames_csv, s.line.data(), s.line.size(), s.directory / "frames.csv");
+  writeAll(s.frames_csv, s.line.data(), s.line.size(), s.frames_csv_path);
   s.last_frame_t_ns = t_ns;
   ++s.frames;
 }
 
 void ScanRecordingWriter::addRobotSample(const RobotSample& sample) {
   Impl& s = *impl_;
-  assert(!s.finished);
+  if (s.finished) throw std::logic_error("ScanRecordingWriter::addRobotSample after finish()");
   if (s.has_robot && sample.t_ns <= s.last_robot_t_ns) {
     throw std::invalid_argument("ScanRecordingWriter::addRobotSample: t_ns must increase strictly");
   }
@@ -437,7 +442,7 @@ void ScanRecordingWriter::addRobotSample(const RobotSample& sample) {
   detail::appendPoseFields(s.line, sample.T_base_end, s.info.robot_pose_format,
                            s.info.robot_pose_unit);
   s.line += '\n';
-  writeAll(s.robot_csv, s.line.data(), s.line.size(), s.directory / "robot.csv");
+  writeAll(s.robot_csv, s.line.data(), s.line.size(), s.robot_csv_path);
   s.has_robot = true;
   s.last_robot_t_ns = sample.t_ns;
 }
@@ -445,9 +450,9 @@ void ScanRecordingWriter::addRobotSample(const RobotSample& sample) {
 void ScanRecordingWriter::finish() {
   Impl& s = *impl_;
   if (s.finished) return;
-  closeChecked(s.raw, s.directory / s.info.frames);
-  closeChecked(s.frames_csv, s.directory / "frames.csv");
-  closeChecked(s.robot_csv, s.directory / "robot.csv");
+  closeChecked(s.raw, s.raw_path);
+  closeChecked(s.frames_csv, s.frames_csv_path);
+  closeChecked(s.robot_csv, s.robot_csv_path);
   s.info.frame_count = s.frames;
   const SequenceInfo& info = s.info;
   std::string yaml = "# lscan scan recording (docs/formats.md, \"Scan recording\")\n";

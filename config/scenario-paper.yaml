@@ -11,7 +11,6 @@ camera:                      # DAHENG MER-134-93U3M, Computar M1214-MP2
   cy: 509.826
   skew: 0.005
   distortion: [-0.08, 0.12, 0.0005, -0.0003, 0.0]   # k1 k2 p1 p2 k3 (OpenCV order)
-  frame_rate_hz: 93
   clear_white_dn: 200        # a white square, evenly lit, in a clear (laser-off) view
 
 board:                       # 9 rows x 12 columns of 10 mm squares: 8 x 11 inner corners
@@ -35,11 +34,9 @@ laser:                       # Anford 635 nm line projector
   thickness_sigma_mm: 0.147              # 1.5 px at 250 mm
   peak_white_dn_at_250mm: 320            # > 255: saturates on white at short range
   speckle_contrast: 0.20
-  spurious_rate: 0.02                    # secondary peaks per column on shiny object parts
-  spurious_relative_intensity: 0.4
 
 imaging:
-  noise_free: false          # true: no shot/read noise, speckle, robot pose error, clock jitter
+  noise_free: false          # true: no shot/read noise, speckle or robot pose error
   electrons_per_dn: 40       # shot noise variance = signal / 40 DN^2
   read_noise_dn: 2
   blur_sigma_px: 0.7
@@ -53,13 +50,6 @@ robot:                       # UR5, standard DH
   dh_a_mm: [0, -425, -392.25, 0, 0, 0]
   pose_sigma_mm: 0.05        # reported vs true pose at distinct poses, per axis
   pose_sigma_deg: 0.005
-  stream_jitter_mm: 0.01     # in a pose stream: jitter on a slowly drifting systematic error
-  stream_jitter_deg: 0.001
-  stream_drift_mm: 0.03
-  stream_drift_deg: 0.003
-  stream_rate_hz: 125
-  clock_offset_ns: 1500000   # robot clock + offset = camera clock
-  clock_jitter_ns: 200000
 
 procedure:                   # section III-E and IV-C
   pose_i_distance_mm: 300

@@ -10,6 +10,10 @@ target_sources(lscan_pipeline PRIVATE
   pose_interpolation.cpp
   triangulate_profile.cpp
   calibration_stage.cpp
+  laser_difference.cpp
+  frame_pipeline.cpp
+  point_cloud_io.cpp
+  verification.cpp
 )
 # The coarse peak search dispatches at run time (never -march=native): SSE2 is the x86-64
 # baseline; the AVX2 kernels live in their own translation unit compiled with -mavx2 and are
@@ -21,4 +25,7 @@ if(CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64|amd64)$")
 endif()
 target_include_directories(lscan_pipeline PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(lscan_pipeline PUBLIC lscan::calib Eigen3::Eigen PRIVATE TBB::tbb)
+# verification.cpp: cv::solvePnP (board pose) and cv::FileStorage (truth.yaml).
+target_link_libraries(lscan_pipeline PRIVATE ${OpenCV_LIBS})
+target_include_directories(lscan_pipeline SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
 lscan_set_warnings(lscan_pipeline)

@@ -1,15 +1,16 @@
 #include "pipeline/calibration_stage.hpp"
 
+#include <tbb/parallel_for.h>
+
 #include <algorithm>
 #include <atomic>
 #include <cmath>
 #include <map>
 #include <mutex>
 
-#include <tbb/parallel_for.h>
-
 #include "calib/input_error.hpp"
 #include "calib/pose.hpp"
+#include "pipeline/laser_difference.hpp"
 
 namespace lscan::pipeline {
 namespace {
@@ -29,62 +30,6 @@ void checkSize(const GrayImage& image, const calib::CalibrationDataset& dataset,
                    "image is " + std::to_string(image.width) + "x" + std::to_string(image.height) +
                        ", dataset.yaml says " + std::to_string(dataset.image_width) + "x" +
                        std::to_string(dataset.image_height));
-}
-
-/// Gain and offset that map the clear image onto the laser image's background: the two may be
-/// exposed differently (a dimmer or a shorter exposure for the laser image). Least squares on a
-/// pixel subsample, refitted once without the pixels more than 3 sigma above the fit (the stripe
-/// and its reflections, a small share of the image).
-struct Exposure {
-  double gain = 1.0;
-  double offset = 0.0;
-};
-Exposure matchExposure(const GrayImage& laser, const GrayImage& clear) {
-  Exposure e;
-  double sigma = 1e30;
-  for (int round = 0; round < 2; ++round) {
-    double n = 0, sx = 0, sy = 0, sxx = 0, sxy = 0, syy = 0;
-    for (int v = 0; v < laser.height; v += 4) {
-      const std::uint8_t* l = laser.pixels.data() + static_cast<std::size_t>(v) * laser.width;
-      const std::uint8_t* c = clear.pixels.data() + static_cast<std::size_t>(v) * clear.width;
-      for (int u = 0; u < laser.width; u += 4) {
-        const double x = c[u], y = l[u];
-        if (y >= 255 || x >= 255) continue;  // clipped pixels carry no gain information
-        if (y - (e.gain * x + e.offset) > 3.0 * sigma) continue;
-        n += 1;
-        sx += x;
-        sy += y;
-        sxx += x * x;
-        sxy += x * y;
-        syy += y * y;
-      }
-    }
-    const double det = n * sxx - sx * sx;
-    if (n < 100 || det <= 1e-9 * n * n) return {};  // featureless: fall back to a plain difference
-    e.gain = (n * sxy - sx * sy) / det;
-    e.offset = (sy - e.gain * sx) / n;
-    const double mse = (syy - 2 * e.gain * sxy - 2 * e.offset * sy + e.gain * e.gain * sxx +
-                        2 * e.gain * e.offset * sx + n * e.offset * e.offset) /
-                       n;
-    sigma = std::sqrt(std::max(mse, 0.25));
-  }
-  return e;
-}
-
-/// max(laser - (gain clear + offset), 0) per pixel: the stripe without the board's texture, the
-/// ambient light or the background, whatever the two exposures.
-void subtractBackground(const GrayImage& laser, const GrayImage& clear, GrayImage& out) {
-  const Exposure e = matchExposure(laser, clear);
-  out.width = laser.width;
-  out.height = laser.height;
-  out.pixels.resize(laser.pixels.size());
-  const std::uint8_t* a = laser.pixels.data();
-  const std::uint8_t* b = clear.pixels.data();
-  std::uint8_t* o = out.pixels.data();
-  for (std::size_t i = 0; i < out.pixels.size(); ++i) {
-    const double d = a[i] - (e.gain * b[i] + e.offset);
-    o[i] = d <= 0 ? 0 : static_cast<std::uint8_t>(std::min(255.0, d + 0.5));
-  }
 }
 
 /// Mean of rigid transforms: translations averaged, rotations by the normalised quaternion sum
@@ -154,8 +99,8 @@ CalibrationStageResult runCalibrationStage(const calib::CalibrationDataset& data
   std::mutex progress_mutex;
   report("detecting the board", 0, n);
   tbb::parallel_for(0, n, [&](int i) {
-    detections[i] = calib::detectBoard(images.board[i].view(), dataset.board,
-                                       options.camera.detection);
+    detections[i] =
+        calib::detectBoard(images.board[i].view(), dataset.board, options.camera.detection);
     const int done = ++detected;
     std::lock_guard<std::mutex> lock(progress_mutex);
     report("detecting the board", done, n);
@@ -166,13 +111,12 @@ CalibrationStageResult runCalibrationStage(const calib::CalibrationDataset& data
     const calib::Capture& c = dataset.captures[i];
     if (!detections[i].found) {
       not_found.push_back({c.view, detections[i].reason});
-      result.warnings.push_back("view " + std::to_string(c.view) + " (" +
-                                c.board_image.string() + "): board not found: " +
-                                detections[i].reason);
+      result.warnings.push_back("view " + std::to_string(c.view) + " (" + c.board_image.string() +
+                                "): board not found: " + detections[i].reason);
       continue;
     }
-    features.push_back({c.view, c.target, c.T_base_end, detections[i].features_px,
-                        detections[i].ambiguous_180});
+    features.push_back(
+        {c.view, c.target, c.T_base_end, detections[i].features_px, detections[i].ambiguous_180});
   }
   report("calibrating the camera", 0, 1);
   result.camera_status.ran = true;
@@ -225,13 +169,13 @@ CalibrationStageResult runCalibrationStage(const calib::CalibrationDataset& data
       result.info.residuals["hand_eye_rms_rotation_rad"] = result.hand_eye.rms_rotation_rad;
       result.info.residuals["hand_eye_rms_translation_mm"] = result.hand_eye.rms_translation_mm;
       if (result.hand_eye.axis_spread_rad < 3.0 * options.hand_eye.min_axis_spread_rad) {
-        result.warnings.push_back(
-            "hand-eye: the robot's rotation axes spread only " +
-            fmt(result.hand_eye.axis_spread_rad * kRadToDeg, 1) +
-            " deg; a pose rotating about end-frame axis (" +
-            fmt(result.hand_eye.weakest_axis_end.x(), 2) + ", " +
-            fmt(result.hand_eye.weakest_axis_end.y(), 2) + ", " +
-            fmt(result.hand_eye.weakest_axis_end.z(), 2) + ") would strengthen it");
+        result.warnings.push_back("hand-eye: the robot's rotation axes spread only " +
+                                  fmt(result.hand_eye.axis_spread_rad * kRadToDeg, 1) +
+                                  " deg; a pose rotating about end-frame axis (" +
+                                  fmt(result.hand_eye.weakest_axis_end.x(), 2) + ", " +
+                                  fmt(result.hand_eye.weakest_axis_end.y(), 2) + ", " +
+                                  fmt(result.hand_eye.weakest_axis_end.z(), 2) +
+                                  ") would strengthen it");
       }
       // Board pose in the base frame per placement, eq. (2), averaged over its views.
       std::map<int, std::vector<Eigen::Isometry3d>> per_target;
@@ -268,7 +212,9 @@ CalibrationStageResult runCalibrationStage(const calib::CalibrationDataset& data
     const double margin = options.board_margin_spacings * s;
     const double x_max = (dataset.board.type == calib::BoardType::kAsymmetricCircles
                               ? 2 * (dataset.board.cols - 1) + 1
-                              : dataset.board.cols - 1) * s + margin;
+                              : dataset.board.cols - 1) *
+                             s +
+                         margin;
     const double y_max = (dataset.board.rows - 1) * s + margin;
     std::vector<Eigen::Vector3d> board_normals;  // one per entry of result.laser_views
     int done = 0;
@@ -305,7 +251,8 @@ CalibrationStageResult runCalibrationStage(const calib::CalibrationDataset& data
         ++lv.on_board;
       }
       if (lv.on_board == 0) {
-        lv.skipped = lv.stripe_points == 0 ? "no laser stripe found" : "the stripe misses the board";
+        lv.skipped =
+            lv.stripe_points == 0 ? "no laser stripe found" : "the stripe misses the board";
         result.warnings.push_back("view " + std::to_string(v.view) + " (" +
                                   dataset.captures[i].laser_image.string() + "): " + lv.skipped);
       }

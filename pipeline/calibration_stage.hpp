@@ -20,8 +20,8 @@
 #include "calib/calibration_dataset.hpp"
 #include "calib/camera_calibration.hpp"
 #include "calib/hand_eye.hpp"
-#include "calib/joint_refinement.hpp"
 #include "calib/image.hpp"
+#include "calib/joint_refinement.hpp"
 #include "calib/plane_fit.hpp"
 #include "calib/sensor_model.hpp"
 #include "pipeline/profile_filter.hpp"
@@ -67,11 +67,11 @@ CalibrationImages loadCalibrationImages(const calib::CalibrationDataset& dataset
 /// What the stripe of one laser view gave.
 struct LaserViewReport {
   int view = 0;
-  int stripe_points = 0;    ///< valid stripe points after the profile filter
-  int on_board = 0;         ///< of those, on the board (used for the fit)
-  int inliers = 0;          ///< of those, inliers of the final plane
-  double rms_mm = 0.0;      ///< RMS distance of this view's used points to the final plane
-  std::string skipped;      ///< why the view gave no points (empty when it did)
+  int stripe_points = 0;  ///< valid stripe points after the profile filter
+  int on_board = 0;       ///< of those, on the board (used for the fit)
+  int inliers = 0;        ///< of those, inliers of the final plane
+  double rms_mm = 0.0;    ///< RMS distance of this view's used points to the final plane
+  std::string skipped;    ///< why the view gave no points (empty when it did)
 };
 
 /// Whether a stage ran, and if not, why.
@@ -82,7 +82,7 @@ struct StageStatus {
 };
 
 struct CalibrationStageResult {
-  calib::SensorModel model;  ///< refined when the refinement converged, else the closed form
+  calib::SensorModel model;        ///< refined when the refinement converged, else the closed form
   calib::SensorModel closed_form;  ///< the paper's sequential solution
   std::optional<calib::JointRefinementResult> refined;  ///< when the refinement ran
   calib::CalibrationInfo info;

@@ -118,7 +118,8 @@ void reduceBlocksSse2(const std::uint8_t* block_max, int count, int block_count,
     return;
   }
   int i = 0;
-  for (; i + 16 <= count; i += 16) reduce16(block_max, count, block_count, i, max_value, block_index);
+  for (; i + 16 <= count; i += 16)
+    reduce16(block_max, count, block_count, i, max_value, block_index);
   if (i < count) reduce16(block_max, count, block_count, count - 16, max_value, block_index);
 }
 
@@ -139,16 +140,20 @@ void reduceBlocksSse2(const std::uint8_t* block_max, int count, int block_count,
 
 std::string_view toString(SimdLevel level) {
   switch (level) {
-    case SimdLevel::kScalar: return "scalar";
-    case SimdLevel::kSse2: return "sse2";
-    case SimdLevel::kAvx2: return "avx2";
+    case SimdLevel::kScalar:
+      return "scalar";
+    case SimdLevel::kSse2:
+      return "sse2";
+    case SimdLevel::kAvx2:
+      return "avx2";
   }
   return "unknown";
 }
 
 bool simdLevelSupported(SimdLevel level) {
   switch (level) {
-    case SimdLevel::kScalar: return true;
+    case SimdLevel::kScalar:
+      return true;
     case SimdLevel::kSse2:
 #if defined(__SSE2__)
       return true;
@@ -207,10 +212,8 @@ void blockMaxAlongRows(const ImageView& image, int block_len, int block_count,
 
 void findCoarsePeaks(const ImageView& image, SimdLevel level, CoarsePeaks& peaks) {
   assert(simdLevelSupported(level));
-  assert(peaks.line_count ==
-         (peaks.axis == ScanAxis::kPerColumn ? image.width : image.height));
-  assert(peaks.along_count ==
-         (peaks.axis == ScanAxis::kPerColumn ? image.height : image.width));
+  assert(peaks.line_count == (peaks.axis == ScanAxis::kPerColumn ? image.width : image.height));
+  assert(peaks.along_count == (peaks.axis == ScanAxis::kPerColumn ? image.height : image.width));
   std::uint8_t* block_max = peaks.block_max.data();
   if (peaks.axis == ScanAxis::kPerColumn) {
     switch (level) {

@@ -84,7 +84,8 @@ void reduceBlocksAvx2(const std::uint8_t* block_max, int count, int block_count,
     return;
   }
   int i = 0;
-  for (; i + 32 <= count; i += 32) reduce32(block_max, count, block_count, i, max_value, block_index);
+  for (; i + 32 <= count; i += 32)
+    reduce32(block_max, count, block_count, i, max_value, block_index);
   if (i < count) reduce32(block_max, count, block_count, count - 32, max_value, block_index);
 }
 

@@ -8,7 +8,8 @@
 
 namespace lscan::pipeline::detail {
 
-// block_max[b * width + u] = max of column u over rows [b * block_len, min(height, (b+1) * block_len)).
+// block_max[b * width + u] = max of column u over rows [b * block_len, min(height, (b+1) *
+// block_len)).
 void blockMaxScalar(const std::uint8_t* data, std::ptrdiff_t stride, int width, int height,
                     int block_len, std::uint8_t* block_max);
 void blockMaxSse2(const std::uint8_t* data, std::ptrdiff_t stride, int width, int height,

@@ -7,11 +7,16 @@ namespace lscan::pipeline {
 
 std::string_view toString(PoseQueryStatus status) {
   switch (status) {
-    case PoseQueryStatus::kOk: return "ok";
-    case PoseQueryStatus::kEmptyStream: return "empty robot stream";
-    case PoseQueryStatus::kBeforeStart: return "before the first robot sample";
-    case PoseQueryStatus::kAfterEnd: return "after the last robot sample";
-    case PoseQueryStatus::kInGap: return "in a gap of the robot stream";
+    case PoseQueryStatus::kOk:
+      return "ok";
+    case PoseQueryStatus::kEmptyStream:
+      return "empty robot stream";
+    case PoseQueryStatus::kBeforeStart:
+      return "before the first robot sample";
+    case PoseQueryStatus::kAfterEnd:
+      return "after the last robot sample";
+    case PoseQueryStatus::kInGap:
+      return "in a gap of the robot stream";
   }
   return "unknown";
 }
@@ -73,8 +78,8 @@ InterpolatedPose RobotTrajectory::Cursor::at(std::int64_t t_cam_ns) {
     return {Eigen::Isometry3d::Identity(), status};
   const std::vector<std::int64_t>& t = tr.t_cam_ns_;
   if (t_cam_ns < t[segment_]) {  // went backwards: search
-    segment_ = static_cast<std::size_t>(std::upper_bound(t.begin(), t.end(), t_cam_ns) -
-                                        t.begin()) - 1;
+    segment_ =
+        static_cast<std::size_t>(std::upper_bound(t.begin(), t.end(), t_cam_ns) - t.begin()) - 1;
   } else {
     while (segment_ + 1 < t.size() && t[segment_ + 1] <= t_cam_ns) ++segment_;
   }

@@ -11,12 +11,11 @@
 /// most the sagitta r (1 - cos(w dt / 2)) ~ r w^2 dt^2 / 8 for angular speed w and sample spacing
 /// dt.
 
+#include <Eigen/Geometry>
 #include <cstdint>
 #include <span>
 #include <string_view>
 #include <vector>
-
-#include <Eigen/Geometry>
 
 #include "calib/scan_recording.hpp"
 

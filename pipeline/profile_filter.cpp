@@ -67,7 +67,8 @@ ProfileFilterStats filterProfile(StripeProfile& profile, const ProfileFilterOpti
     if (n < options.min_continuity_neighbours) continue;
     std::nth_element(window.begin(), window.begin() + n / 2, window.begin() + n);
     double median = window[n / 2];
-    if (n % 2 == 0) median = 0.5 * (median + *std::max_element(window.begin(), window.begin() + n / 2));
+    if (n % 2 == 0)
+      median = 0.5 * (median + *std::max_element(window.begin(), window.begin() + n / 2));
     if (std::abs(profile.position_px[i0] - median) <= options.max_deviation_px) continue;
     // Nearest later candidate within the threshold, if any.
     int rescue = -1;

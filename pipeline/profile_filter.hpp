@@ -21,24 +21,24 @@ struct ProfileFilterOptions {
   bool reject_saturated = false;  ///< gate: drop points with saturated pixels
   double min_width_px = 1.0;      ///< gate: FWHM (a Gaussian stripe has FWHM = 2.355 sigma)
   double max_width_px = 15.0;
-  int continuity_radius = 10;        ///< neighbours each side for the running median (0: off);
-                                     ///< runs of wrong points up to radius - 1 long are removed
-  int min_continuity_neighbours = 2; ///< fewer valid neighbours: the point is kept as it is
-  double max_deviation_px = 3.0;     ///< allowed distance from the running median
-  int min_segment_lines = 5;         ///< shorter segments are removed (1: off)
-  double max_step_px = 2.0;          ///< largest position step between neighbours in a segment
+  int continuity_radius = 10;         ///< neighbours each side for the running median (0: off);
+                                      ///< runs of wrong points up to radius - 1 long are removed
+  int min_continuity_neighbours = 2;  ///< fewer valid neighbours: the point is kept as it is
+  double max_deviation_px = 3.0;      ///< allowed distance from the running median
+  int min_segment_lines = 5;          ///< shorter segments are removed (1: off)
+  double max_step_px = 2.0;           ///< largest position step between neighbours in a segment
 };
 
 /// Counts per reason; points are slot-0 points except for the gates, which count every slot.
 struct ProfileFilterStats {
-  int input = 0;           ///< valid slot-0 points before filtering
-  int kept = 0;            ///< valid slot-0 points after filtering
-  int low_intensity = 0;   ///< slots removed by the intensity gate
-  int saturated = 0;       ///< slots removed for saturation
-  int bad_width = 0;       ///< slots removed by the width gate
-  int discontinuous = 0;   ///< slot-0 points removed by continuity
-  int rescued = 0;         ///< slot-0 points replaced by a continuous candidate
-  int isolated = 0;        ///< slot-0 points removed as short segments
+  int input = 0;          ///< valid slot-0 points before filtering
+  int kept = 0;           ///< valid slot-0 points after filtering
+  int low_intensity = 0;  ///< slots removed by the intensity gate
+  int saturated = 0;      ///< slots removed for saturation
+  int bad_width = 0;      ///< slots removed by the width gate
+  int discontinuous = 0;  ///< slot-0 points removed by continuity
+  int rescued = 0;        ///< slot-0 points replaced by a continuous candidate
+  int isolated = 0;       ///< slot-0 points removed as short segments
 };
 
 ProfileFilterStats filterProfile(StripeProfile& profile, const ProfileFilterOptions& options = {});

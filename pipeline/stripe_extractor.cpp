@@ -1,21 +1,21 @@
 #include "pipeline/stripe_extractor.hpp"
 
+#include <Eigen/Core>
 #include <algorithm>
 #include <array>
 #include <cassert>
 #include <cmath>
 
-#include <Eigen/Core>
-
 namespace lscan::pipeline {
 
 namespace {
 
-constexpr int kMaxCandidates = 16;   // candidates examined per line (more are dropped, weakest first)
-constexpr int kPlateauHalf = 4;      // plateaus of equal maxima up to 9 px find their middle
-constexpr int kWidthWalk = 10;       // FWHM up to ~21 px (wider: reported as about 21 px)
-constexpr int kStegerMaxSteps = 2;   // 2-pixel steps Steger may take from the peak to the zero
-constexpr int kBufferSize = 128;     // profile samples read around a peak
+constexpr int kMaxCandidates =
+    16;                          // candidates examined per line (more are dropped, weakest first)
+constexpr int kPlateauHalf = 4;  // plateaus of equal maxima up to 9 px find their middle
+constexpr int kWidthWalk = 10;   // FWHM up to ~21 px (wider: reported as about 21 px)
+constexpr int kStegerMaxSteps = 2;  // 2-pixel steps Steger may take from the peak to the zero
+constexpr int kBufferSize = 128;    // profile samples read around a peak
 
 // 1 / d for d = 0..255 (entry 0 unused): divisions by pixel differences without a division.
 constexpr std::array<double, 256> makeReciprocals() {

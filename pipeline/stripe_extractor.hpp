@@ -7,12 +7,12 @@
 ///  - kGrayCentroid: the gray centroid (the paper's ref. [3]) of the pixels above a threshold in a
 ///    window around the peak, weights I - threshold.
 ///  - kSteger: Steger's ridge centre (Steger 1998, "An unbiased detector of curvilinear
-///    structures"): the profile is smoothed with a Gaussian of sigma steger_sigma_px, and the centre
-///    is the zero of its first derivative where the second derivative is negative. The derivatives
-///    are exact convolutions with sampled Gaussian derivative kernels at the two pixels bracketing
-///    the zero; the zero is located on their cubic Hermite interpolant by Newton steps. The normal
-///    is the line direction (the column for per-column scans), which is unbiased for straight
-///    stripes at any tilt; the 2x2-Hessian normal is not estimated.
+///    structures"): the profile is smoothed with a Gaussian of sigma steger_sigma_px, and the
+///    centre is the zero of its first derivative where the second derivative is negative. The
+///    derivatives are exact convolutions with sampled Gaussian derivative kernels at the two pixels
+///    bracketing the zero; the zero is located on their cubic Hermite interpolant by Newton steps.
+///    The normal is the line direction (the column for per-column scans), which is unbiased for
+///    straight stripes at any tilt; the 2x2-Hessian normal is not estimated.
 /// Saturated peaks (a plateau of equal maxima, up to 9 px) start from the plateau's middle.
 /// The sub-pixel step reads one window of about +-15 px around each coarse peak (pixels outside
 /// the image count as 0, so stripes within that distance of the border are biased); FWHM widths
@@ -23,10 +23,9 @@
 ///
 /// A StripeExtractor holds scratch buffers: use one per thread. extract() does not allocate.
 
+#include <Eigen/Core>
 #include <cstdint>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "calib/image.hpp"
 #include "pipeline/coarse_peak.hpp"
@@ -86,7 +85,7 @@ class StripeExtractor {
   StripeExtractorOptions options_;
   CoarsePeaks coarse_;
   int kernel_radius_ = 0;
-  int window_half_ = 0;  ///< pixels read each side of a coarse peak
+  int window_half_ = 0;                 ///< pixels read each side of a coarse peak
   std::vector<Eigen::Array2d> kernel_;  ///< (G'(-k), G''(-k)), k = -R..R
 };
 

@@ -7,10 +7,9 @@
 /// line is the column u and the position is the sub-pixel row v; per row the line is the row v and
 /// the position is the sub-pixel column u.
 
+#include <Eigen/Core>
 #include <cstdint>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "pipeline/coarse_peak.hpp"
 
@@ -34,10 +33,10 @@ struct StripeProfile {
   int slots_per_line = 1;  ///< K: 1, or the number of candidates kept per line
 
   // One entry per slot, index line * slots_per_line + k.
-  std::vector<double> position_px;            ///< sub-pixel position along the line
-  std::vector<float> width_px;                ///< full width at half maximum of the peak
-  std::vector<std::uint8_t> peak_intensity;   ///< brightest pixel of the peak (the score)
-  std::vector<std::uint16_t> saturated_count; ///< pixels at the saturation level in the peak
+  std::vector<double> position_px;             ///< sub-pixel position along the line
+  std::vector<float> width_px;                 ///< full width at half maximum of the peak
+  std::vector<std::uint8_t> peak_intensity;    ///< brightest pixel of the peak (the score)
+  std::vector<std::uint16_t> saturated_count;  ///< pixels at the saturation level in the peak
   std::vector<PointStatus> status;
   // One entry per line.
   std::vector<std::uint8_t> candidate_count;  ///< candidates found (may exceed K)

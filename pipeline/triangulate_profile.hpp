@@ -5,11 +5,10 @@
 /// to the robot base with T_base_cam = T_base_end * T_end_cam. Outputs go into caller-owned
 /// buffers sized once (no allocation per frame).
 
+#include <Eigen/Geometry>
 #include <array>
 #include <cstdint>
 #include <vector>
-
-#include <Eigen/Geometry>
 
 #include "calib/camera_model.hpp"
 #include "calib/laser_plane.hpp"
@@ -33,7 +32,8 @@ struct ProfilePoints {
 struct ProfileTriangulationStats {
   int input = 0;          ///< valid slot-0 points
   int outside_table = 0;  ///< pixel outside [0, w-1] x [0, h-1] of the ray table
-  std::array<int, calib::kTriangulationStatusCount> by_status{};  ///< indexed by status; [kOk] = kept
+  std::array<int, calib::kTriangulationStatusCount>
+      by_status{};  ///< indexed by status; [kOk] = kept
 };
 
 /// Triangulates the valid slot-0 points of `profile` into `out` (camera frame, mm), in line order.
@@ -41,8 +41,7 @@ struct ProfileTriangulationStats {
 /// was extracted from.
 ProfileTriangulationStats triangulateProfile(const StripeProfile& profile,
                                              const calib::RayTable& rays,
-                                             const calib::LaserPlane& plane,
-                                             ProfilePoints& out,
+                                             const calib::LaserPlane& plane, ProfilePoints& out,
                                              const calib::TriangulationOptions& options = {});
 
 /// p_base = T_base_cam * p_cam for the first `count` points, in place.

@@ -21,6 +21,6 @@ target_include_directories(lscan_registration PUBLIC ${PROJECT_SOURCE_DIR})
 target_include_directories(lscan_registration SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
 target_compile_definitions(lscan_registration PRIVATE ${PCL_DEFINITIONS})
 target_link_libraries(lscan_registration
-  PUBLIC Eigen3::Eigen
+  PUBLIC Eigen3::Eigen lscan::errors
   PRIVATE ${PCL_LIBRARIES} TBB::tbb)
 lscan_set_warnings(lscan_registration)

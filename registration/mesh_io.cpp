@@ -18,9 +18,6 @@ namespace lscan::registration {
 static_assert(std::endian::native == std::endian::little,
               "binary STL / PLY readers assume a little-endian host");
 
-ModelLoadError::ModelLoadError(std::string file, const std::string& reason)
-    : std::runtime_error(file + ": " + reason), file_(std::move(file)), reason_(reason) {}
-
 namespace {
 
 std::string readWholeFile(const std::filesystem::path& path) {

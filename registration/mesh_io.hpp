@@ -8,21 +8,18 @@
 #include <stdexcept>
 #include <string>
 
+#include "calib/input_error.hpp"
+
 #include "registration/mesh.hpp"
 
 namespace lscan::registration {
 
 /// A model file that cannot be read or is not a usable mesh. what() is "FILE: REASON".
 /// (lscan::InputError lives in lscan::calib, which registration must not depend on.)
-class ModelLoadError : public std::runtime_error {
+class ModelLoadError : public InputError {
  public:
-  ModelLoadError(std::string file, const std::string& reason);
-  const std::string& file() const { return file_; }
-  const std::string& reason() const { return reason_; }
-
- private:
-  std::string file_;
-  std::string reason_;
+  ModelLoadError(std::string file, const std::string& reason)
+      : InputError(std::move(file), 0, "", reason) {}
 };
 
 /// Length unit of the numbers stored in the file.

@@ -2,17 +2,16 @@
 
 #include <tbb/parallel_for.h>
 
+#include <Eigen/Core>
 #include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cstdio>
 #include <mutex>
+#include <opencv2/core.hpp>
+#include <opencv2/core/eigen.hpp>
 #include <system_error>
 #include <vector>
-
-#include <opencv2/core.hpp>
-#include <Eigen/Core>
-#include <opencv2/core/eigen.hpp>
 
 #include "calib/calibration_dataset.hpp"
 #include "calib/detail/sensor_model_nodes.hpp"
@@ -49,7 +48,8 @@ void writeTruth(const std::filesystem::path& path, const Scenario& s, const Proc
   {
     cv::FileStorage fs(tmp.string(), cv::FileStorage::WRITE);
     if (!fs.isOpened()) throw InputError(path.string(), 0, "", "cannot write the truth file");
-    fs << "format" << "lscan-sim-truth";
+    fs << "format"
+       << "lscan-sim-truth";
     fs << "format_version" << 1;
     fs << "dataset" << kind;
     fs << "seed" << std::to_string(seed);
@@ -58,10 +58,12 @@ void writeTruth(const std::filesystem::path& path, const Scenario& s, const Proc
     model.laser_plane = s.laser.plane;
     model.T_end_cam = s.T_end_cam;
     calib::writeSensorModelNodes(fs, model);
-    fs << "laser_origin_cam_mm" << cv::Vec3d(s.laser.origin_cam_mm.x(), s.laser.origin_cam_mm.y(),
-                                             s.laser.origin_cam_mm.z());
+    fs << "laser_origin_cam_mm"
+       << cv::Vec3d(s.laser.origin_cam_mm.x(), s.laser.origin_cam_mm.y(),
+                    s.laser.origin_cam_mm.z());
     fs << "laser_thickness_sigma_mm" << s.laser.thickness_sigma_mm;
-    fs << "board" << "{";
+    fs << "board"
+       << "{";
     fs << "square_rows" << s.board.square_rows << "square_cols" << s.board.square_cols;
     fs << "inner_corners" << cv::Vec2i(s.board.square_cols - 1, s.board.square_rows - 1);
     fs << "square_mm" << s.board.square_mm << "margin_mm" << s.board.margin_mm;
@@ -69,7 +71,8 @@ void writeTruth(const std::filesystem::path& path, const Scenario& s, const Proc
     fs << "black_reflectance" << s.board.black_reflectance;
     fs << "}";
     const ImagingSpec& im = s.imaging;
-    fs << "noise" << "{";
+    fs << "noise"
+       << "{";
     fs << "noise_free" << (im.noise_free ? 1 : 0);
     fs << "electrons_per_dn" << im.electrons_per_dn << "read_noise_dn" << im.read_noise_dn;
     fs << "blur_sigma_px" << im.blur_sigma_px << "illumination_variation"
@@ -80,7 +83,8 @@ void writeTruth(const std::filesystem::path& path, const Scenario& s, const Proc
     fs << "robot_pose_sigma_deg" << (im.noise_free ? 0.0 : radToDeg(s.robot.pose_sigma_rad));
     fs << "}";
     fs << "T_base_platform" << toMat(plan.T_base_platform);
-    fs << "views" << "[";
+    fs << "views"
+       << "[";
     for (std::size_t i = 0; i < plan.views.size(); ++i) {
       const PlannedView& v = plan.views[i];
       fs << "{";
@@ -155,7 +159,8 @@ GenerateSummary generate(const Scenario& s, const GenerateOptions& options,
     const auto t0 = std::chrono::steady_clock::now();
     const GrayImage image =
         renderer.render(viewScene(s, plan, v), job.kind, deriveSeed(options.seed, kStreamImage, j));
-    ms[j] = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    ms[j] =
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
     saveGrayPng(dir / job.relative_path, image.view());
     const long n = ++done;
     if (options.progress) {

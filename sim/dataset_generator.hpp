@@ -31,7 +31,8 @@ struct GenerateSummary {
   double median_render_ms = 0.0;  ///< wall time of one image's rendering, median
 };
 
-GenerateSummary generateCalibrationDataset(const Scenario& scenario, const GenerateOptions& options);
+GenerateSummary generateCalibrationDataset(const Scenario& scenario,
+                                           const GenerateOptions& options);
 GenerateSummary generateVerificationDataset(const Scenario& scenario,
                                             const GenerateOptions& options);
 

@@ -6,9 +6,8 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
-#include <optional>
-
 #include <opencv2/imgproc.hpp>
+#include <optional>
 
 #include "calib/camera_model.hpp"
 #include "sim/random.hpp"
@@ -74,8 +73,9 @@ class SceneGeometry {
     const BoardSpec& b = s.board;
     if (view.board_present) {
       const double sq = b.square_mm;
-      board_ = makePatch(view.T_cam_target, -sq - b.margin_mm, (b.square_cols - 1) * sq + b.margin_mm,
-                         -sq - b.margin_mm, (b.square_rows - 1) * sq + b.margin_mm);
+      board_ =
+          makePatch(view.T_cam_target, -sq - b.margin_mm, (b.square_cols - 1) * sq + b.margin_mm,
+                    -sq - b.margin_mm, (b.square_rows - 1) * sq + b.margin_mm);
     }
     if (view.platform_present) {
       const double h = s.platform.half_size_mm;
@@ -160,7 +160,7 @@ std::optional<std::pair<Eigen::Vector2d, Eigen::Vector2d>> clipLine(double a, do
   const double len = std::hypot(a, b);
   if (len < 1e-12) return std::nullopt;
   const Eigen::Vector2d n(a / len, b / len);
-  const Eigen::Vector2d q0 = n * (c / len);     // closest point to the origin
+  const Eigen::Vector2d q0 = n * (c / len);  // closest point to the origin
   const Eigen::Vector2d dir(-n.y(), n.x());
   double lo = -std::numeric_limits<double>::infinity(), hi = -lo;
   const auto slab = [&](double q, double d, double mn, double mx) {
@@ -253,7 +253,8 @@ void ImageRenderer::renderInto(const SceneView& scene, ImageKind kind, std::uint
   buf.illum_v.resize(H);
   {
     const double phi = rng.uniform() * 6.283185307179586;
-    const double gx = std::cos(phi) * 0.6 / std::sqrt(2.0), gy = std::sin(phi) * 0.6 / std::sqrt(2.0);
+    const double gx = std::cos(phi) * 0.6 / std::sqrt(2.0),
+                 gy = std::sin(phi) * 0.6 / std::sqrt(2.0);
     const double A = im.illumination_variation;
     for (int u = 0; u < W; ++u) {
       const double x = 2.0 * u / (W - 1) - 1.0;

@@ -10,10 +10,9 @@
 /// incidence, over distance to the emitter; shadowed where the emitter cannot see the point;
 /// evaluated only in the band of rows the stripe can occupy. Same inputs and seed, same pixels.
 
+#include <Eigen/Geometry>
 #include <cstdint>
 #include <vector>
-
-#include <Eigen/Geometry>
 
 #include "calib/image.hpp"
 #include "sim/scenario.hpp"
@@ -39,7 +38,7 @@ enum class ImageKind {
 struct RenderStats {
   int band_first_row = 0;  ///< rows the stripe could occupy (empty when first > last)
   int band_last_row = -1;
-  long band_samples = 0;   ///< stripe samples evaluated
+  long band_samples = 0;  ///< stripe samples evaluated
   long supersampled_pixels = 0;
 };
 

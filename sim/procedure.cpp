@@ -65,8 +65,8 @@ Eigen::Isometry3d flatBoardPose(const Scenario& s) {
   T_base_centre.linear() << 1, 0, 0, 0, -1, 0, 0, 0, -1;
   T_base_centre.translation() =
       s.platform.centre_base_mm + Eigen::Vector3d(0.0, 0.0, s.board.thickness_mm);
-  return T_base_centre * translation(-boardCentreTarget(s.board).x(),
-                                     -boardCentreTarget(s.board).y(), 0.0);
+  return T_base_centre *
+         translation(-boardCentreTarget(s.board).x(), -boardCentreTarget(s.board).y(), 0.0);
 }
 
 ProcedurePlan planCalibration(const Scenario& s) {

@@ -8,10 +8,9 @@
 /// Every robot pose is reached in joint space: the desired camera pose gives the flange pose,
 /// analytic UR5 inverse kinematics the joints, forward kinematics the true T_base_end.
 
+#include <Eigen/Geometry>
 #include <string>
 #include <vector>
-
-#include <Eigen/Geometry>
 
 #include "sim/image_renderer.hpp"
 #include "sim/scenario.hpp"
@@ -21,8 +20,8 @@ namespace lscan::sim {
 
 struct PlannedView {
   int view = 0;
-  int target = 0;           ///< target placement id
-  int robot_pose = 0;       ///< distinct robot pose id (views at one pose share its error)
+  int target = 0;      ///< target placement id
+  int robot_pose = 0;  ///< distinct robot pose id (views at one pose share its error)
   bool laser_image = false;
   JointAngles joints{};
   Eigen::Isometry3d T_base_end = Eigen::Isometry3d::Identity();     ///< true, mm

@@ -2,14 +2,13 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include <Eigen/SVD>
 #include <cmath>
 #include <fstream>
 #include <set>
 #include <sstream>
 #include <string>
 #include <vector>
-
-#include <Eigen/SVD>
 
 #include "calib/input_error.hpp"
 #include "calib/pose.hpp"
@@ -81,7 +80,8 @@ class Section {
       fail(n, join(key), "must be a sequence of numbers");
     }
     if (v.size() != N) {
-      fail(n, join(key), "must have " + std::to_string(N) + " values, has " + std::to_string(v.size()));
+      fail(n, join(key),
+           "must have " + std::to_string(N) + " values, has " + std::to_string(v.size()));
     }
     for (std::size_t i = 0; i < N; ++i) {
       if (!std::isfinite(v[i])) fail(n, join(key), "not finite");
@@ -107,7 +107,8 @@ class Section {
 
  private:
   std::string join(const std::string& key) const { return path_.empty() ? key : path_ + "." + key; }
-  [[noreturn]] void fail(const YAML::Node& n, const std::string& field, const std::string& what) const {
+  [[noreturn]] void fail(const YAML::Node& n, const std::string& field,
+                         const std::string& what) const {
     const int line = n.Mark().line >= 0 ? n.Mark().line + 1 : 0;
     throw InputError(file_, line, field, what);
   }
@@ -120,12 +121,12 @@ class Section {
 Scenario parseNode(const YAML::Node& root, const std::string& file) {
   Scenario s = defaultScenario();
   const Section top(root, "", file);
-  top.checkKeys({"camera", "board", "platform", "laser", "imaging", "robot", "procedure",
-                 "hand_eye"});
+  top.checkKeys(
+      {"camera", "board", "platform", "laser", "imaging", "robot", "procedure", "hand_eye"});
 
   const Section cam = top.sub("camera");
-  cam.checkKeys({"width", "height", "fx", "fy", "cx", "cy", "skew", "distortion", "frame_rate_hz",
-                 "clear_white_dn"});
+  cam.checkKeys(
+      {"width", "height", "fx", "fy", "cx", "cy", "skew", "distortion", "clear_white_dn"});
   calib::CameraModel& m = s.camera.model;
   cam.get("width", m.width);
   cam.get("height", m.height);
@@ -138,10 +139,8 @@ Scenario parseNode(const YAML::Node& root, const std::string& file) {
                              m.distortion[4]};
   cam.getArray("distortion", dist);
   for (int i = 0; i < 5; ++i) m.distortion[i] = dist[i];
-  cam.get("frame_rate_hz", s.camera.frame_rate_hz);
   cam.get("clear_white_dn", s.camera.clear_white_dn);
   cam.require(m.isValid(), "fx", "camera intrinsics are not valid (size, fx, fy > 0)");
-  cam.require(s.camera.frame_rate_hz > 0, "frame_rate_hz", "must be > 0");
 
   const Section board = top.sub("board");
   board.checkKeys({"square_rows", "square_cols", "square_mm", "margin_mm", "white_reflectance",
@@ -165,8 +164,7 @@ Scenario parseNode(const YAML::Node& root, const std::string& file) {
 
   const Section laser = top.sub("laser");
   laser.checkKeys({"plane_paper", "origin_cam_mm", "wavelength_nm", "thickness_sigma_mm",
-                   "peak_white_dn_at_250mm", "speckle_contrast", "spurious_rate",
-                   "spurious_relative_intensity"});
+                   "peak_white_dn_at_250mm", "speckle_contrast"});
   if (root["laser"] && root["laser"]["plane_paper"]) {
     std::array<double, 3> l{};
     laser.getArray("plane_paper", l);
@@ -178,8 +176,6 @@ Scenario parseNode(const YAML::Node& root, const std::string& file) {
   laser.get("thickness_sigma_mm", s.laser.thickness_sigma_mm);
   laser.get("peak_white_dn_at_250mm", s.laser.peak_white_dn_at_250mm);
   laser.get("speckle_contrast", s.laser.speckle_contrast);
-  laser.get("spurious_rate", s.laser.spurious_rate);
-  laser.get("spurious_relative_intensity", s.laser.spurious_relative_intensity);
   laser.require(s.laser.thickness_sigma_mm > 0, "thickness_sigma_mm", "must be > 0");
 
   const Section img = top.sub("imaging");
@@ -201,21 +197,13 @@ Scenario parseNode(const YAML::Node& root, const std::string& file) {
               "illumination_variation", "must be in [0, 1)");
 
   const Section robot = top.sub("robot");
-  robot.checkKeys({"dh_d_mm", "dh_a_mm", "pose_sigma_mm", "pose_sigma_deg", "stream_jitter_mm",
-                   "stream_jitter_deg", "stream_drift_mm", "stream_drift_deg", "stream_rate_hz",
-                   "clock_offset_ns", "clock_jitter_ns"});
+  robot.checkKeys({"dh_d_mm", "dh_a_mm", "pose_sigma_mm", "pose_sigma_deg"});
   robot.getArray("dh_d_mm", s.robot.dh_d_mm);
   robot.getArray("dh_a_mm", s.robot.dh_a_mm);
   robot.get("pose_sigma_mm", s.robot.pose_sigma_mm);
   robot.getDeg("pose_sigma_deg", s.robot.pose_sigma_rad);
-  robot.get("stream_jitter_mm", s.robot.stream_jitter_mm);
-  robot.getDeg("stream_jitter_deg", s.robot.stream_jitter_rad);
-  robot.get("stream_drift_mm", s.robot.stream_drift_mm);
-  robot.getDeg("stream_drift_deg", s.robot.stream_drift_rad);
-  robot.get("stream_rate_hz", s.robot.stream_rate_hz);
-  robot.get("clock_offset_ns", s.robot.clock_offset_ns);
-  robot.get("clock_jitter_ns", s.robot.clock_jitter_ns);
-  robot.require(s.robot.stream_rate_hz > 0, "stream_rate_hz", "must be > 0");
+  robot.require(s.robot.pose_sigma_mm >= 0 && s.robot.pose_sigma_rad >= 0, "pose_sigma_mm",
+                "must be >= 0");
 
   const Section proc = top.sub("procedure");
   proc.checkKeys({"pose_i_distance_mm", "target_tilt_deg", "step2_distance_mm",

@@ -3,12 +3,11 @@
 /// structs with defaults, and the reader of config/scenario-*.yaml (docs/twin.md lists every key).
 /// Millimetres and radians inside; the YAML file uses degrees where its key says `_deg`.
 
+#include <Eigen/Geometry>
 #include <array>
 #include <cstdint>
 #include <filesystem>
 #include <string>
-
-#include <Eigen/Geometry>
 
 #include "calib/camera_model.hpp"
 #include "calib/laser_plane.hpp"
@@ -17,8 +16,7 @@ namespace lscan::sim {
 
 /// The camera (MER-134-93U3M, 1280x1024 Mono8) with the paper's eq. (18) intrinsics.
 struct CameraSpec {
-  calib::CameraModel model;  ///< defaults set by defaultScenario()
-  double frame_rate_hz = 93.0;
+  calib::CameraModel model;       ///< defaults set by defaultScenario()
   double clear_white_dn = 200.0;  ///< a white square, evenly lit, in a clear (laser-off) view
 };
 
@@ -46,7 +44,7 @@ struct PlatformSpec {
 /// The line laser: a plane in the camera frame (paper eq. 19), a Gaussian sheet of physical
 /// thickness, emitted from a point on that plane.
 struct LaserSpec {
-  calib::LaserPlane plane;            ///< defaults set by defaultScenario() (eq. 19)
+  calib::LaserPlane plane;                           ///< defaults set by defaultScenario() (eq. 19)
   Eigen::Vector3d origin_cam_mm{0.0, -31.758, 0.0};  ///< the emitter, on the plane
   double wavelength_nm = 635.0;
   /// 1-sigma thickness of the sheet, mm: 0.147 mm is 1.5 px on a board at 250 mm (eq. 19 plane).
@@ -56,14 +54,11 @@ struct LaserSpec {
   double peak_white_dn_at_250mm = 320.0;
   /// Multiplicative speckle on the stripe, standard deviation of the per-pixel factor.
   double speckle_contrast = 0.20;
-  /// Probability per stripe column on a shiny object surface of a weaker secondary peak.
-  double spurious_rate = 0.02;
-  double spurious_relative_intensity = 0.4;
 };
 
 /// Image formation: optics and sensor noise. `noise_free` switches off everything random
-/// (shot/read noise, speckle, robot pose errors, clock jitter, spurious peaks); blur, uneven
-/// illumination and ambient light are deterministic and stay.
+/// (shot/read noise, speckle, robot pose errors); blur, uneven illumination and ambient light
+/// are deterministic and stay.
 struct ImagingSpec {
   bool noise_free = false;
   double electrons_per_dn = 40.0;  ///< shot noise: variance in DN^2 = signal_dn / electrons_per_dn
@@ -81,23 +76,16 @@ struct ImagingSpec {
 struct RobotSpec {
   std::array<double, 6> dh_d_mm{89.159, 0.0, 0.0, 109.15, 94.65, 82.3};
   std::array<double, 6> dh_a_mm{0.0, -425.0, -392.25, 0.0, 0.0, 0.0};
-  double pose_sigma_mm = 0.05;     ///< per axis, at distinct (static) poses
+  double pose_sigma_mm = 0.05;                  ///< per axis, at distinct (static) poses
   double pose_sigma_rad = 8.7266462599716e-05;  ///< 0.005 deg per axis
-  double stream_jitter_mm = 0.01;  ///< per sample, in a pose stream
-  double stream_jitter_rad = 1.7453292519943e-05;  ///< 0.001 deg
-  double stream_drift_mm = 0.03;   ///< slowly drifting systematic error in a stream
-  double stream_drift_rad = 5.2359877559830e-05;   ///< 0.003 deg
-  double stream_rate_hz = 125.0;
-  std::int64_t clock_offset_ns = 1500000;  ///< robot clock + offset = camera clock
-  std::int64_t clock_jitter_ns = 200000;   ///< sigma of each stamp's jitter (both clocks)
 };
 
 /// The calibration procedure of section III-E and the verification of IV-C.
 struct ProcedureSpec {
-  double pose_i_distance_mm = 300.0;     ///< camera above the board at pose I
-  double target_tilt_deg = 18.0;         ///< step 1: tilt of the 4 target placements
-  double step2_distance_mm = 360.0;      ///< step 2: camera to board centre
-  double step2_rotation_deg = 25.0;      ///< step 2: rotation of the views about the board
+  double pose_i_distance_mm = 300.0;  ///< camera above the board at pose I
+  double target_tilt_deg = 18.0;      ///< step 1: tilt of the 4 target placements
+  double step2_distance_mm = 360.0;   ///< step 2: camera to board centre
+  double step2_rotation_deg = 25.0;   ///< step 2: rotation of the views about the board
   double verification_distance_mm = 350.0;
   double verification_step_mm = 20.0;
 };

@@ -37,8 +37,8 @@ Eigen::Isometry3d ur5Forward(const Ur5Dh& dh, const JointAngles& q) {
 }
 
 std::vector<JointAngles> ur5Inverse(const Ur5Dh& dh, const Eigen::Isometry3d& T_base_end) {
-  const double d1 = dh.d_mm[0], a2 = dh.a_mm[1], a3 = dh.a_mm[2], d4 = dh.d_mm[3],
-               d5 = dh.d_mm[4], d6 = dh.d_mm[5];
+  const double d1 = dh.d_mm[0], a2 = dh.a_mm[1], a3 = dh.a_mm[2], d4 = dh.d_mm[3], d5 = dh.d_mm[4],
+               d6 = dh.d_mm[5];
   const Eigen::Matrix3d R = T_base_end.linear();
   const Eigen::Vector3d p06 = T_base_end.translation();
   std::vector<JointAngles> out;
@@ -61,12 +61,12 @@ std::vector<JointAngles> ur5Inverse(const Ur5Dh& dh, const Eigen::Isometry3d& T_
       const double sn5 = std::sin(q5);
       if (std::abs(sn5) < 1e-9) continue;  // wrist singularity: q6 undetermined
       // theta6 from the rows of R (the axes of T_end_base), Hawkins eq. for theta6.
-      const double q6 = wrap(std::atan2((-R(0, 1) * sn1 + R(1, 1) * c1) / sn5,
-                                        (R(0, 0) * sn1 - R(1, 0) * c1) / sn5));
+      const double q6 = wrap(
+          std::atan2((-R(0, 1) * sn1 + R(1, 1) * c1) / sn5, (R(0, 0) * sn1 - R(1, 0) * c1) / sn5));
       // Reduce to the planar 3-link problem: T14 = A1^-1 T06 (A5 A6)^-1.
-      const Eigen::Isometry3d T14 = dhLink(q1, d1, 0.0, kAlpha[0]).inverse() * T_base_end *
-                                    (dhLink(q5, d5, 0.0, kAlpha[4]) * dhLink(q6, d6, 0.0, kAlpha[5]))
-                                        .inverse();
+      const Eigen::Isometry3d T14 =
+          dhLink(q1, d1, 0.0, kAlpha[0]).inverse() * T_base_end *
+          (dhLink(q5, d5, 0.0, kAlpha[4]) * dhLink(q6, d6, 0.0, kAlpha[5])).inverse();
       // A2 A3 move in frame 1's x-y plane: P14 = (a2 c2 + a3 c23, a2 s2 + a3 s23, d4).
       const double px = T14.translation().x(), py = T14.translation().y();
       const double r14 = std::hypot(px, py);
@@ -75,15 +75,14 @@ std::vector<JointAngles> ur5Inverse(const Ur5Dh& dh, const Eigen::Isometry3d& T_
       c3 = std::clamp(c3, -1.0, 1.0);
       for (int s3 : {1, -1}) {
         const double q3 = wrap(s3 * std::acos(c3));
-        const double q2 = wrap(std::atan2(py, px) -
-                               std::atan2(a3 * std::sin(q3), a2 + a3 * std::cos(q3)));
+        const double q2 =
+            wrap(std::atan2(py, px) - std::atan2(a3 * std::sin(q3), a2 + a3 * std::cos(q3)));
         const Eigen::Isometry3d T34 =
             (dhLink(q2, 0.0, a2, kAlpha[1]) * dhLink(q3, 0.0, a3, kAlpha[2])).inverse() * T14;
         const double q4 = wrap(std::atan2(T34.linear()(1, 0), T34.linear()(0, 0)));
         const JointAngles q{q1, q2, q3, q4, q5, q6};
         const Eigen::Isometry3d check = ur5Forward(dh, q);
-        if ((check.translation() - p06).norm() < 1e-6 &&
-            (check.linear() - R).norm() < 1e-9) {
+        if ((check.translation() - p06).norm() < 1e-6 && (check.linear() - R).norm() < 1e-9) {
           out.push_back(q);
         }
       }

@@ -6,11 +6,10 @@
 /// Inverse kinematics is analytic (Hawkins 2013, "Analytic inverse kinematics for the Universal
 /// Robots UR-5/UR-10 arms"): up to 8 solutions.
 
+#include <Eigen/Geometry>
 #include <array>
 #include <optional>
 #include <vector>
-
-#include <Eigen/Geometry>
 
 namespace lscan::sim {
 

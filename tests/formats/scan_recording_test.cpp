@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <random>
+#include <stdexcept>
 #include <string>
 
 #include "calib/pose.hpp"
@@ -135,6 +136,26 @@ TEST(ScanRecording, WriterHonoursImageStride) {
   EXPECT_TRUE(rec.robot.empty());
   FrameReader reader(rec);
   EXPECT_EQ(reader.frame(0).at(2, 1), 6);  // u = column 2, v = row 1
+}
+
+TEST(ScanRecording, WriterRejectsBrokenPreconditions) {
+  TempDir dir;
+  SequenceInfo info;
+  info.width = 4;
+  info.height = 3;
+  ScanRecordingWriter writer(dir.path(), info);
+  const GrayImage good(4, 3), wrong(3, 4);
+  EXPECT_THROW(writer.addFrame(wrong.view(), 1), std::invalid_argument);
+  writer.addFrame(good.view(), 10);
+  EXPECT_THROW(writer.addFrame(good.view(), 10), std::invalid_argument);  // not increasing
+  writer.addRobotSample({5, Eigen::Isometry3d::Identity()});
+  EXPECT_THROW(writer.addRobotSample({5, Eigen::Isometry3d::Identity()}), std::invalid_argument);
+  writer.finish();
+  EXPECT_THROW(writer.addFrame(good.view(), 20), std::logic_error);
+  EXPECT_EQ(readScanRecording(dir.path()).info.frame_count, 1);
+  info.width = 0;
+  expectNames(expectInputError([&] { ScanRecordingWriter w(dir / "other", info); }),
+              "sequence.yaml", 0, "width");
 }
 
 TEST(ScanRecording, WriterRefusesToOverwriteAFinishedRecording) {

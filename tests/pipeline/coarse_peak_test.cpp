@@ -75,10 +75,10 @@ TEST(CoarsePeak, AllLevelsMatchTheRunningArgmaxOnRandomImages) {
   struct Case {
     int width, height, padding, levels, block;
   };
-  const Case cases[] = {{1, 1, 0, 256, 8},     {5, 7, 3, 256, 8},      {15, 40, 0, 3, 8},
-                        {16, 33, 1, 256, 8},   {17, 9, 0, 2, 1},       {31, 64, 5, 256, 8},
-                        {32, 17, 0, 4, 8},     {33, 100, 7, 256, 16},  {100, 31, 0, 256, 3},
-                        {127, 50, 1, 5, 8},    {129, 70, 0, 256, 8},   {200, 3000, 0, 256, 8},
+  const Case cases[] = {{1, 1, 0, 256, 8},       {5, 7, 3, 256, 8},     {15, 40, 0, 3, 8},
+                        {16, 33, 1, 256, 8},     {17, 9, 0, 2, 1},      {31, 64, 5, 256, 8},
+                        {32, 17, 0, 4, 8},       {33, 100, 7, 256, 16}, {100, 31, 0, 256, 3},
+                        {127, 50, 1, 5, 8},      {129, 70, 0, 256, 8},  {200, 3000, 0, 256, 8},
                         {1280, 1024, 0, 256, 8}, {1280, 64, 64, 2, 8}};
   std::uint32_t seed = 1;
   for (const Case& c : cases) {
@@ -89,9 +89,10 @@ TEST(CoarsePeak, AllLevelsMatchTheRunningArgmaxOnRandomImages) {
       referencePeaks(image.view, axis, ref_max, ref_peak);
       std::vector<std::uint8_t> first_block_max;
       for (SimdLevel level : supportedLevels()) {
-        SCOPED_TRACE(::testing::Message() << c.width << "x" << c.height << " stride "
-                                          << image.view.stride_bytes << " " << toString(level)
-                                          << (axis == ScanAxis::kPerRow ? " per row" : " per column"));
+        SCOPED_TRACE(::testing::Message()
+                     << c.width << "x" << c.height << " stride " << image.view.stride_bytes << " "
+                     << toString(level)
+                     << (axis == ScanAxis::kPerRow ? " per row" : " per column"));
         CoarsePeaks peaks;
         peaks.resize(axis, c.width, c.height, c.block);
         findCoarsePeaks(image.view, level, peaks);

@@ -25,7 +25,7 @@ double translationErrorMm(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b
 // lerp + slerp reproduce it exactly, up to rounding.
 Eigen::Isometry3d constantVelocityPose(double t_s) {
   const Eigen::Vector3d p0(400.0, -150.0, 600.0), v(120.0, 35.0, -20.0);  // mm, mm/s
-  const Eigen::Vector3d w(0.3, -0.5, 0.8);                               // rad/s
+  const Eigen::Vector3d w(0.3, -0.5, 0.8);                                // rad/s
   const Eigen::Matrix3d R0 =
       Eigen::AngleAxisd(2.5, Eigen::Vector3d(1.0, 2.0, -0.5).normalized()).toRotationMatrix();
   Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
@@ -77,7 +77,8 @@ constexpr double kRadiusMm = 300.0;
 constexpr double kOmega = 1.0;
 Eigen::Isometry3d arcPose(double t_s) {
   const Eigen::Vector3d c(500.0, 0.0, 400.0);
-  const Eigen::Matrix3d R = Eigen::AngleAxisd(kOmega * t_s, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  const Eigen::Matrix3d R =
+      Eigen::AngleAxisd(kOmega * t_s, Eigen::Vector3d::UnitZ()).toRotationMatrix();
   Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
   T.linear() = R;
   T.translation() = c + R * Eigen::Vector3d(kRadiusMm, 0.0, 0.0);
@@ -131,7 +132,8 @@ TEST(PoseInterpolation, RejectsOutsideTheSpanAndInGaps) {
     EXPECT_EQ(cursor.at(q.t_robot + offset).status, q.expected);
     if (q.expected == PoseQueryStatus::kOk) {
       EXPECT_LT(translationErrorMm(trajectory.at(q.t_robot + offset).T_base_end,
-                                   constantVelocityPose(q.t_robot * 1e-9)), 1e-9);
+                                   constantVelocityPose(q.t_robot * 1e-9)),
+                1e-9);
     }
   }
   // A wider allowed gap accepts the same time.
@@ -168,7 +170,8 @@ TEST(PoseInterpolation, SlerpTakesTheShortArcAcrossPi) {
       Eigen::AngleAxisd(190.0 * M_PI / 180.0, Eigen::Vector3d::UnitZ()).toRotationMatrix();
   const InterpolatedPose mid = RobotTrajectory(samples, 0).at(5'000'000);
   ASSERT_EQ(mid.status, PoseQueryStatus::kOk);
-  const Eigen::Matrix3d expected = Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  const Eigen::Matrix3d expected =
+      Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitZ()).toRotationMatrix();
   EXPECT_LT((mid.T_base_end.rotation() - expected).norm(), 1e-12);
 }
 

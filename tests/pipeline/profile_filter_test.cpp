@@ -142,8 +142,10 @@ TEST(ProfileFilter, ContinuityRemovesOrRescuesAPickedReflection) {
     EXPECT_EQ(stats.isolated, 0);
     for (int u = 0; u < 800; ++u) {
       const int i = p.index(u);
-      if (p.valid(i)) EXPECT_LT(std::abs(p.position_px[i] - centre[u]), 0.2) << u;
-      else EXPECT_TRUE(u >= 600 && u < 608) << u;
+      if (p.valid(i))
+        EXPECT_LT(std::abs(p.position_px[i] - centre[u]), 0.2) << u;
+      else
+        EXPECT_TRUE(u >= 600 && u < 608) << u;
     }
   }
 }

@@ -249,7 +249,8 @@ TEST(StripeExtractor, ReflectionPolicies) {
       const bool strong_reflection = u >= 600 && u < 608;
       const bool any_reflection = std::isfinite(f.reflection[u]);
       // Strongest: the brighter stripe, which is the reflection in 600..607.
-      EXPECT_TRUE(near(strongest.position_px[u], strong_reflection ? f.reflection[u] : f.centre[u]));
+      EXPECT_TRUE(
+          near(strongest.position_px[u], strong_reflection ? f.reflection[u] : f.centre[u]));
       // Nearest to the neighbours: always the true stripe.
       EXPECT_TRUE(near(nearest.position_px[u], f.centre[u]));
       EXPECT_EQ(nearest.candidate_count[u], any_reflection ? 2 : 1);

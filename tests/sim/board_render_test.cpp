@@ -6,7 +6,6 @@
 #include <cmath>
 #include <cstdio>
 #include <limits>
-
 #include <opencv2/calib3d.hpp>
 
 #include "sim/procedure.hpp"
@@ -91,7 +90,8 @@ TEST_F(BoardRender, DefaultNoiseCornersWithinAFifthOfAPixel) {
   double worst_mean = 0.0;
   for (const PlannedView& v : plan.views) {
     if (v.view % 2 != 0) continue;  // half the views: the detector takes ~0.3 s an image
-    const GrayImage image = renderer.render(viewScene(noisy, plan, v), ImageKind::kClear, 100 + v.view);
+    const GrayImage image =
+        renderer.render(viewScene(noisy, plan, v), ImageKind::kClear, 100 + v.view);
     const CornerError e = detectAndCompare(noisy, image, v.T_cam_target);
     ASSERT_TRUE(e.found) << "view " << v.view;
     EXPECT_LT(e.mean_px, 0.2) << "view " << v.view;
@@ -117,8 +117,10 @@ TEST_F(BoardRender, WhiteSquaresAreBrighterThanBlackAndPlatformInBetween) {
   };
   const int black = centre(0, 1, 11, 12), white = centre(1, 2, 12, 13);
   EXPECT_NEAR(white, flat.camera.clear_white_dn, 1.0);
-  EXPECT_NEAR(black, flat.camera.clear_white_dn * flat.board.black_reflectance /
-                         flat.board.white_reflectance, 1.0);
+  EXPECT_NEAR(
+      black,
+      flat.camera.clear_white_dn * flat.board.black_reflectance / flat.board.white_reflectance,
+      1.0);
 }
 
 TEST_F(BoardRender, SameSeedSamePixelsOtherSeedOtherNoise) {

@@ -1,16 +1,14 @@
 // The written datasets: read back with lscan's own readers, truth.yaml read with cv::FileStorage,
 // poses composing, reported poses deviating as configured, and output fixed by the seed.
 #include <gtest/gtest.h>
-
-#include <filesystem>
-#include <fstream>
-#include <sstream>
-
 #include <unistd.h>
 
-#include <opencv2/core.hpp>
 #include <Eigen/Core>
+#include <filesystem>
+#include <fstream>
+#include <opencv2/core.hpp>
 #include <opencv2/core/eigen.hpp>
+#include <sstream>
 
 #include "calib/calibration_dataset.hpp"
 #include "calib/pose.hpp"
@@ -24,8 +22,8 @@ namespace {
 namespace fs = std::filesystem;
 
 fs::path freshDir(const std::string& name) {
-  const fs::path dir = fs::temp_directory_path() /
-                       ("lscan_sim_test_" + name + "_" + std::to_string(::getpid()));
+  const fs::path dir =
+      fs::temp_directory_path() / ("lscan_sim_test_" + name + "_" + std::to_string(::getpid()));
   fs::remove_all(dir);
   return dir;
 }
@@ -139,7 +137,7 @@ TEST_F(Datasets, TruthComposesAndMatchesTheCsvPoses) {
     EXPECT_LT(csv.rotation_rad, 1e-12);
     const PoseDifference err = poseDifference(T_base_end, T_reported);
     EXPECT_GT(err.translation_mm, 1e-4);
-    EXPECT_LT(err.translation_mm, 0.5);      // 0.05 mm per axis: ~10 sigma
+    EXPECT_LT(err.translation_mm, 0.5);  // 0.05 mm per axis: ~10 sigma
     EXPECT_LT(err.rotation_rad, degToRad(0.05));
     // The true pose is the forward kinematics of the recorded joints.
     std::vector<double> q;

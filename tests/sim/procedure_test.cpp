@@ -1,15 +1,15 @@
 // The procedures' poses: reachable, the board fully in view, the stripe on the board, and the
 // true transforms composing as eq. (2) says. Checked with OpenCV's projection, not the renderer.
+#include "sim/procedure.hpp"
+
 #include <gtest/gtest.h>
 
+#include <Eigen/Core>
+#include <opencv2/calib3d.hpp>
+#include <opencv2/core/eigen.hpp>
 #include <vector>
 
-#include <opencv2/calib3d.hpp>
-#include <Eigen/Core>
-#include <opencv2/core/eigen.hpp>
-
 #include "calib/pose.hpp"
-#include "sim/procedure.hpp"
 #include "sim/scenario.hpp"
 
 namespace lscan::sim {
@@ -44,7 +44,8 @@ TEST(Procedure, CalibrationHasThePapersShape) {
     EXPECT_EQ(plan.views[k].target, k);
     EXPECT_FALSE(plan.views[k].laser_image);
     // Pose I for all of step 1.
-    EXPECT_LT((plan.views[k].T_base_end.matrix() - plan.views[0].T_base_end.matrix()).norm(), 1e-12);
+    EXPECT_LT((plan.views[k].T_base_end.matrix() - plan.views[0].T_base_end.matrix()).norm(),
+              1e-12);
   }
   for (int k = 4; k < 10; ++k) {
     EXPECT_EQ(plan.views[k].target, 4);
@@ -68,7 +69,9 @@ TEST(Procedure, TruePosesComposeAndComeFromTheJoints) {
       const Eigen::Isometry3d T_base_target = v.T_base_end * s.T_end_cam * v.T_cam_target;
       EXPECT_LT((T_base_target.matrix() - v.T_base_target.matrix()).norm(), 1e-9);
       EXPECT_LT((ur5Forward(Ur5Dh{s.robot.dh_d_mm, s.robot.dh_a_mm}, v.joints).matrix() -
-                 v.T_base_end.matrix()).norm(), 1e-12);
+                 v.T_base_end.matrix())
+                    .norm(),
+                1e-12);
     }
   }
   const ProcedurePlan cal = planCalibration(s);
@@ -85,7 +88,8 @@ TEST(Procedure, BoardFullyInViewAndStripeOnTheBoard) {
   const double sq = s.board.square_mm;
   std::vector<cv::Point3d> outer;  // the squares' outer corners and edge midpoints
   for (int i = 0; i <= 4; ++i) {
-    const double x = -sq + i * (s.board.square_cols * sq) / 4, y = -sq + i * (s.board.square_rows * sq) / 4;
+    const double x = -sq + i * (s.board.square_cols * sq) / 4,
+                 y = -sq + i * (s.board.square_rows * sq) / 4;
     outer.push_back({x, -sq, 0});
     outer.push_back({x, (s.board.square_rows - 1) * sq, 0});
     outer.push_back({-sq, y, 0});

@@ -1,11 +1,12 @@
 // The scenario: the paper's numbers as defaults, the YAML reader, and its errors.
+#include "sim/scenario.hpp"
+
 #include <gtest/gtest.h>
 
 #include <filesystem>
 
 #include "calib/input_error.hpp"
 #include "calib/laser_plane.hpp"
-#include "sim/scenario.hpp"
 
 namespace lscan::sim {
 namespace {
@@ -31,17 +32,18 @@ TEST(Scenario, DefaultsAreThePapersRig) {
   EXPECT_NEAR(R(2, 2), 0.9998, 1e-3);
   EXPECT_DOUBLE_EQ(s.T_end_cam.translation().x(), 141.8965);
   // The emitter lies on the laser plane.
-  EXPECT_NEAR(s.laser.plane.normal_cam.dot(s.laser.origin_cam_mm) - s.laser.plane.distance_mm,
-              0.0, 1e-12);
+  EXPECT_NEAR(s.laser.plane.normal_cam.dot(s.laser.origin_cam_mm) - s.laser.plane.distance_mm, 0.0,
+              1e-12);
 }
 
 TEST(Scenario, PaperFileEqualsDefaults) {
-  const Scenario f = readScenario(std::filesystem::path(LSCAN_SOURCE_DIR) / "config" /
-                                  "scenario-paper.yaml");
+  const Scenario f =
+      readScenario(std::filesystem::path(LSCAN_SOURCE_DIR) / "config" / "scenario-paper.yaml");
   const Scenario d = defaultScenario();
   EXPECT_DOUBLE_EQ(f.camera.model.fx, d.camera.model.fx);
   EXPECT_DOUBLE_EQ(f.camera.model.cy, d.camera.model.cy);
-  for (int i = 0; i < 5; ++i) EXPECT_DOUBLE_EQ(f.camera.model.distortion[i], d.camera.model.distortion[i]);
+  for (int i = 0; i < 5; ++i)
+    EXPECT_DOUBLE_EQ(f.camera.model.distortion[i], d.camera.model.distortion[i]);
   EXPECT_NEAR((f.laser.plane.normal_cam - d.laser.plane.normal_cam).norm(), 0.0, 1e-15);
   EXPECT_NEAR((f.T_end_cam.matrix() - d.T_end_cam.matrix()).norm(), 0.0, 1e-12);
   EXPECT_NEAR((f.laser.origin_cam_mm - d.laser.origin_cam_mm).norm(), 0.0, 1e-9);
@@ -63,8 +65,8 @@ TEST(Scenario, OverridesOnlyTheGivenKeys) {
   ASSERT_TRUE(paper);
   EXPECT_NEAR(paper->l2, 4.0, 1e-12);
   // The default emitter was moved onto the new plane.
-  EXPECT_NEAR(s.laser.plane.normal_cam.dot(s.laser.origin_cam_mm) - s.laser.plane.distance_mm,
-              0.0, 1e-12);
+  EXPECT_NEAR(s.laser.plane.normal_cam.dot(s.laser.origin_cam_mm) - s.laser.plane.distance_mm, 0.0,
+              1e-12);
 }
 
 TEST(Scenario, UnknownKeyIsAnErrorNamingIt) {

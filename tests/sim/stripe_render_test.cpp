@@ -3,10 +3,10 @@
 // projected with cv::projectPoints). Shadows and the band limit are checked too.
 #include <gtest/gtest.h>
 
+#include <Eigen/Dense>
 #include <cmath>
 #include <cstdio>
-
-#include <Eigen/Dense>
+#include <ctime>
 
 #include "sim/procedure.hpp"
 #include "test_support.hpp"
@@ -67,10 +67,12 @@ int textureKey(const Scenario& s, const Eigen::Vector2d& xy) {
       y > (s.board.square_rows - 1) * sq + m) {
     return -1;
   }
-  if (x < -sq || x >= (s.board.square_cols - 1) * sq || y < -sq || y >= (s.board.square_rows - 1) * sq) {
+  if (x < -sq || x >= (s.board.square_cols - 1) * sq || y < -sq ||
+      y >= (s.board.square_rows - 1) * sq) {
     return 0;
   }
-  const int i = static_cast<int>(std::floor(x / sq)) + 1, j = static_cast<int>(std::floor(y / sq)) + 1;
+  const int i = static_cast<int>(std::floor(x / sq)) + 1,
+            j = static_cast<int>(std::floor(y / sq)) + 1;
   return (i + j) % 2 == 0 ? 1 : 2;
 }
 
@@ -105,7 +107,8 @@ TEST_F(StripeRender, ColumnCentresLieOnThePlaneBoardIntersection) {
       if (key == 1 || key < 0) continue;
       bool uniform = true;
       for (double dx : {-1.0, 1.0}) {
-        for (double dy : {-1.5, 1.5}) uniform = uniform && textureKey(s, xy + Eigen::Vector2d(dx, dy)) == key;
+        for (double dy : {-1.5, 1.5})
+          uniform = uniform && textureKey(s, xy + Eigen::Vector2d(dx, dy)) == key;
       }
       if (!uniform) continue;
       const int vt = static_cast<int>(std::lround(t.v));
@@ -136,6 +139,33 @@ TEST_F(StripeRender, NothingOutsideTheBandAndTheBandHoldsTheStripe) {
   const PlannedView& v = plan.views[6];
   RenderStats stats;
   const GrayImage image = renderer.render(viewScene(s, plan, v), ImageKind::kLaserScan, 1, &stats);
+  {
+    // The render time of each image kind on this thread, reported, not asserted (OpenCV's own
+    // threads are off so the CPU time is the whole cost).
+    const int cv_threads = cv::getNumThreads();
+    cv::setNumThreads(1);
+    RenderBuffers buffers;
+    GrayImage out;
+    const Scenario noisy = defaultScenario();
+    const ImageRenderer noisy_renderer(noisy);
+    for (ImageKind kind :
+         {ImageKind::kLaserScan, ImageKind::kLaserCalibration, ImageKind::kClear}) {
+      double best_ms = 1e9;
+      for (int rep = 0; rep < 3; ++rep) {
+        timespec a, b;
+        clock_gettime(CLOCK_THREAD_CPUTIME_ID, &a);
+        noisy_renderer.renderInto(viewScene(noisy, plan, v), kind, 7, buffers, out);
+        clock_gettime(CLOCK_THREAD_CPUTIME_ID, &b);
+        best_ms = std::min(best_ms, (b.tv_sec - a.tv_sec) * 1e3 + (b.tv_nsec - a.tv_nsec) * 1e-6);
+      }
+      std::printf("render %s: %.1f ms CPU (best of 3, one thread)\n",
+                  kind == ImageKind::kLaserScan ? "laser-only frame"
+                  : kind == ImageKind::kClear   ? "board image"
+                                                : "calibration laser image",
+                  best_ms);
+    }
+    cv::setNumThreads(cv_threads);
+  }
   ASSERT_LE(stats.band_first_row, stats.band_last_row);
   EXPECT_LT(stats.band_last_row - stats.band_first_row, 200);  // a band, not the image
   long lit = 0;

@@ -1,11 +1,12 @@
 // UR5 forward kinematics against the arm's known zero pose, and IK -> FK round trips.
+#include "sim/ur5_kinematics.hpp"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <numbers>
 
 #include "sim/random.hpp"
-#include "sim/ur5_kinematics.hpp"
 
 namespace lscan::sim {
 namespace {

@@ -1,0 +1,324 @@
+// The frame pipeline: the per-frame stages in one function (process), run either by a plain loop
+// or by a oneTBB parallel_pipeline. The only file of lscan that touches threads.
+#include "pipeline/frame_pipeline.hpp"
+
+#include <tbb/parallel_pipeline.h>
+#include <tbb/task_arena.h>
+
+#include <algorithm>
+#include <atomic>
+#include <cassert>
+#include <chrono>
+#include <cmath>
+#include <cstring>
+#include <vector>
+
+#include "pipeline/triangulate_profile.hpp"
+
+namespace lscan::pipeline {
+namespace {
+
+std::int64_t nowNs() {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(
+             std::chrono::steady_clock::now().time_since_epoch())
+      .count();
+}
+
+// Nearest-rank percentile of sorted values.
+std::int64_t percentile(const std::vector<std::int64_t>& sorted, double p) {
+  if (sorted.empty()) return 0;
+  const auto rank = static_cast<std::size_t>(std::ceil(p * static_cast<double>(sorted.size())));
+  return sorted[std::clamp<std::size_t>(rank, 1, sorted.size()) - 1];
+}
+
+}  // namespace
+
+// ---- RecordingSource ----
+
+RecordingSource::RecordingSource(const calib::ScanRecording& recording)
+    : recording_(&recording), reader_(recording) {}
+
+bool RecordingSource::next(Frame& frame) {
+  if (next_ >= reader_.frameCount()) return false;
+  frame.image = reader_.frame(next_);
+  frame.t_ns = recording_->frame_t_ns[static_cast<std::size_t>(next_)];
+  frame.index = static_cast<std::uint32_t>(next_);
+  ++next_;
+  return true;
+}
+
+bool RecordingSource::stableViews() const {
+  return recording_->info.storage == calib::FrameStorage::kRaw;
+}
+
+long RecordingSource::sizeHint() const { return reader_.frameCount(); }
+
+long FramePipelineStats::framesRejected() const {
+  long n = 0;
+  for (long r : frames_rejected) n += r;
+  return n;
+}
+
+// ---- per-frame state ----
+
+// Everything one frame in flight needs, allocated once per run.
+struct FramePipeline::Slot {
+  Slot(const calib::CameraModel& camera, const StripeExtractorOptions& options, bool copy_images)
+      : extractor(camera.width, camera.height, options) {
+    if (copy_images) image_copy = GrayImage(camera.width, camera.height);
+    const int lines = options.axis == ScanAxis::kPerColumn ? camera.width : camera.height;
+    profile.reset(options.axis, lines, extractor.slotsPerLine());
+    points.reserve(lines);
+  }
+
+  Frame frame;
+  GrayImage image_copy;  // used when the source's views do not stay valid
+  StripeExtractor extractor;
+  StripeProfile profile;
+  ProfilePoints points;
+  InterpolatedPose pose;
+  // Results of this frame.
+  int no_peak = 0, refine_failed = 0, extracted = 0;
+  ProfileFilterStats filter;
+  ProfileTriangulationStats triangulation;
+  StageTimes times;
+  std::int64_t handed_ns = 0;
+  std::atomic<bool> busy{false};  // checks that the pool is never over-subscribed
+};
+
+namespace {
+
+// Reads the next frame into the slot (copying the image when the source reuses its buffer) and
+// looks up its pose. Serial: the cursor makes in-order queries O(1).
+bool fetch(FrameSource& source, RobotTrajectory::Cursor& cursor, FramePipeline::Slot& slot,
+           bool copy_images);
+
+}  // namespace
+
+FramePipeline::FramePipeline(const calib::SensorModel& model, const FramePipelineOptions& options)
+    : model_(model), options_(options), rays_(std::make_unique<calib::RayTable>(model.camera)) {}
+
+FramePipeline::~FramePipeline() = default;
+
+void FramePipeline::process(Slot& s) const {
+  s.no_peak = s.refine_failed = s.extracted = 0;
+  s.filter = {};
+  s.triangulation = {};
+  s.points.count = 0;
+  if (s.pose.status != PoseQueryStatus::kOk) return;
+  assert(s.frame.image.width == model_.camera.width &&
+         s.frame.image.height == model_.camera.height);
+
+  std::int64_t t0 = nowNs();
+  s.extractor.extract(s.frame.image, s.profile);
+  for (int l = 0; l < s.profile.line_count; ++l) {
+    switch (s.profile.status[s.profile.index(l)]) {
+      case PointStatus::kValid:
+        ++s.extracted;
+        break;
+      case PointStatus::kNoPeak:
+        ++s.no_peak;
+        break;
+      case PointStatus::kRefineFailed:
+        ++s.refine_failed;
+        break;
+      default:
+        break;
+    }
+  }
+  std::int64_t t1 = nowNs();
+  s.times.extract_ns = t1 - t0;
+
+  s.filter = filterProfile(s.profile, options_.filter);
+  t0 = nowNs();
+  s.times.filter_ns = t0 - t1;
+
+  s.triangulation =
+      triangulateProfile(s.profile, *rays_, model_.laser_plane, s.points, options_.triangulation);
+  t1 = nowNs();
+  s.times.triangulate_ns = t1 - t0;
+
+  // Eq. (2): p_base = T_base_end(t) * T_end_cam * p_cam.
+  const Eigen::Isometry3d T_base_cam = s.pose.T_base_end * model_.T_end_cam;
+  transformPoints(T_base_cam, s.points);
+  s.times.transform_ns = nowNs() - t1;
+}
+
+namespace {
+
+bool fetch(FrameSource& source, RobotTrajectory::Cursor& cursor, FramePipeline::Slot& slot,
+           bool copy_images) {
+  const std::int64_t t0 = nowNs();
+  if (!source.next(slot.frame)) return false;
+  if (copy_images) {
+    const ImageView& in = slot.frame.image;
+    assert(in.width == slot.image_copy.width && in.height == slot.image_copy.height);
+    for (int v = 0; v < in.height; ++v) {
+      std::memcpy(slot.image_copy.row(v), in.row(v), static_cast<std::size_t>(in.width));
+    }
+    slot.frame.image = slot.image_copy.view();
+  }
+  const std::int64_t t1 = nowNs();
+  slot.handed_ns = t1;
+  slot.pose = cursor.at(slot.frame.t_ns);
+  slot.times = {};
+  slot.times.source_ns = t1 - t0;
+  slot.times.pose_ns = nowNs() - t1;
+  return true;
+}
+
+// Adds the slot's counters and points to the run's; serial, in frame order.
+void append(FramePipeline::Slot& s, PointCloud& cloud, FramePipelineStats& stats,
+            std::vector<std::int64_t>& latencies) {
+  const std::int64_t t0 = nowNs();
+  ++stats.frames;
+  if (s.pose.status != PoseQueryStatus::kOk) {
+    ++stats.frames_rejected[static_cast<int>(s.pose.status)];
+  } else {
+    ++stats.frames_used;
+    stats.lines += s.profile.line_count;
+    stats.no_peak += s.no_peak;
+    stats.refine_failed += s.refine_failed;
+    stats.extracted += s.extracted;
+    stats.low_intensity += s.filter.low_intensity;
+    stats.saturated += s.filter.saturated;
+    stats.bad_width += s.filter.bad_width;
+    stats.discontinuous += s.filter.discontinuous;
+    stats.rescued += s.filter.rescued;
+    stats.isolated += s.filter.isolated;
+    stats.outside_table += s.triangulation.outside_table;
+    for (int k = 0; k < calib::kTriangulationStatusCount; ++k) {
+      stats.triangulation[k] += s.triangulation.by_status[k];
+    }
+    for (int i = 0; i < s.points.count; ++i) {
+      const int l = s.points.line[i];
+      const int slot_index = s.profile.index(l);
+      cloud.points_base_mm.push_back(s.points.points_mm[i]);
+      cloud.frame.push_back(s.frame.index);
+      cloud.line.push_back(static_cast<std::uint16_t>(l));
+      cloud.intensity.push_back(s.profile.peak_intensity[slot_index]);
+      cloud.width_px.push_back(s.profile.width_px[slot_index]);
+    }
+    stats.points += s.points.count;
+  }
+  StageTimes& t = stats.times;
+  t.source_ns += s.times.source_ns;
+  t.pose_ns += s.times.pose_ns;
+  t.extract_ns += s.times.extract_ns;
+  t.filter_ns += s.times.filter_ns;
+  t.triangulate_ns += s.times.triangulate_ns;
+  t.transform_ns += s.times.transform_ns;
+  const std::int64_t t1 = nowNs();
+  t.append_ns += t1 - t0;
+  latencies.push_back(t1 - s.handed_ns);
+}
+
+void finishStats(FramePipelineStats& stats, std::vector<std::int64_t>& latencies,
+                 std::int64_t start_ns) {
+  stats.wall_ns = nowNs() - start_ns;
+  std::sort(latencies.begin(), latencies.end());
+  stats.latency_p50_ns = percentile(latencies, 0.50);
+  stats.latency_p99_ns = percentile(latencies, 0.99);
+  stats.latency_max_ns = latencies.empty() ? 0 : latencies.back();
+}
+
+void reserveFor(const FrameSource& source, const calib::CameraModel& camera, PointCloud& cloud,
+                std::vector<std::int64_t>& latencies) {
+  const long n = source.sizeHint();
+  if (n <= 0) return;
+  latencies.reserve(static_cast<std::size_t>(n));
+  cloud.reserve(cloud.size() + static_cast<std::size_t>(n) *
+                                   static_cast<std::size_t>(std::max(camera.width, camera.height)));
+}
+
+}  // namespace
+
+FramePipelineStats FramePipeline::run(FrameSource& source, const RobotTrajectory& trajectory,
+                                      PointCloud& cloud, const FrameProgress& progress) const {
+  return options_.execution == Execution::kSerial ? runSerial(source, trajectory, cloud, progress)
+                                                  : runTbb(source, trajectory, cloud, progress);
+}
+
+FramePipelineStats FramePipeline::runSerial(FrameSource& source, const RobotTrajectory& trajectory,
+                                            PointCloud& cloud,
+                                            const FrameProgress& progress) const {
+  const std::int64_t start = nowNs();
+  FramePipelineStats stats;
+  std::vector<std::int64_t> latencies;
+  reserveFor(source, model_.camera, cloud, latencies);
+  const bool copy = !source.stableViews();
+  Slot slot(model_.camera, options_.extractor, copy);
+  RobotTrajectory::Cursor cursor(trajectory);
+  while (fetch(source, cursor, slot, copy)) {
+    process(slot);
+    append(slot, cloud, stats, latencies);
+    if (progress) progress(stats.frames);
+  }
+  finishStats(stats, latencies, start);
+  return stats;
+}
+
+FramePipelineStats FramePipeline::runTbb(FrameSource& source, const RobotTrajectory& trajectory,
+                                         PointCloud& cloud, const FrameProgress& progress) const {
+  const std::int64_t start = nowNs();
+  FramePipelineStats stats;
+  std::vector<std::int64_t> latencies;
+  reserveFor(source, model_.camera, cloud, latencies);
+
+  std::unique_ptr<tbb::task_arena> arena;
+  if (options_.threads > 0) arena = std::make_unique<tbb::task_arena>(options_.threads);
+  const int threads = arena ? options_.threads : tbb::this_task_arena::max_concurrency();
+  const int tokens =
+      options_.max_frames_in_flight > 0 ? options_.max_frames_in_flight : std::max(2, 2 * threads);
+  stats.threads = threads;
+  stats.tokens = tokens;
+
+  const bool copy = !source.stableViews();
+  std::vector<std::unique_ptr<Slot>> pool;
+  pool.reserve(static_cast<std::size_t>(tokens));
+  for (int i = 0; i < tokens; ++i) {
+    pool.push_back(std::make_unique<Slot>(model_.camera, options_.extractor, copy));
+  }
+  RobotTrajectory::Cursor cursor(trajectory);
+  std::size_t sequence = 0;
+
+  // With at most `tokens` frames alive and an in-order output, frame k - tokens has left the
+  // pipeline before frame k is read, so slot k % tokens is free.
+  auto body = [&]() {
+    tbb::parallel_pipeline(
+        static_cast<std::size_t>(tokens),
+        tbb::make_filter<void, Slot*>(tbb::filter_mode::serial_in_order,
+                                      [&](tbb::flow_control& fc) -> Slot* {
+                                        Slot* slot = pool[sequence % pool.size()].get();
+                                        [[maybe_unused]] const bool was_busy =
+                                            slot->busy.exchange(true);
+                                        assert(!was_busy);
+                                        if (!fetch(source, cursor, *slot, copy)) {
+                                          slot->busy = false;
+                                          fc.stop();
+                                          return nullptr;
+                                        }
+                                        ++sequence;
+                                        return slot;
+                                      }) &
+            tbb::make_filter<Slot*, Slot*>(tbb::filter_mode::parallel,
+                                           [&](Slot* slot) -> Slot* {
+                                             process(*slot);
+                                             return slot;
+                                           }) &
+            tbb::make_filter<Slot*, void>(tbb::filter_mode::serial_in_order, [&](Slot* slot) {
+              append(*slot, cloud, stats, latencies);
+              slot->busy = false;
+              if (progress) progress(stats.frames);
+            }));
+  };
+  if (arena) {
+    arena->execute(body);
+  } else {
+    body();
+  }
+  finishStats(stats, latencies, start);
+  return stats;
+}
+
+}  // namespace lscan::pipeline

@@ -1,0 +1,151 @@
+#pragma once
+/// Frames -> point cloud in the robot base frame. Per frame (eq. 2 of the paper):
+///   T_base_end(t) from the robot stream (never extrapolated; frames outside its span or in a gap
+///   are rejected and counted), extractStripe -> filterProfile -> triangulateProfile (one RayTable
+///   built per sensor model) -> p_base = T_base_end(t) * T_end_cam * p_cam,
+/// and the points are appended to the cloud in frame order.
+///
+/// Two executions of the same per-frame functions: kSerial (a plain loop, the reference) and kTbb
+/// (a pipeline with a serial in-order input, a parallel middle and a serial in-order output; at
+/// most max_frames_in_flight frames in flight). Their clouds are bit-identical. Every frame in
+/// flight owns one slot of a pool sized once per run (image copy, profile, points, extractor), so
+/// the hot path does not allocate (the cloud grows amortised unless the source knows its size).
+/// This file pair is the only place that knows about threads.
+
+#include <array>
+#include <cstdint>
+#include <functional>
+#include <memory>
+
+#include "calib/scan_recording.hpp"
+#include "calib/sensor_model.hpp"
+#include "calib/triangulation.hpp"
+#include "pipeline/point_cloud.hpp"
+#include "pipeline/pose_interpolation.hpp"
+#include "pipeline/profile_filter.hpp"
+#include "pipeline/stripe_extractor.hpp"
+
+namespace lscan::pipeline {
+
+/// One camera frame on the camera clock (exposure mid-time).
+struct Frame {
+  ImageView image;
+  std::int64_t t_ns = 0;
+  std::uint32_t index = 0;  ///< position in the recording; stored with every point
+};
+
+/// Where frames come from. next() is called from one thread at a time, in order.
+class FrameSource {
+ public:
+  virtual ~FrameSource() = default;
+  /// Fills `frame` and returns true, or returns false at the end.
+  virtual bool next(Frame& frame) = 0;
+  /// Whether a frame's image stays valid after later next() calls (until the source dies). When
+  /// false the pipeline copies each image into the frame's slot.
+  virtual bool stableViews() const = 0;
+  /// Total number of frames when known, else -1 (used to size buffers and for progress).
+  virtual long sizeHint() const { return -1; }
+};
+
+/// The frames of a scan recording, in order (frames.raw memory-mapped: stable views; PNG frames
+/// decoded one at a time: not stable). The recording must outlive the source.
+class RecordingSource : public FrameSource {
+ public:
+  explicit RecordingSource(const calib::ScanRecording& recording);
+  bool next(Frame& frame) override;
+  bool stableViews() const override;
+  long sizeHint() const override;
+
+ private:
+  const calib::ScanRecording* recording_;
+  calib::FrameReader reader_;
+  int next_ = 0;
+};
+
+enum class Execution : std::uint8_t { kSerial, kTbb };
+
+struct FramePipelineOptions {
+  StripeExtractorOptions extractor;
+  ProfileFilterOptions filter;
+  calib::TriangulationOptions triangulation;
+  PoseInterpolationOptions pose;
+  Execution execution = Execution::kTbb;
+  int threads = 0;               ///< kTbb: worker threads of a task arena; 0: the current arena
+  int max_frames_in_flight = 0;  ///< kTbb: tokens; 0: 2 x threads (at least 2)
+};
+
+/// Sums over all frames, in ns of thread time (they add up to more than wall time in parallel).
+struct StageTimes {
+  std::int64_t source_ns = 0;       ///< FrameSource::next and the image copy when needed
+  std::int64_t pose_ns = 0;         ///< trajectory query
+  std::int64_t extract_ns = 0;      ///< StripeExtractor::extract
+  std::int64_t filter_ns = 0;       ///< filterProfile
+  std::int64_t triangulate_ns = 0;  ///< triangulateProfile
+  std::int64_t transform_ns = 0;    ///< transformPoints
+  std::int64_t append_ns = 0;       ///< copy into the cloud
+};
+
+struct FramePipelineStats {
+  long frames = 0;       ///< frames read from the source
+  long frames_used = 0;  ///< frames with a pose (their points are in the cloud)
+  /// Frames without a pose, by PoseQueryStatus ([kOk] stays 0).
+  std::array<long, kPoseQueryStatusCount> frames_rejected{};
+  // Points of the used frames (slot 0 of every line): extraction, filter, triangulation.
+  long lines = 0;          ///< image lines looked at
+  long no_peak = 0;        ///< lines without a peak above the extractor's threshold
+  long refine_failed = 0;  ///< lines whose sub-pixel step failed
+  long extracted = 0;      ///< valid points after extraction
+  long low_intensity = 0;  ///< removed by the filter's intensity gate (all slots)
+  long saturated = 0;      ///< removed for saturation (all slots)
+  long bad_width = 0;      ///< removed by the width gate (all slots)
+  long discontinuous = 0;  ///< removed by the continuity test
+  long rescued = 0;        ///< replaced by a continuous candidate (not a loss)
+  long isolated = 0;       ///< removed as short segments
+  long outside_table = 0;  ///< pixel outside the ray table
+  /// Triangulation verdicts by calib::TriangulationStatus; [kOk] = points kept.
+  std::array<long, calib::kTriangulationStatusCount> triangulation{};
+  long points = 0;  ///< points appended to the cloud
+  StageTimes times;
+  std::int64_t wall_ns = 0;         ///< whole run
+  std::int64_t latency_p50_ns = 0;  ///< frame handed to the pipeline -> its points appended
+  std::int64_t latency_p99_ns = 0;
+  std::int64_t latency_max_ns = 0;
+  int threads = 1;  ///< threads the run could use
+  int tokens = 1;   ///< frames in flight at most
+
+  long framesRejected() const;
+  double framesPerSecond() const { return wall_ns > 0 ? frames * 1e9 / wall_ns : 0.0; }
+};
+
+/// Called from one thread at a time after each frame is appended, with the frames done so far.
+using FrameProgress = std::function<void(long frames_done)>;
+
+class FramePipeline {
+ public:
+  /// Builds the ray table of the model's camera. Frames must have the camera's size.
+  FramePipeline(const calib::SensorModel& model, const FramePipelineOptions& options = {});
+  ~FramePipeline();
+  FramePipeline(const FramePipeline&) = delete;
+  FramePipeline& operator=(const FramePipeline&) = delete;
+
+  /// Runs every frame of `source` and appends its points to `cloud` (not cleared) in frame order.
+  FramePipelineStats run(FrameSource& source, const RobotTrajectory& trajectory, PointCloud& cloud,
+                         const FrameProgress& progress = {}) const;
+
+  const FramePipelineOptions& options() const { return options_; }
+
+  struct Slot;  ///< one frame in flight (defined in the .cpp)
+
+ private:
+  FramePipelineStats runSerial(FrameSource& source, const RobotTrajectory& trajectory,
+                               PointCloud& cloud, const FrameProgress& progress) const;
+  FramePipelineStats runTbb(FrameSource& source, const RobotTrajectory& trajectory,
+                            PointCloud& cloud, const FrameProgress& progress) const;
+  void process(Slot& slot) const;
+
+  calib::SensorModel model_;
+  FramePipelineOptions options_;
+  std::unique_ptr<const calib::RayTable> rays_;
+};
+
+}  // namespace lscan::pipeline

@@ -1,0 +1,136 @@
+// PointCloud's buffers and its PCD / PLY writers. Records are packed (23 bytes, no padding), all
+// little-endian; the PCD header follows the PCD v0.7 specification (pointclouds.org), the PLY
+// header PLY 1.0 (Turk 1994).
+#include <unistd.h>
+
+#include <algorithm>
+#include <bit>
+#include <cctype>
+#include <cstdio>
+#include <cstring>
+#include <fstream>
+#include <string>
+#include <system_error>
+
+#include "calib/input_error.hpp"
+#include "pipeline/point_cloud.hpp"
+
+namespace lscan::pipeline {
+namespace {
+
+static_assert(std::endian::native == std::endian::little,
+              "the cloud writers copy native little-endian values");
+
+namespace fs = std::filesystem;
+
+constexpr std::size_t kRecordBytes = 3 * 4 + 4 + 2 + 1 + 4;
+
+void packRecord(const PointCloud& cloud, std::size_t i, char* out) {
+  const float xyz[3] = {static_cast<float>(cloud.points_base_mm[i].x()),
+                        static_cast<float>(cloud.points_base_mm[i].y()),
+                        static_cast<float>(cloud.points_base_mm[i].z())};
+  std::memcpy(out, xyz, 12);
+  std::memcpy(out + 12, &cloud.frame[i], 4);
+  std::memcpy(out + 16, &cloud.line[i], 2);
+  std::memcpy(out + 18, &cloud.intensity[i], 1);
+  std::memcpy(out + 19, &cloud.width_px[i], 4);
+}
+
+std::string pcdHeader(std::size_t n) {
+  const std::string count = std::to_string(n);
+  return "# .PCD v0.7 - Point Cloud Data file format (lscan: base frame, mm)\n"
+         "VERSION 0.7\n"
+         "FIELDS x y z frame line intensity width\n"
+         "SIZE 4 4 4 4 2 1 4\n"
+         "TYPE F F F U U U F\n"
+         "COUNT 1 1 1 1 1 1 1\n"
+         "WIDTH " +
+         count +
+         "\n"
+         "HEIGHT 1\n"
+         "VIEWPOINT 0 0 0 1 0 0 0\n"
+         "POINTS " +
+         count +
+         "\n"
+         "DATA binary\n";
+}
+
+std::string plyHeader(std::size_t n) {
+  return "ply\n"
+         "format binary_little_endian 1.0\n"
+         "comment lscan point cloud, robot base frame, mm\n"
+         "element vertex " +
+         std::to_string(n) +
+         "\n"
+         "property float x\n"
+         "property float y\n"
+         "property float z\n"
+         "property uint frame\n"
+         "property ushort line\n"
+         "property uchar intensity\n"
+         "property float width\n"
+         "end_header\n";
+}
+
+}  // namespace
+
+void PointCloud::reserve(std::size_t n) {
+  points_base_mm.reserve(n);
+  frame.reserve(n);
+  line.reserve(n);
+  intensity.reserve(n);
+  width_px.reserve(n);
+}
+
+void PointCloud::clear() {
+  points_base_mm.clear();
+  frame.clear();
+  line.clear();
+  intensity.clear();
+  width_px.clear();
+}
+
+std::optional<CloudFormat> cloudFormatFromPath(const fs::path& path) {
+  std::string ext = path.extension().string();
+  std::transform(ext.begin(), ext.end(), ext.begin(),
+                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  if (ext == ".pcd") return CloudFormat::kPcd;
+  if (ext == ".ply") return CloudFormat::kPly;
+  return std::nullopt;
+}
+
+void writePointCloud(const fs::path& path, const PointCloud& cloud, CloudFormat format) {
+  const std::size_t n = cloud.size();
+  const fs::path tmp = path.string() + ".tmp" + std::to_string(::getpid());
+  {
+    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+    if (!out) throw InputError(path.string(), 0, "", "cannot open for writing");
+    const std::string header = format == CloudFormat::kPcd ? pcdHeader(n) : plyHeader(n);
+    out.write(header.data(), static_cast<std::streamsize>(header.size()));
+    // Packed in chunks so the buffer stays small for any cloud size.
+    constexpr std::size_t kChunk = 4096;
+    std::vector<char> buffer(kChunk * kRecordBytes);
+    for (std::size_t start = 0; start < n && out; start += kChunk) {
+      const std::size_t end = std::min(n, start + kChunk);
+      for (std::size_t i = start; i < end; ++i) {
+        packRecord(cloud, i, buffer.data() + (i - start) * kRecordBytes);
+      }
+      out.write(buffer.data(), static_cast<std::streamsize>((end - start) * kRecordBytes));
+    }
+    out.close();
+    if (!out) {
+      std::error_code ignored;
+      fs::remove(tmp, ignored);
+      throw InputError(path.string(), 0, "", "write failed (disk full?)");
+    }
+  }
+  std::error_code ec;
+  fs::rename(tmp, path, ec);
+  if (ec) {
+    std::error_code ignored;
+    fs::remove(tmp, ignored);
+    throw InputError(path.string(), 0, "", "cannot rename the temporary file: " + ec.message());
+  }
+}
+
+}  // namespace lscan::pipeline

@@ -1,0 +1,161 @@
+// The calibration stage on a twin dataset: every stage runs, the results agree with the twin's
+// truth within loose bounds, the joint refinement's sigmas are consistent with its errors, and bad
+// or weak inputs give clear errors or statuses. (The tight accuracy figures are benchmarks:
+// bench/calibration_accuracy.sh.)
+#include "pipeline/calibration_stage.hpp"
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <random>
+
+#include "calib/calibration_dataset.hpp"
+#include "calib/input_error.hpp"
+#include "calib/pose.hpp"
+#include "calib/sensor_model_io.hpp"
+#include "sim/dataset_generator.hpp"
+#include "sim/scenario.hpp"
+
+namespace lscan::pipeline {
+namespace {
+
+namespace fs = std::filesystem;
+
+fs::path freshDir(const std::string& name) {
+  const fs::path dir = fs::temp_directory_path() /
+                       ("lscan_calstage_" + name + "_" + std::to_string(std::random_device{}()));
+  fs::remove_all(dir);
+  return dir;
+}
+
+/// One twin dataset shared by the tests of this file (rendering takes a few seconds).
+class CalibrationStageTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    dir_ = new fs::path(freshDir("paper"));
+    sim::GenerateOptions g;
+    g.directory = *dir_;
+    g.seed = 7;
+    const sim::GenerateSummary summary =
+        sim::generateCalibrationDataset(sim::defaultScenario(), g);
+    ASSERT_TRUE(summary.valid) << summary.reason;
+  }
+  static void TearDownTestSuite() {
+    fs::remove_all(*dir_);
+    delete dir_;
+  }
+  static fs::path* dir_;
+};
+fs::path* CalibrationStageTest::dir_ = nullptr;
+
+TEST_F(CalibrationStageTest, CalibratesAllThreeAgainstTruth) {
+  const calib::CalibrationDataset dataset = calib::readCalibrationDataset(*dir_);
+  ASSERT_EQ(dataset.captures.size(), 10u);
+  const CalibrationImages images = loadCalibrationImages(dataset, GrayConversion::kRed);
+  const CalibrationStageResult r = runCalibrationStage(dataset, images);
+  ASSERT_TRUE(r.camera_status.ok) << r.camera_status.reason;
+  ASSERT_TRUE(r.plane_status.ok) << r.plane_status.reason;
+  ASSERT_TRUE(r.hand_eye_status.ok) << r.hand_eye_status.reason;
+  ASSERT_TRUE(r.refined.has_value());
+  ASSERT_TRUE(r.refined->converged) << r.refined->reason;
+  ASSERT_TRUE(r.refined->has_covariance);
+
+  const calib::SensorModel truth = calib::readSensorModel(*dir_ / "truth.yaml").model;
+  for (const calib::SensorModel* m : {&r.closed_form, &r.model}) {
+    EXPECT_NEAR(m->camera.fx, truth.camera.fx, 1e-3 * truth.camera.fx);
+    EXPECT_NEAR(m->camera.fy, truth.camera.fy, 1e-3 * truth.camera.fy);
+    EXPECT_NEAR(m->camera.cx, truth.camera.cx, 3.0);
+    EXPECT_NEAR(m->camera.cy, truth.camera.cy, 3.0);
+    EXPECT_LT(radToDeg(calib::angleBetweenRad(m->laser_plane, truth.laser_plane)), 0.1);
+    EXPECT_NEAR(m->laser_plane.distance_mm, truth.laser_plane.distance_mm, 0.2);
+    const PoseDifference he = poseDifference(m->T_end_cam, truth.T_end_cam);
+    EXPECT_LT(radToDeg(he.rotation_rad), 0.1);
+    EXPECT_LT(he.translation_mm, 0.6);
+  }
+  // The refined 1-sigma values are consistent with the actual errors (5 sigma: one dataset).
+  const calib::JointSigmas& s = r.refined->sigmas;
+  EXPECT_LT(std::abs(r.model.camera.fx - truth.camera.fx), 5 * s.fx_px + 1e-9);
+  EXPECT_LT(std::abs(r.model.laser_plane.distance_mm - truth.laser_plane.distance_mm),
+            5 * s.plane_distance_mm);
+  const Eigen::Vector3d dt = r.model.T_end_cam.translation() - truth.T_end_cam.translation();
+  for (int a = 0; a < 3; ++a) EXPECT_LT(std::abs(dt[a]), 5 * s.T_end_cam_translation_mm[a]) << a;
+  // Every laser view gave stripe points on the board.
+  ASSERT_EQ(r.laser_views.size(), 6u);
+  for (const LaserViewReport& lv : r.laser_views) {
+    EXPECT_GT(lv.on_board, 100) << "view " << lv.view;
+    EXPECT_LT(lv.rms_mm, 0.1) << "view " << lv.view;
+  }
+}
+
+TEST_F(CalibrationStageTest, RunsOnlyTheStagesTheDataAllows) {
+  calib::CalibrationDataset dataset = calib::readCalibrationDataset(*dir_);
+  // Camera only: no laser images, no poses.
+  for (auto& c : dataset.captures) {
+    c.laser_image.clear();
+    c.T_base_end.reset();
+  }
+  const CalibrationImages images = loadCalibrationImages(dataset, GrayConversion::kRed);
+  const CalibrationStageResult r = runCalibrationStage(dataset, images);
+  EXPECT_TRUE(r.camera_status.ok);
+  EXPECT_FALSE(r.hand_eye_status.ran);
+  EXPECT_NE(r.hand_eye_status.reason.find("robot poses"), std::string::npos);
+  EXPECT_FALSE(r.plane_status.ran);
+  EXPECT_FALSE(r.refined.has_value());
+}
+
+TEST_F(CalibrationStageTest, TooFewRobotPosesIsAClearHandEyeFailure) {
+  calib::CalibrationDataset dataset = calib::readCalibrationDataset(*dir_);
+  // Keep two of the six step-2 poses.
+  int kept = 0;
+  for (auto& c : dataset.captures) {
+    if (c.target == 4 && kept++ >= 2) c.T_base_end.reset();
+  }
+  const CalibrationImages images = loadCalibrationImages(dataset, GrayConversion::kRed);
+  const CalibrationStageResult r = runCalibrationStage(dataset, images);
+  EXPECT_TRUE(r.camera_status.ok);
+  EXPECT_TRUE(r.hand_eye_status.ran);
+  EXPECT_FALSE(r.hand_eye_status.ok);
+  EXPECT_FALSE(r.hand_eye_status.reason.empty());
+}
+
+TEST_F(CalibrationStageTest, AnImageOfTheWrongSizeNamesItsCsvLine) {
+  const fs::path copy = freshDir("wrongsize");
+  fs::copy(*dir_, copy, fs::copy_options::recursive);
+  calib::CalibrationDataset dataset = calib::readCalibrationDataset(copy);
+  // Overwrite one image with a smaller one.
+  GrayImage small(64, 48, 128);
+  saveGrayPng(copy / dataset.captures[2].board_image, small.view());
+  try {
+    loadCalibrationImages(dataset, GrayConversion::kRed);
+    FAIL() << "expected InputError";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("captures.csv"), std::string::npos) << e.what();
+    EXPECT_EQ(e.line(), dataset.captures[2].csv_line);
+    EXPECT_NE(std::string(e.what()).find("64x48"), std::string::npos) << e.what();
+  }
+  fs::remove_all(copy);
+}
+
+TEST_F(CalibrationStageTest, BlankImagesAreSkippedAndNamed) {
+  const fs::path copy = freshDir("blank");
+  fs::copy(*dir_, copy, fs::copy_options::recursive);
+  calib::CalibrationDataset dataset = calib::readCalibrationDataset(copy);
+  GrayImage blank(dataset.image_width, dataset.image_height, 30);
+  saveGrayPng(copy / dataset.captures[1].board_image, blank.view());
+  const CalibrationImages images = loadCalibrationImages(dataset, GrayConversion::kRed);
+  const CalibrationStageResult r = runCalibrationStage(dataset, images);
+  EXPECT_TRUE(r.camera_status.ok);
+  bool named = false;
+  for (const auto& s : r.camera.skipped) named |= s.view == dataset.captures[1].view;
+  EXPECT_TRUE(named);
+  bool warned = false;
+  for (const auto& w : r.warnings) {
+    warned |= w.find(dataset.captures[1].board_image.string()) != std::string::npos;
+  }
+  EXPECT_TRUE(warned);
+  fs::remove_all(copy);
+}
+
+}  // namespace
+}  // namespace lscan::pipeline

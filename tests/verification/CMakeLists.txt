@@ -1,0 +1,3 @@
+lscan_add_test(test_verification
+  SOURCES verification_test.cpp
+  LIBS lscan::pipeline)
