@@ -6,6 +6,7 @@ add_executable(lscan
   cmd_poses.cpp
   cmd_simulate.cpp
   cmd_calibrate.cpp
+  cmd_scan.cpp
   cmd_compare.cpp
   cmd_verify.cpp
 )

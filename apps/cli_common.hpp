@@ -18,6 +18,7 @@ void registerInfoCommand(CLI::App& app);
 void registerPosesCommand(CLI::App& app);
 void registerSimulateCommand(CLI::App& app);
 void registerCalibrateCommand(CLI::App& app);
+void registerScanCommand(CLI::App& app);
 void registerCompareCommand(CLI::App& app);
 void registerVerifyCommand(CLI::App& app);
 

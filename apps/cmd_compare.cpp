@@ -36,13 +36,16 @@ std::vector<Row> compareModels(const calib::SensorModel& a, const calib::SensorM
   const char* dist_names[8] = {"k1", "k2", "p1", "p2", "k3", "k4", "k5", "k6"};
   const int nd = std::max(a.camera.distortionCount(), b.camera.distortionCount());
   for (int i = 0; i < nd; ++i) add(dist_names[i], a.camera.distortion[i], b.camera.distortion[i]);
-  for (int i = 0; i < 3; ++i) {
-    add(std::string("laser_plane_n") + "xyz"[i], a.laser_plane.normal_cam[i],
-        b.laser_plane.normal_cam[i]);
+  if (a.has_laser_plane && b.has_laser_plane) {
+    for (int i = 0; i < 3; ++i) {
+      add(std::string("laser_plane_n") + "xyz"[i], a.laser_plane.normal_cam[i],
+          b.laser_plane.normal_cam[i]);
+    }
+    add("laser_plane_distance_mm", a.laser_plane.distance_mm, b.laser_plane.distance_mm);
+    rows.push_back({"laser_plane_angle_deg", 0, 0,
+                    radToDeg(calib::angleBetweenRad(a.laser_plane, b.laser_plane))});
   }
-  add("laser_plane_distance_mm", a.laser_plane.distance_mm, b.laser_plane.distance_mm);
-  rows.push_back({"laser_plane_angle_deg", 0, 0,
-                  radToDeg(calib::angleBetweenRad(a.laser_plane, b.laser_plane))});
+  if (!a.has_hand_eye || !b.has_hand_eye) return rows;
   for (int i = 0; i < 3; ++i) {
     add(std::string("T_end_cam_t") + "xyz"[i] + "_mm", a.T_end_cam.translation()[i],
         b.T_end_cam.translation()[i]);
@@ -72,8 +75,10 @@ void registerCompareCommand(CLI::App& app) {
   cmd->add_option("b", opts->b, "second sensor model (YAML)")->required();
   cmd->add_flag("--json", opts->json, "print one JSON object");
   cmd->callback([opts]() {
-    const calib::LoadedSensorModel a = calib::readSensorModel(opts->a);
-    const calib::LoadedSensorModel b = calib::readSensorModel(opts->b);
+    // Partial models (camera only, no hand-eye) compare on the parts both have.
+    const calib::SensorModelRequirement any{false, false};
+    const calib::LoadedSensorModel a = calib::readSensorModel(opts->a, any);
+    const calib::LoadedSensorModel b = calib::readSensorModel(opts->b, any);
     const std::vector<Row> rows = compareModels(a.model, b.model);
     if (opts->json) {
       std::ostringstream j;

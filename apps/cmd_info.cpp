@@ -124,7 +124,8 @@ void summariseRecording(const fs::path& dir, Summary& s) {
 }
 
 void summariseModel(const fs::path& file, Summary& s) {
-  const calib::LoadedSensorModel m = calib::readSensorModel(file);
+  const calib::LoadedSensorModel m =
+      calib::readSensorModel(file, calib::SensorModelRequirement{false, false});
   const auto& c = m.model.camera;
   s.add("kind", "sensor_model");
   s.add("path", file.string());
@@ -135,17 +136,26 @@ void summariseModel(const fs::path& file, Summary& s) {
   s.add("cy_px", c.cy);
   s.add("skew", c.skew);
   s.add("distortion_coefficients", c.distortionCount());
-  const auto& n = m.model.laser_plane.normal_cam;
-  std::ostringstream plane;
-  plane << std::setprecision(6) << n.x() << " " << n.y() << " " << n.z();
-  s.add("laser_plane_normal", plane.str());
-  s.add("laser_plane_distance_mm", m.model.laser_plane.distance_mm);
-  const Eigen::Vector3d t = m.model.T_end_cam.translation();
-  const Eigen::Vector3d w = rotationVector(m.model.T_end_cam.linear());
-  std::ostringstream he;
-  he << std::setprecision(6) << t.x() << " " << t.y() << " " << t.z() << " mm, rotvec " << w.x()
-     << " " << w.y() << " " << w.z() << " rad";
-  s.add("T_end_cam", he.str());
+  for (std::size_t i = 0; i < m.info.warnings.size(); ++i) {
+    s.add("warning." + std::to_string(i), m.info.warnings[i]);
+  }
+  if (!m.model.has_laser_plane) s.add("laser_plane", "not calibrated");
+  if (!m.model.has_hand_eye) s.add("T_end_cam", "not calibrated");
+  if (m.model.has_laser_plane) {
+    const auto& n = m.model.laser_plane.normal_cam;
+    std::ostringstream plane;
+    plane << std::setprecision(6) << n.x() << " " << n.y() << " " << n.z();
+    s.add("laser_plane_normal", plane.str());
+    s.add("laser_plane_distance_mm", m.model.laser_plane.distance_mm);
+  }
+  if (m.model.has_hand_eye) {
+    const Eigen::Vector3d t = m.model.T_end_cam.translation();
+    const Eigen::Vector3d w = rotationVector(m.model.T_end_cam.linear());
+    std::ostringstream he;
+    he << std::setprecision(6) << t.x() << " " << t.y() << " " << t.z() << " mm, rotvec "
+       << w.x() << " " << w.y() << " " << w.z() << " rad";
+    s.add("T_end_cam", he.str());
+  }
   if (!m.info.date_utc.empty()) s.add("calibration_date", m.info.date_utc);
   for (const auto& [k, v] : m.info.residuals) s.add("residual." + k, v);
   for (const auto& [k, v] : m.info.sigmas) s.add("sigma." + k, v);

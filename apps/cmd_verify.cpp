@@ -25,6 +25,7 @@ struct VerifyOptions {
   bool json = false;
   bool ignore_truth = false;
   bool points = false;
+  bool no_classic_detector = false;
 };
 
 std::string num(double v, int precision = 4) {
@@ -167,6 +168,9 @@ void registerVerifyCommand(CLI::App& app) {
   cmd->add_flag("--json", opts->json, "print the result as one JSON object");
   cmd->add_flag("--ignore-truth", opts->ignore_truth,
                 "take nominal intervals from the robot poses even when truth.yaml exists");
+  cmd->add_flag("--no-classic-detector", opts->no_classic_detector,
+                "board detection with cv::findChessboardCornersSB only (no slow classic fallback "
+                "on images where the board is cut off)");
   cmd->add_flag("--points", opts->points, "list every intersection point and interval");
   cmd->callback([opts]() {
     const auto t0 = std::chrono::steady_clock::now();
@@ -176,6 +180,7 @@ void registerVerifyCommand(CLI::App& app) {
         pipeline::readVerificationTruth(dataset.directory);
     pipeline::VerificationOptions options;
     options.use_truth = !opts->ignore_truth;
+    options.detection.fallback_classic = !opts->no_classic_detector;
     const pipeline::CalibrationImages images =
         pipeline::loadCalibrationImages(dataset, pipeline::CalibrationStageOptions{}.laser_channel);
     const pipeline::VerificationResult result = pipeline::runVerification(

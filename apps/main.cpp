@@ -22,6 +22,7 @@ int main(int argc, char** argv) {
   lscan::apps::registerPosesCommand(app);
   lscan::apps::registerSimulateCommand(app);
   lscan::apps::registerCalibrateCommand(app);
+  lscan::apps::registerScanCommand(app);
   lscan::apps::registerCompareCommand(app);
   lscan::apps::registerVerifyCommand(app);
   try {

@@ -9,7 +9,8 @@
 ///
 /// Preconditions of a stable solution (checked, valid = false otherwise): at least 3 poses of one
 /// placement, pairs rotating at least min_pair_rotation_rad, and rotation axes that are not all
-/// parallel (the translation along a lone common axis is unobservable).
+/// parallel (the translation along a lone common axis is unobservable). Tsai-Lenz cannot return a
+/// T_end_cam that rotates by 180 degrees (its tan(theta/2) parameters diverge there).
 
 #include <Eigen/Geometry>
 #include <string>

@@ -26,15 +26,17 @@ Eigen::Vector3d rotationVector(const Eigen::Matrix3d& R) {
     // sin(a)/a -> 1: first-order, exact to O(a^2) relative.
     return 0.5 * w * (1.0 + angle * angle / 6.0);
   }
-  if (angle < 3.14159265358979323846 - 1e-6) {
+  if (angle < 3.14159265358979323846 - 1e-2) {
     return w * (angle / (2.0 * s));
   }
-  // Near pi: the axis from the symmetric part, R + I = 2 a a^T (1 - cos) / ... ; take the largest
-  // diagonal entry's column for stability, and fix its sign with the antisymmetric part.
-  const Eigen::Matrix3d B = 0.5 * (R + Eigen::Matrix3d::Identity());
+  // Near pi sin(a) is small and w loses relative accuracy: take the axis from the symmetric part,
+  // S = (R + R^T) / 2 = c I + (1 - c) a a^T, using the column of its largest diagonal entry, and
+  // fix the axis's sign with w (at exactly pi both signs are the same rotation).
+  const Eigen::Matrix3d S = 0.5 * (R + R.transpose());
+  const Eigen::Matrix3d aaT = (S - c * Eigen::Matrix3d::Identity()) / (1.0 - c);
   int k = 0;
-  B.diagonal().maxCoeff(&k);
-  Eigen::Vector3d axis = B.col(k) / std::sqrt(std::max(B(k, k), 1e-300));
+  aaT.diagonal().maxCoeff(&k);
+  Eigen::Vector3d axis = aaT.col(k) / std::sqrt(std::max(aaT(k, k), 1e-300));
   axis.normalize();
   if (axis.dot(w) < 0.0) axis = -axis;
   return axis * angle;

@@ -18,6 +18,16 @@ struct SensorModel {
   CameraModel camera;
   LaserPlane laser_plane;
   Eigen::Isometry3d T_end_cam = Eigen::Isometry3d::Identity();  ///< the paper's ^E_C M, mm
+  /// A calibration from data that allowed only some stages (e.g. board images only) has no laser
+  /// plane or no hand-eye: then the value above is meaningless and is not written to files.
+  bool has_laser_plane = true;
+  bool has_hand_eye = true;
+};
+
+/// Which parts a reader needs; a file without a required part is an error naming the key.
+struct SensorModelRequirement {
+  bool laser_plane = true;
+  bool hand_eye = true;
 };
 
 /// What a calibration says about itself; written beside the model, all optional.

@@ -133,7 +133,8 @@ void writeSensorModel(const std::filesystem::path& path, const SensorModel& mode
     // Refuse to write what the reader would reject (a non-finite value, a non-rigid T_end_cam).
     const cv::FileStorage check(text, cv::FileStorage::READ | cv::FileStorage::MEMORY);
     try {
-      readSensorModelNodes(check.root(), file);
+      readSensorModelNodes(check.root(), file,
+                           SensorModelRequirement{model.has_laser_plane, model.has_hand_eye});
     } catch (const InputError& e) {
       throw InputError(file, 0, e.field(), "refusing to write an invalid model: " + e.reason());
     }
@@ -143,7 +144,8 @@ void writeSensorModel(const std::filesystem::path& path, const SensorModel& mode
   detail::writeFileAtomically(path, text);
 }
 
-LoadedSensorModel readSensorModel(const std::filesystem::path& path) {
+LoadedSensorModel readSensorModel(const std::filesystem::path& path,
+                                  const SensorModelRequirement& require) {
   const std::string file = path.string();
   std::string text = detail::readWholeFile(path);
   // FileStorage recognises YAML in memory by its "%YAML" directive; files written by hand or by
@@ -169,7 +171,7 @@ LoadedSensorModel readSensorModel(const std::filesystem::path& path) {
                          "unsupported format_version (this lscan reads version 1)");
       }
     }
-    out.model = readSensorModelNodes(root, file);
+    out.model = readSensorModelNodes(root, file, require);
     out.info.date_utc = readOptionalString(root, "calibration_date", file);
     out.info.lscan_version = readOptionalString(root, "lscan_version", file);
     out.info.source = readOptionalString(root, "source", file);

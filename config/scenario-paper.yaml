@@ -52,7 +52,7 @@ robot:                       # UR5, standard DH
   pose_sigma_deg: 0.005
 
 procedure:                   # section III-E and IV-C
-  pose_i_distance_mm: 300
+  pose_i_distance_mm: 325
   target_tilt_deg: 18
   step2_distance_mm: 360
   step2_rotation_deg: 25

@@ -88,6 +88,8 @@ CalibrationStageResult runCalibrationStage(const calib::CalibrationDataset& data
                                            const CalibrationStageOptions& options,
                                            const StageProgress& progress) {
   CalibrationStageResult result;
+  result.model.has_laser_plane = false;  // set when the stage succeeds
+  result.model.has_hand_eye = false;
   const int n = static_cast<int>(dataset.captures.size());
   auto report = [&](const std::string& step, int done, int total) {
     if (progress) progress(step, done, total);
@@ -166,6 +168,7 @@ CalibrationStageResult runCalibrationStage(const calib::CalibrationDataset& data
     if (result.hand_eye.valid) {
       result.hand_eye_status.ok = true;
       result.model.T_end_cam = result.hand_eye.T_end_cam;
+      result.model.has_hand_eye = true;
       result.info.residuals["hand_eye_rms_rotation_rad"] = result.hand_eye.rms_rotation_rad;
       result.info.residuals["hand_eye_rms_translation_mm"] = result.hand_eye.rms_translation_mm;
       if (result.hand_eye.axis_spread_rad < 3.0 * options.hand_eye.min_axis_spread_rad) {
@@ -268,6 +271,7 @@ CalibrationStageResult runCalibrationStage(const calib::CalibrationDataset& data
     } else {
       result.plane_status.ok = true;
       result.model.laser_plane = result.plane->plane;
+      result.model.has_laser_plane = true;
       result.info.residuals["plane_rms_mm"] = result.plane->rms_mm;
       result.info.sigmas["plane_normal_rad"] = result.plane->normal_sigma_rad;
       result.info.sigmas["plane_distance_mm"] = result.plane->distance_sigma_mm;

@@ -10,7 +10,10 @@
 #include <cassert>
 #include <chrono>
 #include <cmath>
+#include <condition_variable>
 #include <cstring>
+#include <mutex>
+#include <thread>
 #include <vector>
 
 #include "pipeline/triangulate_profile.hpp"
@@ -52,6 +55,126 @@ bool RecordingSource::stableViews() const {
 }
 
 long RecordingSource::sizeHint() const { return reader_.frameCount(); }
+
+// ---- LiveSource ----
+
+struct LiveSource::Impl {
+  struct Queued {
+    int slot = 0;
+    std::int64_t t_ns = 0;
+    std::uint32_t index = 0;
+  };
+
+  CaptureFunction capture;
+  LiveSourceOptions options;
+  std::vector<GrayImage> images;  // buffer_frames + 1: one may be held by the consumer
+  std::vector<int> free_slots;    // capacity reserved once
+  std::vector<Queued> queue;      // ring of buffer_frames entries
+  std::size_t head = 0, count = 0;
+  int held = -1;  // slot handed out by the last next()
+  long dropped = 0, captured = 0;
+  bool done = false, stop = false;
+  mutable std::mutex mutex;
+  std::condition_variable frame_ready, slot_free;
+  std::thread producer;
+
+  void produce() {
+    using Clock = std::chrono::steady_clock;
+    const auto start = Clock::now();
+    for (std::uint32_t i = 0;; ++i) {
+      if (options.rate_hz > 0.0) {
+        std::this_thread::sleep_until(
+            start + std::chrono::nanoseconds(static_cast<std::int64_t>(i * 1e9 / options.rate_hz)));
+      }
+      int slot = -1;
+      {
+        std::unique_lock lock(mutex);
+        // At most buffer_frames frames wait; then (one slot held by the consumer at most) a free
+        // slot exists.
+        const std::size_t capacity = queue.size();
+        if (count >= capacity && options.overflow == OverflowPolicy::kDropOldest) {
+          free_slots.push_back(queue[head].slot);  // the oldest waiting frame
+          head = (head + 1) % capacity;
+          --count;
+          ++dropped;
+        }
+        slot_free.wait(lock, [&] { return stop || count < capacity; });
+        assert(stop || !free_slots.empty());
+        if (stop) break;
+        slot = free_slots.back();
+        free_slots.pop_back();
+      }
+      std::int64_t t_ns = 0;
+      const bool more = capture(i, images[static_cast<std::size_t>(slot)], t_ns);
+      std::lock_guard lock(mutex);
+      if (!more) {
+        free_slots.push_back(slot);
+        break;
+      }
+      queue[(head + count) % queue.size()] = {slot, t_ns, i};
+      ++count;
+      ++captured;
+      frame_ready.notify_one();
+    }
+    std::lock_guard lock(mutex);
+    done = true;
+    frame_ready.notify_all();
+  }
+};
+
+LiveSource::LiveSource(int width, int height, CaptureFunction capture,
+                       const LiveSourceOptions& options)
+    : impl_(std::make_unique<Impl>()) {
+  assert(options.buffer_frames >= 1);
+  Impl& m = *impl_;
+  m.capture = std::move(capture);
+  m.options = options;
+  const int slots = options.buffer_frames + 1;
+  m.images.assign(static_cast<std::size_t>(slots), GrayImage(width, height));
+  m.free_slots.reserve(static_cast<std::size_t>(slots));
+  for (int i = slots - 1; i >= 0; --i) m.free_slots.push_back(i);
+  m.queue.resize(static_cast<std::size_t>(options.buffer_frames));
+  m.producer = std::thread([&m] { m.produce(); });
+}
+
+LiveSource::~LiveSource() {
+  {
+    std::lock_guard lock(impl_->mutex);
+    impl_->stop = true;
+  }
+  impl_->slot_free.notify_all();
+  impl_->producer.join();
+}
+
+bool LiveSource::next(Frame& frame) {
+  Impl& m = *impl_;
+  std::unique_lock lock(m.mutex);
+  if (m.held >= 0) {
+    m.free_slots.push_back(m.held);
+    m.held = -1;
+  }
+  m.frame_ready.wait(lock, [&] { return m.count > 0 || m.done; });
+  if (m.count == 0) return false;
+  const Impl::Queued q = m.queue[m.head];
+  m.head = (m.head + 1) % m.queue.size();
+  --m.count;
+  m.slot_free.notify_one();
+  m.held = q.slot;
+  frame.image = m.images[static_cast<std::size_t>(q.slot)].view();
+  frame.t_ns = q.t_ns;
+  frame.index = q.index;
+  return true;
+}
+
+long LiveSource::dropped() const {
+  std::lock_guard lock(impl_->mutex);
+  return impl_->dropped;
+}
+
+long LiveSource::captured() const {
+  std::lock_guard lock(impl_->mutex);
+  return impl_->captured;
+}
 
 long FramePipelineStats::framesRejected() const {
   long n = 0;

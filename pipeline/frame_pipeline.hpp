@@ -62,6 +62,42 @@ class RecordingSource : public FrameSource {
   int next_ = 0;
 };
 
+/// What a live source does when its buffer is full because the pipeline is slower than the camera.
+enum class OverflowPolicy : std::uint8_t {
+  kBlock,       ///< the producer waits (no frame lost; the camera's timing slips)
+  kDropOldest,  ///< the oldest waiting frame is dropped and counted
+};
+
+struct LiveSourceOptions {
+  double rate_hz = 100.0;  ///< frames per second the producer aims at (<= 0: as fast as it can)
+  int buffer_frames = 8;   ///< frames waiting for the pipeline at most (>= 1)
+  OverflowPolicy overflow = OverflowPolicy::kBlock;
+};
+
+/// Fills `image` (already sized) with frame `index` and sets its camera-clock time; false ends the
+/// stream. Called on the producer thread.
+using CaptureFunction = std::function<bool(std::uint32_t index, GrayImage& image, std::int64_t& t_ns)>;
+
+/// A camera-like source: a producer thread captures frames at a fixed rate into a ring of
+/// buffer_frames images (allocated once). A frame's view stays valid until the next next() call.
+class LiveSource : public FrameSource {
+ public:
+  LiveSource(int width, int height, CaptureFunction capture, const LiveSourceOptions& options = {});
+  ~LiveSource() override;
+  LiveSource(const LiveSource&) = delete;
+  LiveSource& operator=(const LiveSource&) = delete;
+
+  bool next(Frame& frame) override;
+  bool stableViews() const override { return false; }
+  /// Frames dropped so far (kDropOldest) and captured so far.
+  long dropped() const;
+  long captured() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
 enum class Execution : std::uint8_t { kSerial, kTbb };
 
 struct FramePipelineOptions {

@@ -1,5 +1,8 @@
 #include "pipeline/verification.hpp"
 
+#include <tbb/parallel_for.h>
+
+#include <Eigen/Eigenvalues>
 #include <Eigen/SVD>
 #include <algorithm>
 #include <cmath>
@@ -150,7 +153,7 @@ std::vector<GridCrossing> findGridCrossings(const calib::CameraModel& camera,
   for (const auto& p : on_plane.points_cam_mm) xy.push_back((T_target_cam * p).head<2>());
 
   const double s = board.spacing_mm;
-  const double w = options.fit_half_length_mm;
+  const double w = options.fit_half_length_spacings * s;
   std::vector<Eigen::Vector2d> local;
   for (const GridFamily family : {GridFamily::kX, GridFamily::kY}) {
     // a: coordinate across the grid line (x for kX), b: along it.
@@ -390,22 +393,23 @@ VerificationResult runVerification(const calib::CalibrationDataset& dataset,
   // 1. Board poses: detected where possible, else from the robot pose.
   std::vector<std::optional<Eigen::Isometry3d>> T_cam_target(n);
   std::vector<BoardPoseSource> source(n, BoardPoseSource::kNone);
+  tbb::parallel_for(std::size_t{0}, n, [&](std::size_t i) {
+    const bool clear = !images.board[i].pixels.empty();
+    const GrayImage& img = clear ? images.board[i] : images.laser[i];
+    if (img.pixels.empty()) return;
+    const calib::BoardDetection det =
+        calib::detectBoard(img.view(), dataset.board, options.detection);
+    if (!det.found) return;
+    T_cam_target[i] = boardPose(model.camera, dataset.board, det.features_px);
+    if (T_cam_target[i]) {
+      source[i] = clear ? BoardPoseSource::kClearImage : BoardPoseSource::kLaserImage;
+    }
+  });
   std::vector<Eigen::Isometry3d> T_base_target_detected;
   for (std::size_t i = 0; i < n; ++i) {
-    for (const BoardPoseSource src : {BoardPoseSource::kClearImage, BoardPoseSource::kLaserImage}) {
-      const GrayImage& img =
-          src == BoardPoseSource::kClearImage ? images.board[i] : images.laser[i];
-      if (img.pixels.empty()) continue;
-      const calib::BoardDetection det =
-          calib::detectBoard(img.view(), dataset.board, options.detection);
-      if (!det.found) continue;
-      T_cam_target[i] = boardPose(model.camera, dataset.board, det.features_px);
-      if (T_cam_target[i]) {
-        source[i] = src;
-        T_base_target_detected.push_back(*dataset.captures[i].T_base_end * model.T_end_cam *
-                                         *T_cam_target[i]);
-        break;
-      }
+    if (T_cam_target[i]) {
+      T_base_target_detected.push_back(*dataset.captures[i].T_base_end * model.T_end_cam *
+                                       *T_cam_target[i]);
     }
   }
   std::vector<std::string> pose_warnings;

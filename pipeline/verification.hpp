@@ -4,8 +4,8 @@
 /// the grid lines are measured with a calibrated sensor model and compared.
 ///
 /// Per view:
-///  1. board pose T_cam_target: the board is detected in the clear image (else in the laser image)
-///     and its pose solved from the undistorted features (PnP). When it is not found (e.g. the
+///  1. board pose T_cam_target: the board is detected in the clear image (in the laser image only
+///     when the view has no clear image; views in parallel) and its pose solved from the undistorted features (PnP). When it is not found (e.g. the
 ///     board leaves the image), the pose comes from the robot: T_cam_target =
 ///     (T_base_end T_end_cam)^-1 T_base_target, with T_base_target averaged over the detected views
 ///     (one target placement).
@@ -55,7 +55,11 @@ namespace lscan::pipeline {
 enum class GridFamily : std::uint8_t { kX, kY };
 
 struct GridCrossingOptions {
-  double fit_half_length_mm = 4.0;  ///< stripe points this close to a grid line enter its fit
+  /// Stripe points this close to a grid line (in grid spacings) enter its local line fit. More
+  /// than one spacing, so that each side reaches a light square: on a chessboard the stripe is
+  /// too dim on the dark squares to be extracted, and each grid line has a dark square on one
+  /// side of the stripe.
+  double fit_half_length_spacings = 1.5;
   int min_points_each_side = 3;     ///< of the grid line, for the local fit (no extrapolation)
   double max_fit_rms_mm = 0.3;      ///< a local fit worse than this is rejected
   double min_crossing_angle_rad = 0.5235988;  ///< 30 deg between stripe and grid line

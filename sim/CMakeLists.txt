@@ -9,6 +9,9 @@ target_sources(lscan_sim PRIVATE
   image_renderer.cpp
   procedure.cpp
   dataset_generator.cpp
+  prism_model.cpp
+  stl_io.cpp
+  scan_generator.cpp
 )
 target_include_directories(lscan_sim PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(lscan_sim

@@ -87,8 +87,11 @@ ProcedurePlan planCalibration(const Scenario& s) {
   const double tilt_signs[4] = {1, -1, -1, 1};
   const double spins_deg[4] = {4, -3, 6, -5};
   const double shifts_mm[4][2] = {{-3, -3}, {-5, 2}, {3, 4}, {-2, -4}};
-  // Raised so the tilted board clears the platform.
-  const double lift = 0.5 * s.board.square_cols * s.board.square_mm * std::sin(tilt) + 2.0;
+  // Raised so that the tilted board (its half diagonal, margin included) clears the platform.
+  const double half_diagonal =
+      0.5 * std::hypot(s.board.square_cols * s.board.square_mm + 2 * s.board.margin_mm,
+                       s.board.square_rows * s.board.square_mm + 2 * s.board.margin_mm);
+  const double lift = half_diagonal * std::sin(tilt) + 2.0;
   for (int k = 0; k < 4; ++k) {
     PlannedView v;
     v.view = k;

@@ -82,7 +82,7 @@ struct RobotSpec {
 
 /// The calibration procedure of section III-E and the verification of IV-C.
 struct ProcedureSpec {
-  double pose_i_distance_mm = 300.0;  ///< camera above the board at pose I
+  double pose_i_distance_mm = 325.0;  ///< camera above the board at pose I
   double target_tilt_deg = 18.0;      ///< step 1: tilt of the 4 target placements
   double step2_distance_mm = 360.0;   ///< step 2: camera to board centre
   double step2_rotation_deg = 25.0;   ///< step 2: rotation of the views about the board

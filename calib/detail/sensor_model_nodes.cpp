@@ -118,12 +118,15 @@ void writeSensorModelNodes(cv::FileStorage& fs, const SensorModel& model) {
   fs << "image_height" << cam.height;
   fs << "camera_matrix" << cv::Mat(K);
   fs << "distortion_coefficients" << column(distortion);
-  if (const std::optional<PaperPlane> paper = paperFormFromPlane(model.laser_plane)) {
-    fs << "laser_plane" << column({paper->l1, paper->l2, paper->l3_mm});
+  if (model.has_laser_plane) {
+    if (const std::optional<PaperPlane> paper = paperFormFromPlane(model.laser_plane)) {
+      fs << "laser_plane" << column({paper->l1, paper->l2, paper->l3_mm});
+    }
+    const Eigen::Vector3d& n = model.laser_plane.normal_cam;
+    fs << "laser_plane_normal" << column({n.x(), n.y(), n.z()});
+    fs << "laser_plane_distance_mm" << model.laser_plane.distance_mm;
   }
-  const Eigen::Vector3d& n = model.laser_plane.normal_cam;
-  fs << "laser_plane_normal" << column({n.x(), n.y(), n.z()});
-  fs << "laser_plane_distance_mm" << model.laser_plane.distance_mm;
+  if (!model.has_hand_eye) return;
   cv::Mat T(4, 4, CV_64F);
   const Eigen::Matrix4d M = model.T_end_cam.matrix();
   for (int r = 0; r < 4; ++r) {
@@ -132,7 +135,8 @@ void writeSensorModelNodes(cv::FileStorage& fs, const SensorModel& model) {
   fs << "T_end_cam" << T;
 }
 
-SensorModel readSensorModelNodes(const cv::FileNode& root, const std::string& file) {
+SensorModel readSensorModelNodes(const cv::FileNode& root, const std::string& file,
+                                 const SensorModelRequirement& require) {
   if (!root.isMap()) throw InputError(file, 0, "", "the document is not a map of keys");
   SensorModel model;
   CameraModel& cam = model.camera;
@@ -208,12 +212,23 @@ SensorModel readSensorModelNodes(const cv::FileNode& root, const std::string& fi
     }
   } else if (from_paper) {
     model.laser_plane = *from_paper;
+  } else if (!require.laser_plane) {
+    model.has_laser_plane = false;
   } else {
     throw InputError(file, 0, "laser_plane_normal",
                      "missing key (neither laser_plane_normal + laser_plane_distance_mm nor "
-                     "laser_plane is given)");
+                     "laser_plane is given: calibrate with laser images)");
   }
 
+  const bool has_T = !root["T_end_cam"].empty() && !root["T_end_cam"].isNone();
+  if (!has_T && !require.hand_eye) {
+    model.has_hand_eye = false;
+    return model;
+  }
+  if (!has_T) {
+    throw InputError(file, 0, "T_end_cam",
+                     "missing key (calibrate with robot poses of one target placement)");
+  }
   const std::vector<double> T = readFixedMatrix(root, "T_end_cam", 4, 4, file);
   const PoseParseResult pose = poseFromFields(T, PoseFormat::kMatrix, LengthUnit::kMillimetre);
   if (!pose.pose) {

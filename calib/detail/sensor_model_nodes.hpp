@@ -17,7 +17,9 @@ void writeSensorModelNodes(cv::FileStorage& fs, const SensorModel& model);
 
 /// Reads the model's keys from a map node. Throws InputError(file_for_errors, 0, KEY, reason) on a
 /// missing key, a malformed or wrong-size matrix, a non-finite value, an unsupported distortion
-/// count, a non-rigid T_end_cam or disagreeing plane forms.
-SensorModel readSensorModelNodes(const cv::FileNode& root, const std::string& file_for_errors);
+/// count, a non-rigid T_end_cam or disagreeing plane forms. Missing plane keys or T_end_cam give
+/// has_laser_plane / has_hand_eye = false when `require` allows it.
+SensorModel readSensorModelNodes(const cv::FileNode& root, const std::string& file_for_errors,
+                                 const SensorModelRequirement& require = {});
 
 }  // namespace lscan::calib

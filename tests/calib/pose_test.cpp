@@ -18,7 +18,9 @@ Eigen::Vector3d randomUnit(std::mt19937& rng) {
 TEST(Pose, ExpLogRoundTripOverAllAngles) {
   std::mt19937 rng(7);
   // Angles from 0 to pi, including the numerically hard ends.
-  const double angles[] = {0.0, 1e-12, 1e-8, 1e-4, 0.3, 1.0, 2.0, 3.0, kPi - 1e-4, kPi - 1e-8, kPi};
+  const double angles[] = {0.0,        1e-12,      1e-8,       1e-4,       0.3,        1.0, 2.0,
+                           3.0,        kPi - 1e-2, kPi - 1e-3, kPi - 1e-4, kPi - 1e-6, kPi - 1e-8,
+                           kPi};
   for (double angle : angles) {
     for (int i = 0; i < 50; ++i) {
       const Eigen::Vector3d w = randomUnit(rng) * angle;

@@ -40,9 +40,8 @@ std::vector<Eigen::Isometry3d> testPoses() {
                              rotationFromVector(angle * axis)));
   }
   const Eigen::Vector3d axis = Eigen::Vector3d(0.3, -0.5, 0.8).normalized();
-  // Near pi: pi - 1e-5 and pi - 1e-9..pi. (pi - 1e-6 is left out: lscan::rotationVector in
-  // calib/pose.cpp loses 7e-7 rad there, reported to its owner.)
-  for (double angle : {0.0, 1e-12, 1e-8, 1e-6, kPi - 1e-5, kPi - 1e-9, kPi}) {
+  // Near pi, where the rotation vector's axis must come from the symmetric part of R.
+  for (double angle : {0.0, 1e-12, 1e-8, 1e-6, kPi - 1e-3, kPi - 1e-5, kPi - 1e-6, kPi - 1e-9, kPi}) {
     poses.push_back(makePose(t, rotationFromVector(angle * axis)));
     poses.push_back(makePose(t, rotationFromVector(angle * Eigen::Vector3d::UnitX())));
   }

@@ -382,3 +382,40 @@ TEST(SensorModelIo, NodesCanBeEmbeddedInAnotherFile) {
 
 }  // namespace
 }  // namespace lscan::calib
+
+namespace lscan::calib {
+namespace {
+
+TEST(SensorModelIo, PartialModelsOmitTheirMissingPartsAndReadBackOnlyWhenAllowed) {
+  TempDir dir;
+  SensorModel camera_only = sampleModel(DistortionModel::kRadialTangential5);
+  camera_only.has_laser_plane = false;
+  camera_only.has_hand_eye = false;
+  const auto path = dir / "camera_only.yaml";
+  writeSensorModel(path, camera_only);
+  // The file carries no meaningless plane or hand-eye keys.
+  const cv::FileStorage fs(path.string(), cv::FileStorage::READ);
+  EXPECT_TRUE(fs["laser_plane_normal"].empty());
+  EXPECT_TRUE(fs["T_end_cam"].empty());
+  EXPECT_FALSE(fs["camera_matrix"].empty());
+  // A reader that needs everything says what is missing; a lenient one reads the camera.
+  expectNames(expectInputError([&] { readSensorModel(path); }), "camera_only.yaml", 0,
+              "laser_plane_normal");
+  const LoadedSensorModel loaded = readSensorModel(path, SensorModelRequirement{false, false});
+  EXPECT_FALSE(loaded.model.has_laser_plane);
+  EXPECT_FALSE(loaded.model.has_hand_eye);
+  EXPECT_DOUBLE_EQ(loaded.model.camera.fx, camera_only.camera.fx);
+  // Plane but no hand-eye.
+  SensorModel no_hand_eye = sampleModel(DistortionModel::kRadialTangential5);
+  no_hand_eye.has_hand_eye = false;
+  writeSensorModel(path, no_hand_eye);
+  expectNames(expectInputError([&] { readSensorModel(path); }), "camera_only.yaml", 0,
+              "T_end_cam");
+  const LoadedSensorModel plane_only = readSensorModel(path, SensorModelRequirement{true, false});
+  EXPECT_TRUE(plane_only.model.has_laser_plane);
+  EXPECT_FALSE(plane_only.model.has_hand_eye);
+  EXPECT_NEAR(plane_only.model.laser_plane.distance_mm, no_hand_eye.laser_plane.distance_mm, 1e-12);
+}
+
+}  // namespace
+}  // namespace lscan::calib

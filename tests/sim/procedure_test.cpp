@@ -117,6 +117,22 @@ TEST(Procedure, BoardFullyInViewAndStripeOnTheBoard) {
   }
 }
 
+TEST(Procedure, TiltedBoardsClearThePlatform) {
+  const Scenario s = defaultScenario();
+  const ProcedurePlan plan = planCalibration(s);
+  ASSERT_TRUE(plan.valid);
+  const double sq = s.board.square_mm, m = s.board.margin_mm;
+  const double z_platform = s.platform.centre_base_mm.z();
+  for (const PlannedView& v : plan.views) {
+    for (double x : {-sq - m, (s.board.square_cols - 1) * sq + m}) {
+      for (double y : {-sq - m, (s.board.square_rows - 1) * sq + m}) {
+        EXPECT_GE((v.T_base_target * Eigen::Vector3d(x, y, 0.0)).z(), z_platform)
+            << "view " << v.view;
+      }
+    }
+  }
+}
+
 TEST(Procedure, VerificationStripesAre20mmApart) {
   const Scenario s = defaultScenario();
   const ProcedurePlan plan = planVerification(s);

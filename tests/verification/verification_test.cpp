@@ -186,6 +186,7 @@ TEST(Verification, ViewWithoutCrossingsIsSkipped) {
   Scene s = makeScene();
   s.views[1].stripe_px.clear();
   // A stripe far off the board: no grid line within reach.
+  s.views[2].stripe_px.clear();
   for (double u = 0; u < 100; u += 1.0) s.views[2].stripe_px.emplace_back(u, 5.0);
   const VerificationResult r = verifyFromStripes(s.views, s.board, s.model, &s.truth);
   ASSERT_TRUE(r.valid);

@@ -1,0 +1,181 @@
+// `lscan scan SEQ --calib calib.yaml --out cloud.pcd|cloud.ply`: turns a scan recording into a
+// point cloud in the robot base frame with the frame pipeline (pipeline/frame_pipeline.hpp), and
+// prints what became of every frame and point.
+#include <CLI/CLI.hpp>
+
+#include <array>
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+#include <memory>
+#include <sstream>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "apps/cli_common.hpp"
+#include "calib/input_error.hpp"
+#include "calib/scan_recording.hpp"
+#include "calib/sensor_model_io.hpp"
+#include "pipeline/frame_pipeline.hpp"
+#include "pipeline/point_cloud.hpp"
+
+namespace lscan::apps {
+namespace {
+
+namespace fs = std::filesystem;
+
+struct ScanOptions {
+  std::string sequence;
+  std::string calib;
+  std::string out;
+  int threads = 0;
+  int frames_in_flight = 0;
+  bool serial = false;
+  bool json = false;
+  bool quiet = false;
+};
+
+// Ordered (key, number) pairs printed as "key: value" lines or one JSON object.
+using Summary = std::vector<std::pair<std::string, std::string>>;
+
+template <typename T>
+void add(Summary& s, const std::string& key, T value) {
+  std::ostringstream v;
+  v.precision(10);
+  v << value;
+  s.emplace_back(key, v.str());
+}
+
+Summary summarise(const pipeline::FramePipelineStats& st, const std::string& out,
+                  std::size_t cloud_points) {
+  using pipeline::PoseQueryStatus;
+  const auto rejected = [&](PoseQueryStatus r) { return st.frames_rejected[static_cast<int>(r)]; };
+  Summary s;
+  add(s, "frames", st.frames);
+  add(s, "frames_used", st.frames_used);
+  add(s, "frames_rejected", st.framesRejected());
+  add(s, "frames_rejected.before_robot_start", rejected(PoseQueryStatus::kBeforeStart));
+  add(s, "frames_rejected.after_robot_end", rejected(PoseQueryStatus::kAfterEnd));
+  add(s, "frames_rejected.in_robot_gap", rejected(PoseQueryStatus::kInGap));
+  add(s, "frames_rejected.empty_robot_stream", rejected(PoseQueryStatus::kEmptyStream));
+  add(s, "points", static_cast<long>(cloud_points));
+  add(s, "lines", st.lines);
+  add(s, "points_rejected.no_peak", st.no_peak);
+  add(s, "points_rejected.refine_failed", st.refine_failed);
+  add(s, "points_rejected.low_intensity", st.low_intensity);
+  add(s, "points_rejected.saturated", st.saturated);
+  add(s, "points_rejected.bad_width", st.bad_width);
+  add(s, "points_rejected.discontinuous", st.discontinuous);
+  add(s, "points_rejected.isolated", st.isolated);
+  add(s, "points_rejected.outside_ray_table", st.outside_table);
+  using calib::TriangulationStatus;
+  const std::array<std::pair<const char*, TriangulationStatus>, 4> tri = {{
+      {"points_rejected.undistort_failed", TriangulationStatus::kUndistortFailed},
+      {"points_rejected.grazing", TriangulationStatus::kGrazing},
+      {"points_rejected.behind_camera", TriangulationStatus::kBehindCamera},
+      {"points_rejected.too_far", TriangulationStatus::kTooFar},
+  }};
+  for (const auto& [key, status] : tri) add(s, key, st.triangulation[static_cast<int>(status)]);
+  add(s, "points_rescued", st.rescued);
+  add(s, "threads", st.threads);
+  add(s, "frames_in_flight", st.tokens);
+  add(s, "seconds", st.wall_ns * 1e-9);
+  add(s, "frames_per_s", st.framesPerSecond());
+  add(s, "latency_p50_ms", st.latency_p50_ns * 1e-6);
+  add(s, "latency_p99_ms", st.latency_p99_ns * 1e-6);
+  add(s, "latency_max_ms", st.latency_max_ns * 1e-6);
+  add(s, "stage_ms.source", st.times.source_ns * 1e-6);
+  add(s, "stage_ms.pose", st.times.pose_ns * 1e-6);
+  add(s, "stage_ms.extract", st.times.extract_ns * 1e-6);
+  add(s, "stage_ms.filter", st.times.filter_ns * 1e-6);
+  add(s, "stage_ms.triangulate", st.times.triangulate_ns * 1e-6);
+  add(s, "stage_ms.transform", st.times.transform_ns * 1e-6);
+  add(s, "stage_ms.append", st.times.append_ns * 1e-6);
+  s.emplace_back("output", "\"" + jsonEscape(out) + "\"");
+  return s;
+}
+
+void print(const Summary& s, bool json) {
+  if (json) {
+    std::cout << "{";
+    for (std::size_t i = 0; i < s.size(); ++i) {
+      std::cout << (i ? ", " : "") << "\"" << s[i].first << "\": " << s[i].second;
+    }
+    std::cout << "}\n";
+    return;
+  }
+  for (const auto& [key, value] : s) std::cout << key << ": " << value << "\n";
+}
+
+void runScan(const ScanOptions& o) {
+  // Usage errors before any work.
+  const std::optional<pipeline::CloudFormat> format = pipeline::cloudFormatFromPath(o.out);
+  if (!format) {
+    throw CLI::ValidationError("--out", "unknown extension of '" + o.out + "' (use .pcd or .ply)");
+  }
+  const fs::path out_dir = fs::path(o.out).parent_path();
+  if (!out_dir.empty() && !fs::is_directory(out_dir)) {
+    throw InputError(o.out, 0, "--out", "the output's directory does not exist");
+  }
+  const calib::LoadedSensorModel model = calib::readSensorModel(o.calib);
+  const calib::ScanRecording recording = calib::readScanRecording(o.sequence);
+  const calib::CameraModel& camera = model.model.camera;
+  if (camera.width != recording.info.width || camera.height != recording.info.height) {
+    throw InputError(o.calib, 0, "image_width",
+                     "the model's camera is " + std::to_string(camera.width) + "x" +
+                         std::to_string(camera.height) + " but the recording's frames are " +
+                         std::to_string(recording.info.width) + "x" +
+                         std::to_string(recording.info.height));
+  }
+
+  pipeline::FramePipelineOptions options;
+  options.execution = o.serial ? pipeline::Execution::kSerial : pipeline::Execution::kTbb;
+  options.threads = o.threads;
+  options.max_frames_in_flight = o.frames_in_flight;
+  const pipeline::FramePipeline frame_pipeline(model.model, options);
+  const pipeline::RobotTrajectory trajectory(recording.robot, recording.info.robot_clock_offset_ns,
+                                             options.pose);
+  pipeline::RecordingSource source(recording);
+  pipeline::PointCloud cloud;
+  ProgressBar bar("scan", recording.info.frame_count, o.quiet || o.json);
+  const pipeline::FramePipelineStats stats =
+      frame_pipeline.run(source, trajectory, cloud, [&bar](long done) { bar.update(done); });
+  bar.finish();
+
+  pipeline::writePointCloud(o.out, cloud, *format);
+  print(summarise(stats, o.out, cloud.size()), o.json);
+  if (cloud.empty() && !o.json) {
+    std::cerr << "lscan scan: warning: the cloud is empty (see the rejection counts)\n";
+  }
+}
+
+}  // namespace
+
+void registerScanCommand(CLI::App& app) {
+  auto opts = std::make_shared<ScanOptions>();
+  CLI::App* cmd = app.add_subcommand(
+      "scan",
+      "Turn a scan recording (sequence.yaml, frames, robot.csv) into a point cloud in the robot "
+      "base frame with a calibrated sensor model: stripe extraction, filtering, triangulation, "
+      "robot pose at each frame's time (never extrapolated). Writes binary PCD or PLY (by the "
+      "extension of --out) and prints counts of frames and points rejected by reason.");
+  cmd->add_option("sequence", opts->sequence, "scan recording directory")->required();
+  cmd->add_option("--calib", opts->calib, "sensor model YAML (lscan calibrate's output)")
+      ->required();
+  cmd->add_option("--out", opts->out, "output cloud, .pcd or .ply (written atomically)")
+      ->required();
+  cmd->add_option("--threads", opts->threads, "worker threads (0: all cores)")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  cmd->add_option("--frames-in-flight", opts->frames_in_flight,
+                  "frames processed at once at most (0: 2 x threads)")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  cmd->add_flag("--serial", opts->serial, "run the serial reference path (no threads)");
+  cmd->add_flag("--json", opts->json, "print the summary as one JSON object");
+  cmd->add_flag("-q,--quiet", opts->quiet, "no progress bar");
+  cmd->callback([opts]() { runScan(*opts); });
+}
+
+}  // namespace lscan::apps

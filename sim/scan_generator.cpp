@@ -1,0 +1,460 @@
+#include "sim/scan_generator.hpp"
+
+#include <tbb/parallel_for.h>
+
+#include <Eigen/Core>
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <opencv2/core.hpp>
+#include <opencv2/core/eigen.hpp>
+#include <system_error>
+
+#include "calib/camera_model.hpp"
+#include "calib/detail/sensor_model_nodes.hpp"
+#include "calib/input_error.hpp"
+#include "calib/pose.hpp"
+#include "calib/scan_recording.hpp"
+#include "sim/procedure.hpp"
+#include "sim/random.hpp"
+#include "sim/ur5_kinematics.hpp"
+
+namespace lscan::sim {
+namespace {
+
+constexpr std::uint64_t kStreamFrameTime = 11;
+constexpr std::uint64_t kStreamRobotDrift = 12;
+constexpr std::uint64_t kStreamRobotJitter = 13;
+constexpr std::uint64_t kStreamFrame = 14;
+
+/// A face in the camera frame, ready for ray tests (Moller & Trumbore 1997).
+struct FaceCam {
+  Eigen::Vector3d a, e1, e2, normal;  ///< normal: unit, outward
+  SurfaceMaterial material;
+};
+
+/// A profile to draw: a Gaussian across column round(u) (per_column) or across row round(v).
+struct DrawOp {
+  double u, v, sigma_px, peak_dn;
+  bool per_column;
+};
+
+/// Whether the open segment origin + t dir, t in (0, 1 - 1e-7), hits face f.
+bool hitsBefore(const FaceCam& f, const Eigen::Vector3d& origin, const Eigen::Vector3d& dir) {
+  const Eigen::Vector3d p = dir.cross(f.e2);
+  const double det = f.e1.dot(p);
+  if (std::abs(det) < 1e-12) return false;
+  const double inv = 1.0 / det;
+  const Eigen::Vector3d s = origin - f.a;
+  const double b1 = s.dot(p) * inv;
+  if (b1 < 0.0 || b1 > 1.0) return false;
+  const Eigen::Vector3d q = s.cross(f.e1);
+  const double b2 = dir.dot(q) * inv;
+  if (b2 < 0.0 || b1 + b2 > 1.0) return false;
+  const double t = f.e2.dot(q) * inv;
+  return t > 1e-7 && t < 1.0 - 1e-7;
+}
+
+bool blocked(const std::vector<FaceCam>& faces, std::size_t self, const Eigen::Vector3d& origin,
+             const Eigen::Vector3d& point) {
+  const Eigen::Vector3d dir = point - origin;
+  for (std::size_t i = 0; i < faces.size(); ++i) {
+    if (i != self && hitsBefore(faces[i], origin, dir)) return true;
+  }
+  return false;
+}
+
+cv::Mat toMat(const Eigen::Isometry3d& T) {
+  cv::Mat m;
+  const Eigen::Matrix4d M = T.matrix();
+  cv::eigen2cv(M, m);
+  return m;
+}
+
+/// Perturbs a pose in the base frame: translation by d_mm, rotation by the vector d_rad about
+/// the flange origin.
+Eigen::Isometry3d perturb(const Eigen::Isometry3d& T, const Eigen::Vector3d& d_mm,
+                          const Eigen::Vector3d& d_rad) {
+  Eigen::Isometry3d out = T;
+  const double angle = d_rad.norm();
+  if (angle > 0) out.linear() = Eigen::AngleAxisd(angle, d_rad / angle) * T.linear();
+  out.translation() += d_mm;
+  return out;
+}
+
+}  // namespace
+
+Eigen::Isometry3d ScanPlan::trueTBaseEnd(std::int64_t t_cam_ns, const Scenario& s) const {
+  Eigen::Isometry3d T_base_cam = T_base_cam_start;
+  T_base_cam.translation() += velocity_base_mm_s * (static_cast<double>(t_cam_ns - t_start_ns) * 1e-9);
+  return T_base_cam * s.T_end_cam.inverse();
+}
+
+ScanPlan planScan(const Scenario& s, const ScanSpec& spec, std::uint64_t seed, int max_frames) {
+  ScanPlan plan;
+  plan.T_base_platform.translation() = s.platform.centre_base_mm;
+  plan.T_base_object = plan.T_base_platform *
+                       Eigen::AngleAxisd(degToRad(spec.platform_angle_deg), Eigen::Vector3d::UnitZ());
+  if (!(spec.sweep_speed_mm_s > 0) || !(spec.frame_rate_hz > 0) || !(spec.robot_rate_hz > 0)) {
+    plan.reason = "sweep speed, frame rate and robot rate must be > 0";
+    return plan;
+  }
+  // Camera looking straight down, its x along base x, y along -base y.
+  Eigen::Matrix3d R_base_cam;
+  R_base_cam.col(0) = Eigen::Vector3d::UnitX();
+  R_base_cam.col(1) = -Eigen::Vector3d::UnitY();
+  R_base_cam.col(2) = -Eigen::Vector3d::UnitZ();
+  // The stripe on the platform lies at camera y = y_s (laser plane n . p = d at z = standoff).
+  const calib::LaserPlane& L = s.laser.plane;
+  if (std::abs(L.normal_cam.y()) < 1e-6) {
+    plan.reason = "the laser plane does not cross the camera's y axis";
+    return plan;
+  }
+  const double y_s = (L.distance_mm - L.normal_cam.z() * spec.standoff_mm) / L.normal_cam.y();
+  const Mesh object = prismTargetMesh();
+  double radius = 0.0, height = 0.0;
+  for (const auto& v : object.vertices_mm) {
+    radius = std::max(radius, v.head<2>().norm());
+    height = std::max(height, v.z());
+  }
+  const double reach = radius + spec.sweep_margin_mm + height / std::abs(L.normal_cam.y());
+  const Eigen::Vector3d c = s.platform.centre_base_mm;
+  plan.T_base_cam_start.linear() = R_base_cam;
+  // Stripe at base y = camera y - y_s (camera y axis is -base y).
+  plan.T_base_cam_start.translation() = Eigen::Vector3d(c.x(), c.y() - reach + y_s, c.z() + spec.standoff_mm);
+  plan.velocity_base_mm_s = Eigen::Vector3d(0.0, spec.sweep_speed_mm_s, 0.0);
+  plan.t_start_ns = 1'000'000'000;
+  const double duration_s = 2.0 * reach / spec.sweep_speed_mm_s;
+  int n = static_cast<int>(std::floor(duration_s * spec.frame_rate_hz)) + 1;
+  int first = 0;
+  if (max_frames > 0 && max_frames < n) {
+    first = (n - max_frames) / 2;
+    n = max_frames;
+  }
+  const double period_ns = 1e9 / spec.frame_rate_hz;
+  Rng rng(deriveSeed(seed, kStreamFrameTime, 0));
+  for (int i = 0; i < n; ++i) {
+    const double jitter = s.imaging.noise_free ? 0.0 : spec.frame_jitter_ns * rng.normal();
+    plan.frame_t_ns.push_back(plan.t_start_ns +
+                              std::llround((first + i) * period_ns + jitter));
+  }
+  // Robot samples on the robot clock covering the frames with 50 ms to spare.
+  const double robot_period_ns = 1e9 / spec.robot_rate_hz;
+  const std::int64_t lo = plan.frame_t_ns.front() - 50'000'000 - spec.robot_clock_offset_ns;
+  const std::int64_t hi = plan.frame_t_ns.back() + 50'000'000 - spec.robot_clock_offset_ns;
+  for (auto k = static_cast<std::int64_t>(std::ceil(lo / robot_period_ns));; ++k) {
+    const std::int64_t t = std::llround(k * robot_period_ns);
+    if (t > hi) break;
+    plan.robot_t_ns.push_back(t);
+  }
+  // Reachability: both ends of the sweep in joint space.
+  const Ur5Dh dh{s.robot.dh_d_mm, s.robot.dh_a_mm};
+  for (std::int64_t t : {plan.robot_t_ns.front(), plan.robot_t_ns.back()}) {
+    if (!ur5InverseNearest(dh, plan.trueTBaseEnd(t + spec.robot_clock_offset_ns, s),
+                           ur5HomeJoints())) {
+      plan.reason = "the sweep leaves the UR5's reach";
+      return plan;
+    }
+  }
+  plan.valid = true;
+  return plan;
+}
+
+ScanRenderer::ScanRenderer(const Scenario& scenario, const ScanSpec& spec, Mesh object,
+                           const Eigen::Isometry3d& T_base_object,
+                           const Eigen::Isometry3d& T_base_platform)
+    : scenario_(scenario), spec_(spec), scene_(std::move(object)) {
+  for (auto& v : scene_.vertices_mm) v = T_base_object * v;
+  const double h = scenario.platform.half_size_mm;
+  const int b = static_cast<int>(scene_.vertices_mm.size());
+  for (const auto& xy : {Eigen::Vector2d(-h, -h), Eigen::Vector2d(h, -h), Eigen::Vector2d(h, h),
+                         Eigen::Vector2d(-h, h)}) {
+    scene_.vertices_mm.push_back(T_base_platform * Eigen::Vector3d(xy.x(), xy.y(), 0.0));
+  }
+  scene_.faces.push_back({b, b + 1, b + 2});
+  scene_.faces.push_back({b, b + 2, b + 3});
+  scene_.materials.push_back(SurfaceMaterial::kPlatform);
+  scene_.materials.push_back(SurfaceMaterial::kPlatform);
+}
+
+void ScanRenderer::render(const Eigen::Isometry3d& T_base_cam, std::uint64_t seed, GrayImage& out,
+                          std::vector<StripeSample>* drawn) const {
+  const Scenario& s = scenario_;
+  const calib::CameraModel& cam = s.camera.model;
+  const int w = cam.width, h = cam.height;
+  if (out.width != w || out.height != h) out = GrayImage(w, h);
+  // Scratch reused across frames on each thread (no per-frame allocation after the first).
+  thread_local std::vector<Eigen::Vector3d> verts;
+  thread_local std::vector<double> dist;
+  thread_local std::vector<FaceCam> faces;
+  thread_local std::vector<DrawOp> ops;
+  thread_local std::vector<float> band;
+  const Eigen::Isometry3d T_cam_base = T_base_cam.inverse();
+  verts.resize(scene_.vertices_mm.size());
+  dist.resize(verts.size());
+  const Eigen::Vector3d n = s.laser.plane.normal_cam;
+  const double d = s.laser.plane.distance_mm;
+  for (std::size_t i = 0; i < verts.size(); ++i) {
+    verts[i] = T_cam_base * scene_.vertices_mm[i];
+    dist[i] = n.dot(verts[i]) - d;
+  }
+  faces.resize(scene_.faces.size());
+  for (std::size_t f = 0; f < faces.size(); ++f) {
+    const auto& idx = scene_.faces[f];
+    FaceCam& fc = faces[f];
+    fc.a = verts[idx[0]];
+    fc.e1 = verts[idx[1]] - fc.a;
+    fc.e2 = verts[idx[2]] - fc.a;
+    fc.normal = fc.e1.cross(fc.e2).normalized();
+    fc.material = scene_.materials[f];
+  }
+  const Eigen::Vector3d& emitter = s.laser.origin_cam_mm;
+  const bool noisy = !s.imaging.noise_free;
+  Rng rng(seed);
+  ops.clear();
+  if (drawn) drawn->clear();
+
+  auto pointAt = [&](const Eigen::Vector3d& P0, const Eigen::Vector3d& P1, double t) {
+    return Eigen::Vector3d(P0 + t * (P1 - P0));
+  };
+  for (std::size_t f = 0; f < faces.size(); ++f) {
+    const auto& idx = scene_.faces[f];
+    const FaceCam& fc = faces[f];
+    // The segment where the laser plane crosses the face.
+    Eigen::Vector3d ends[2];
+    int count = 0;
+    for (int k = 0; k < 3 && count < 2; ++k) {
+      const int ia = idx[k], ib = idx[(k + 1) % 3];
+      if ((dist[ia] > 0) == (dist[ib] > 0)) continue;
+      const double t = dist[ia] / (dist[ia] - dist[ib]);
+      ends[count++] = verts[ia] + t * (verts[ib] - verts[ia]);
+    }
+    if (count < 2) continue;
+    if (fc.normal.dot(ends[0]) >= 0.0) continue;  // back face: the camera sees its inside
+    const auto uv0 = calib::project(cam, ends[0]);
+    const auto uv1 = calib::project(cam, ends[1]);
+    if (!uv0 || !uv1) continue;
+    const Eigen::Vector2d delta = *uv1 - *uv0;
+    const bool per_column = std::abs(delta.x()) >= std::abs(delta.y());
+    const int axis = per_column ? 0 : 1;
+    const double a0 = (*uv0)[axis], a1 = (*uv1)[axis];
+    if (std::abs(a1 - a0) < 1e-9) continue;
+    const int limit = per_column ? w - 1 : h - 1;
+    const int k0 = std::max(0, static_cast<int>(std::ceil(std::min(a0, a1))));
+    const int k1 = std::min(limit, static_cast<int>(std::floor(std::max(a0, a1))));
+    const double reflectance = fc.material == SurfaceMaterial::kPlatform ? s.platform.reflectance
+                               : fc.material == SurfaceMaterial::kGlass  ? spec_.glass_reflectance
+                                                                         : spec_.housing_reflectance;
+    for (int k = k0; k <= k1; ++k) {
+      // Solve axis(project(P(t))) = k by secant steps from the linear guess.
+      double t = (k - a0) / (a1 - a0);
+      Eigen::Vector3d P = pointAt(ends[0], ends[1], t);
+      Eigen::Vector2d uv = *calib::project(cam, P);
+      for (int it = 0; it < 3 && std::abs(uv[axis] - k) > 1e-9; ++it) {
+        t -= (uv[axis] - k) / (a1 - a0);
+        P = pointAt(ends[0], ends[1], t);
+        uv = *calib::project(cam, P);
+      }
+      if (uv.x() < -0.5 || uv.x() > w - 0.5 || uv.y() < -0.5 || uv.y() > h - 0.5) continue;
+      const Eigen::Vector3d to_emitter = emitter - P;
+      const double range = to_emitter.norm();
+      const double cos_incidence = fc.normal.dot(to_emitter) / range;
+      if (cos_incidence <= 0.0) continue;                             // faces away from the laser
+      if (blocked(faces, f, Eigen::Vector3d::Zero(), P)) continue;  // occluded
+      if (blocked(faces, f, emitter, P)) continue;                  // shadowed
+      double peak = s.laser.peak_white_dn_at_250mm * reflectance * cos_incidence * 250.0 / range;
+      if (noisy && s.laser.speckle_contrast > 0) {
+        peak *= std::max(0.0, 1.0 + s.laser.speckle_contrast * rng.normal());
+      }
+      const double sigma_sheet = s.laser.thickness_sigma_mm * cam.fy / P.z();
+      const double sigma = std::sqrt(sigma_sheet * sigma_sheet +
+                                     s.imaging.blur_sigma_px * s.imaging.blur_sigma_px);
+      ops.push_back({uv.x(), uv.y(), sigma, peak, per_column});
+      if (drawn) drawn->push_back({uv.x(), uv.y(), P, fc.material, per_column});
+      if (noisy && per_column && fc.material == SurfaceMaterial::kGlass &&
+          rng.uniform() < spec_.spurious_rate) {
+        const double offset = (rng.uniform() < 0.5 ? -1.0 : 1.0) *
+                              (4.0 * sigma + rng.uniform() * spec_.spurious_max_offset_px);
+        const double strength = spec_.spurious_strength * (0.5 + 0.5 * rng.uniform());
+        ops.push_back({uv.x(), uv.y() + offset, sigma, peak * strength, true});
+      }
+    }
+  }
+  // The band of rows the stripe occupies.
+  int r0 = h, r1 = -1;
+  for (const DrawOp& op : ops) {
+    const double reach = op.per_column ? 4.0 * op.sigma_px : 0.5;
+    r0 = std::min(r0, std::max(0, static_cast<int>(std::floor(op.v - reach))));
+    r1 = std::max(r1, std::min(h - 1, static_cast<int>(std::ceil(op.v + reach))));
+  }
+  const std::size_t band_rows = r1 >= r0 ? static_cast<std::size_t>(r1 - r0 + 1) : 0;
+  band.assign(band_rows * w, 0.0f);
+  for (const DrawOp& op : ops) {
+    const double reach = 4.0 * op.sigma_px;
+    const double inv2s2 = 1.0 / (2.0 * op.sigma_px * op.sigma_px);
+    const double centre = op.per_column ? op.v : op.u;
+    const int lo = std::max(op.per_column ? r0 : 0, static_cast<int>(std::ceil(centre - reach)));
+    const int hi = std::min(op.per_column ? r1 : w - 1, static_cast<int>(std::floor(centre + reach)));
+    const int fixed = static_cast<int>(std::lround(op.per_column ? op.u : op.v));
+    if (!op.per_column && (fixed < r0 || fixed > r1)) continue;
+    for (int k = lo; k <= hi; ++k) {
+      const double x = k - centre;
+      const float value = static_cast<float>(op.peak_dn * std::exp(-x * x * inv2s2));
+      if (op.per_column) {
+        band[static_cast<std::size_t>(k - r0) * w + fixed] += value;
+      } else {
+        band[static_cast<std::size_t>(fixed - r0) * w + k] += value;
+      }
+    }
+  }
+  // Sensor: ambient, shot noise (variance signal / electrons_per_dn), read noise, 8 bits.
+  const float ambient = static_cast<float>(s.imaging.scan_ambient_dn);
+  const float inv_e = static_cast<float>(1.0 / s.imaging.electrons_per_dn);
+  const float read2 = static_cast<float>(s.imaging.read_noise_dn * s.imaging.read_noise_dn);
+  const float ambient_sigma = std::sqrt(ambient * inv_e + read2);
+  for (int v = 0; v < h; ++v) {
+    std::uint8_t* row = out.row(v);
+    const bool in_band = v >= r0 && v <= r1;
+    const float* radiance = in_band ? &band[static_cast<std::size_t>(v - r0) * w] : nullptr;
+    for (int u = 0; u < w; ++u) {
+      float x = ambient;
+      float sigma = ambient_sigma;
+      if (radiance && radiance[u] > 0.0f) {
+        x += radiance[u];
+        sigma = std::sqrt(x * inv_e + read2);
+      }
+      if (noisy) x += sigma * rng.fastNormal();
+      row[u] = static_cast<std::uint8_t>(std::clamp(std::lround(x), 0L, 255L));
+    }
+  }
+}
+
+ScanSummary generateScanRecording(const Scenario& s, const ScanSpec& spec,
+                                  const ScanOptions& options) {
+  ScanSummary summary;
+  const ScanPlan plan = planScan(s, spec, options.seed, options.max_frames);
+  if (!plan.valid) {
+    summary.reason = plan.reason;
+    return summary;
+  }
+  const std::filesystem::path& dir = options.directory;
+  std::error_code ec;
+  std::filesystem::create_directories(dir, ec);
+  if (ec) throw InputError(dir.string(), 0, "", "cannot create the directory: " + ec.message());
+  std::filesystem::remove(dir / "sequence.yaml", ec);  // --force: overwrite an old recording
+
+  calib::SequenceInfo info;
+  info.width = s.camera.model.width;
+  info.height = s.camera.model.height;
+  info.frame_rate_hz = spec.frame_rate_hz;
+  info.storage = options.png ? calib::FrameStorage::kPngDirectory : calib::FrameStorage::kRaw;
+  info.frames = options.png ? "frames/" : "frames.raw";
+  info.robot_clock_offset_ns = spec.robot_clock_offset_ns;
+  calib::ScanRecordingWriter writer(dir, info);
+
+  // Reported robot stream: true pose, a slowly drifting error (a sinusoid per axis with random
+  // phase and period) and a sample-to-sample jitter.
+  const bool noisy = !s.imaging.noise_free;
+  Rng drift_rng(deriveSeed(options.seed, kStreamRobotDrift, 0));
+  double phase[6], omega[6];
+  for (int j = 0; j < 6; ++j) {
+    phase[j] = 6.283185307179586 * drift_rng.uniform();
+    omega[j] = 6.283185307179586 / (spec.robot_drift_period_s * (0.7 + 0.6 * drift_rng.uniform()));
+  }
+  Rng jitter_rng(deriveSeed(options.seed, kStreamRobotJitter, 0));
+  std::vector<Eigen::Isometry3d> robot_true;
+  for (std::int64_t t : plan.robot_t_ns) {
+    const Eigen::Isometry3d T = plan.trueTBaseEnd(t + spec.robot_clock_offset_ns, s);
+    robot_true.push_back(T);
+    calib::RobotSample sample{t, T};
+    if (noisy) {
+      const double ts = static_cast<double>(t) * 1e-9;
+      Eigen::Vector3d d_mm, d_rad;
+      for (int j = 0; j < 3; ++j) {
+        d_mm[j] = spec.robot_drift_mm * std::sin(omega[j] * ts + phase[j]) +
+                  spec.robot_jitter_mm * jitter_rng.normal();
+        d_rad[j] = degToRad(spec.robot_drift_deg) * std::sin(omega[j + 3] * ts + phase[j + 3]) +
+                   degToRad(spec.robot_jitter_deg) * jitter_rng.normal();
+      }
+      sample.T_base_end = perturb(T, d_mm, d_rad);
+    }
+    writer.addRobotSample(sample);
+  }
+
+  const ScanRenderer renderer(s, spec, prismTargetMesh(), plan.T_base_object,
+                              plan.T_base_platform);
+  const int n = static_cast<int>(plan.frame_t_ns.size());
+  constexpr int kBatch = 16;
+  std::vector<GrayImage> batch(kBatch);
+  std::vector<double> render_ms(n);
+  std::vector<Eigen::Isometry3d> frame_true(n);
+  for (int first = 0; first < n; first += kBatch) {
+    const int count = std::min(kBatch, n - first);
+    tbb::parallel_for(0, count, [&](int b) {
+      const int i = first + b;
+      frame_true[i] = plan.trueTBaseEnd(plan.frame_t_ns[i], s);
+      const auto t0 = std::chrono::steady_clock::now();
+      renderer.render(frame_true[i] * s.T_end_cam, deriveSeed(options.seed, kStreamFrame, i),
+                      batch[b]);
+      render_ms[i] =
+          std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    });
+    for (int b = 0; b < count; ++b) writer.addFrame(batch[b].view(), plan.frame_t_ns[first + b]);
+    if (options.progress) options.progress(first + count, n);
+  }
+
+  // truth.yaml
+  const std::filesystem::path truth = dir / "truth.yaml";
+  const std::filesystem::path tmp = dir / ".truth.tmp.yaml";
+  {
+    cv::FileStorage fs(tmp.string(), cv::FileStorage::WRITE);
+    if (!fs.isOpened()) throw InputError(truth.string(), 0, "", "cannot write the truth file");
+    fs << "format" << "lscan-sim-truth";
+    fs << "format_version" << 1;
+    fs << "dataset" << "scan";
+    fs << "seed" << std::to_string(options.seed);
+    calib::SensorModel model;
+    model.camera = s.camera.model;
+    model.laser_plane = s.laser.plane;
+    model.T_end_cam = s.T_end_cam;
+    calib::writeSensorModelNodes(fs, model);
+    fs << "noise_free" << (noisy ? 0 : 1);
+    fs << "object_model" << "models/prism.stl";
+    fs << "T_base_object" << toMat(plan.T_base_object);
+    fs << "T_base_platform" << toMat(plan.T_base_platform);
+    fs << "platform_angle_deg" << spec.platform_angle_deg;
+    fs << "robot_clock_offset_ns" << std::to_string(spec.robot_clock_offset_ns);
+    fs << "robot_error" << "{";
+    fs << "jitter_mm" << (noisy ? spec.robot_jitter_mm : 0.0);
+    fs << "jitter_deg" << (noisy ? spec.robot_jitter_deg : 0.0);
+    fs << "drift_mm" << (noisy ? spec.robot_drift_mm : 0.0);
+    fs << "drift_deg" << (noisy ? spec.robot_drift_deg : 0.0);
+    fs << "}";
+    fs << "frames" << "[";
+    for (int i = 0; i < n; ++i) {
+      fs << "{" << "frame" << i << "t_ns" << std::to_string(plan.frame_t_ns[i]);
+      fs << "T_base_end" << toMat(frame_true[i]) << "}";
+    }
+    fs << "]";
+    fs << "robot_samples" << "[";
+    for (std::size_t k = 0; k < robot_true.size(); ++k) {
+      fs << "{" << "t_ns" << std::to_string(plan.robot_t_ns[k]);
+      fs << "T_base_end" << toMat(robot_true[k]) << "}";
+    }
+    fs << "]";
+    fs.release();
+  }
+  std::filesystem::rename(tmp, truth, ec);
+  if (ec) throw InputError(truth.string(), 0, "", "cannot rename the truth file: " + ec.message());
+  writer.finish();
+
+  std::vector<double> sorted = render_ms;
+  std::nth_element(sorted.begin(), sorted.begin() + n / 2, sorted.end());
+  summary.valid = true;
+  summary.frames = n;
+  summary.robot_samples = static_cast<int>(plan.robot_t_ns.size());
+  summary.median_render_ms = sorted[n / 2];
+  return summary;
+}
+
+}  // namespace lscan::sim

@@ -1,0 +1,115 @@
+#pragma once
+/// The twin's scan: the robot sweeps the sensor linearly over the prism target (sim/prism_model)
+/// standing on a rotary platform, and the camera records laser frames (docs/twin.md, "Scan").
+///   Frames: 93 fps, exposure mid-times on the camera clock with a small jitter.
+///   Robot: T_base_end at 125 Hz on the robot clock (camera clock = robot clock + offset), with an
+///   encoder-like error: a slowly drifting systematic error plus a small sample-to-sample jitter.
+///   Stripe: where the laser plane (camera frame) meets the scene (the mesh and the platform),
+///   drawn one Gaussian cross-section per image column (or per row where the stripe is steep),
+///   hidden where another face is nearer along the camera ray (occlusion) or between the emitter
+///   and the point (shadow); weaker secondary peaks on the glass face (spurious reflections).
+/// The twin uses the camera model only (calib/camera_model): no extractor, no solver.
+
+#include <Eigen/Geometry>
+#include <cstdint>
+#include <filesystem>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "calib/image.hpp"
+#include "sim/prism_model.hpp"
+#include "sim/scenario.hpp"
+
+namespace lscan::sim {
+
+/// The scan's settings (defaults: the paper's section IV-D set-up).
+struct ScanSpec {
+  double frame_rate_hz = 93.0;
+  double frame_jitter_ns = 20000.0;          ///< sigma of the exposure mid-time jitter
+  double robot_rate_hz = 125.0;
+  std::int64_t robot_clock_offset_ns = 3'200'000;  ///< camera clock = robot clock + this
+  double sweep_speed_mm_s = 50.0;
+  double standoff_mm = 330.0;        ///< camera centre above the platform top
+  double sweep_margin_mm = 15.0;     ///< beyond the object's footprint at both ends
+  double platform_angle_deg = 30.0;  ///< rotation of the platform about its vertical axis
+  double robot_jitter_mm = 0.01;     ///< sample-to-sample, per axis
+  double robot_jitter_deg = 0.001;
+  double robot_drift_mm = 0.03;      ///< slowly drifting systematic error, amplitude per axis
+  double robot_drift_deg = 0.003;
+  double robot_drift_period_s = 4.0;
+  double housing_reflectance = 0.55;
+  double glass_reflectance = 0.35;  ///< diffuse part of the glass face
+  double spurious_rate = 0.05;      ///< probability per column on the glass face
+  double spurious_strength = 0.4;   ///< secondary peak relative to the main one (at most)
+  double spurious_max_offset_px = 40.0;
+};
+
+/// Where everything is: the platform, the object on it, the sweep.
+struct ScanPlan {
+  bool valid = false;
+  std::string reason;
+  Eigen::Isometry3d T_base_platform = Eigen::Isometry3d::Identity();  ///< unrotated platform
+  Eigen::Isometry3d T_base_object = Eigen::Isometry3d::Identity();
+  Eigen::Isometry3d T_base_cam_start = Eigen::Isometry3d::Identity();  ///< at t_start_ns
+  Eigen::Vector3d velocity_base_mm_s = Eigen::Vector3d::Zero();
+  std::int64_t t_start_ns = 0;           ///< camera clock
+  std::vector<std::int64_t> frame_t_ns;  ///< exposure mid-times, camera clock
+  std::vector<std::int64_t> robot_t_ns;  ///< robot clock
+
+  /// The true flange pose at camera-clock time t (linear sweep).
+  Eigen::Isometry3d trueTBaseEnd(std::int64_t t_cam_ns, const Scenario& s) const;
+};
+
+/// Plans the sweep; `max_frames` > 0 keeps only that many frames (centred on the object).
+ScanPlan planScan(const Scenario& scenario, const ScanSpec& spec, std::uint64_t seed,
+                  int max_frames = 0);
+
+/// One drawn stripe sample (for tests): its pixel and the surface point (camera frame, mm).
+struct StripeSample {
+  double u = 0.0, v = 0.0;
+  Eigen::Vector3d p_cam_mm = Eigen::Vector3d::Zero();
+  SurfaceMaterial material = SurfaceMaterial::kHousing;
+  bool per_column = true;  ///< a vertical profile in column round(u); else horizontal in row
+};
+
+/// Renders laser scan frames of a scene (object mesh + platform) through the full camera model.
+class ScanRenderer {
+ public:
+  ScanRenderer(const Scenario& scenario, const ScanSpec& spec, Mesh object,
+               const Eigen::Isometry3d& T_base_object, const Eigen::Isometry3d& T_base_platform);
+
+  /// Renders the frame seen from T_base_cam into `out` (resized once); `seed` drives noise,
+  /// speckle and spurious peaks. `drawn` (optional) receives the stripe samples drawn.
+  void render(const Eigen::Isometry3d& T_base_cam, std::uint64_t seed, GrayImage& out,
+              std::vector<StripeSample>* drawn = nullptr) const;
+
+ private:
+  Scenario scenario_;
+  ScanSpec spec_;
+  Mesh scene_;  ///< object in the base frame, plus the platform square (2 faces)
+};
+
+struct ScanOptions {
+  std::filesystem::path directory;
+  std::uint64_t seed = 1;
+  bool png = false;    ///< frames/NNNNNN.png instead of frames.raw
+  int max_frames = 0;  ///< 0: the whole sweep
+  std::function<void(long done, long total)> progress;
+};
+
+struct ScanSummary {
+  bool valid = false;
+  std::string reason;
+  int frames = 0;
+  int robot_samples = 0;
+  double median_render_ms = 0.0;
+};
+
+/// Writes the scan recording (calib/scan_recording.hpp) and truth.yaml: the sensor model keys,
+/// T_base_object, T_base_platform, platform_angle_deg, and per frame and per robot sample the
+/// true T_base_end.
+ScanSummary generateScanRecording(const Scenario& scenario, const ScanSpec& spec,
+                                  const ScanOptions& options);
+
+}  // namespace lscan::sim
