@@ -1,7 +1,6 @@
 // `lscan verify DATASET --calib calib.yaml`: the paper's accuracy verification (section IV-C,
 // Table II) on a verification dataset, via pipeline::runVerification.
 #include <CLI/CLI.hpp>
-
 #include <chrono>
 #include <cstdio>
 #include <iostream>
@@ -25,7 +24,7 @@ struct VerifyOptions {
   bool json = false;
   bool ignore_truth = false;
   bool points = false;
-  bool no_classic_detector = false;
+  bool classic_detector = false;
 };
 
 std::string num(double v, int precision = 4) {
@@ -36,17 +35,19 @@ std::string num(double v, int precision = 4) {
 
 const char* sourceName(pipeline::BoardPoseSource s) {
   switch (s) {
-    case pipeline::BoardPoseSource::kClearImage: return "clear image";
-    case pipeline::BoardPoseSource::kLaserImage: return "laser image";
-    case pipeline::BoardPoseSource::kRobotPose: return "robot pose";
-    case pipeline::BoardPoseSource::kNone: break;
+    case pipeline::BoardPoseSource::kClearImage:
+      return "clear image";
+    case pipeline::BoardPoseSource::kLaserImage:
+      return "laser image";
+    case pipeline::BoardPoseSource::kRobotPose:
+      return "robot pose";
+    case pipeline::BoardPoseSource::kNone:
+      break;
   }
   return "none";
 }
 
-const char* familyName(pipeline::GridFamily f) {
-  return f == pipeline::GridFamily::kX ? "x" : "y";
-}
+const char* familyName(pipeline::GridFamily f) { return f == pipeline::GridFamily::kX ? "x" : "y"; }
 
 std::string stats(const pipeline::ErrorStats& s) {
   return "mean " + num(s.mean_mm) + " mm, std " + num(s.std_mm) + " mm, max " + num(s.max_mm) +
@@ -73,9 +74,8 @@ void printText(const pipeline::VerificationResult& r, bool points, double second
     }
     for (const auto& m : r.intervals) {
       std::cout << "  interval views " << m.view_a << "-" << m.view_b << " line "
-                << familyName(m.family) << "=" << m.index << ": measured "
-                << num(m.measured_mm) << " nominal " << num(m.nominal_mm) << " error "
-                << num(m.error_mm) << " mm\n";
+                << familyName(m.family) << "=" << m.index << ": measured " << num(m.measured_mm)
+                << " nominal " << num(m.nominal_mm) << " error " << num(m.error_mm) << " mm\n";
     }
   }
   std::cout << "interval measurement error (nominal from "
@@ -104,8 +104,8 @@ std::string jsonStats(const pipeline::ErrorStats& s) {
 void printJson(const pipeline::VerificationResult& r, double seconds) {
   std::ostringstream j;
   j.precision(12);
-  j << "{\"valid\": " << (r.valid ? "true" : "false") << ", \"reason\": \""
-    << jsonEscape(r.reason) << "\", \"seconds\": " << seconds << ", \"nominal_from\": \""
+  j << "{\"valid\": " << (r.valid ? "true" : "false") << ", \"reason\": \"" << jsonEscape(r.reason)
+    << "\", \"seconds\": " << seconds << ", \"nominal_from\": \""
     << (r.nominal_from_truth ? "truth" : "robot_poses") << "\", \"views\": [";
   for (std::size_t i = 0; i < r.views.size(); ++i) {
     const auto& v = r.views[i];
@@ -137,8 +137,8 @@ void printJson(const pipeline::VerificationResult& r, double seconds) {
   }
   j << "], \"interval_error\": " << jsonStats(r.interval_error)
     << ", \"plane_error\": " << jsonStats(r.plane_error) << ", \"plane_base\": {\"normal\": ["
-    << r.plane_normal_base.x() << ", " << r.plane_normal_base.y() << ", "
-    << r.plane_normal_base.z() << "], \"distance_mm\": " << r.plane_distance_mm
+    << r.plane_normal_base.x() << ", " << r.plane_normal_base.y() << ", " << r.plane_normal_base.z()
+    << "], \"distance_mm\": " << r.plane_distance_mm
     << "}, \"absolute_error\": " << (r.absolute_error ? jsonStats(*r.absolute_error) : "null")
     << ", \"warnings\": [";
   for (std::size_t i = 0; i < r.warnings.size(); ++i) {
@@ -168,9 +168,9 @@ void registerVerifyCommand(CLI::App& app) {
   cmd->add_flag("--json", opts->json, "print the result as one JSON object");
   cmd->add_flag("--ignore-truth", opts->ignore_truth,
                 "take nominal intervals from the robot poses even when truth.yaml exists");
-  cmd->add_flag("--no-classic-detector", opts->no_classic_detector,
-                "board detection with cv::findChessboardCornersSB only (no slow classic fallback "
-                "on images where the board is cut off)");
+  cmd->add_flag("--classic-detector", opts->classic_detector,
+                "fall back to cv::findChessboardCorners when the sector-based detector fails "
+                "(slow: about a minute per image where the board is cut off)");
   cmd->add_flag("--points", opts->points, "list every intersection point and interval");
   cmd->callback([opts]() {
     const auto t0 = std::chrono::steady_clock::now();
@@ -180,11 +180,11 @@ void registerVerifyCommand(CLI::App& app) {
         pipeline::readVerificationTruth(dataset.directory);
     pipeline::VerificationOptions options;
     options.use_truth = !opts->ignore_truth;
-    options.detection.fallback_classic = !opts->no_classic_detector;
+    options.detection.fallback_classic = opts->classic_detector;
     const pipeline::CalibrationImages images =
         pipeline::loadCalibrationImages(dataset, pipeline::CalibrationStageOptions{}.laser_channel);
-    const pipeline::VerificationResult result = pipeline::runVerification(
-        dataset, images, model.model, truth ? &*truth : nullptr, options);
+    const pipeline::VerificationResult result =
+        pipeline::runVerification(dataset, images, model.model, truth ? &*truth : nullptr, options);
     const double seconds =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     if (opts->json) {

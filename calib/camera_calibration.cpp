@@ -248,8 +248,11 @@ BoardDetection detectBoard(const ImageView& image, const BoardSpec& board,
   if (board.type == BoardType::kChessboard) {
     if (options.use_sector_based) found = cv::findChessboardCornersSB(img, pattern, raw, 0);
     if (!found && options.fallback_classic) {
-      found = cv::findChessboardCorners(
-          img, pattern, raw, cv::CALIB_CB_ADAPTIVE_THRESH | cv::CALIB_CB_NORMALIZE_IMAGE);
+      // FAST_CHECK: an image without the whole board (cut off, blank) fails in milliseconds
+      // instead of tens of seconds of quad search.
+      found = cv::findChessboardCorners(img, pattern, raw,
+                                        cv::CALIB_CB_ADAPTIVE_THRESH | cv::CALIB_CB_NORMALIZE_IMAGE |
+                                            cv::CALIB_CB_FAST_CHECK);
       if (found) {
         const int w = options.subpix_half_window_px;
         cv::cornerSubPix(

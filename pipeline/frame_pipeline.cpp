@@ -67,7 +67,7 @@ struct LiveSource::Impl {
 
   CaptureFunction capture;
   LiveSourceOptions options;
-  std::vector<GrayImage> images;  // buffer_frames + 1: one may be held by the consumer
+  std::vector<GrayImage> images;  // buffer_frames + 2 (one held by the consumer, one filling)
   std::vector<int> free_slots;    // capacity reserved once
   std::vector<Queued> queue;      // ring of buffer_frames entries
   std::size_t head = 0, count = 0;
@@ -86,21 +86,17 @@ struct LiveSource::Impl {
         std::this_thread::sleep_until(
             start + std::chrono::nanoseconds(static_cast<std::int64_t>(i * 1e9 / options.rate_hz)));
       }
+      const std::size_t capacity = queue.size();
       int slot = -1;
       {
+        // Slots: buffer_frames waiting + one held by the consumer + this one, so a free slot
+        // exists once fewer than buffer_frames wait (always, when dropping).
         std::unique_lock lock(mutex);
-        // At most buffer_frames frames wait; then (one slot held by the consumer at most) a free
-        // slot exists.
-        const std::size_t capacity = queue.size();
-        if (count >= capacity && options.overflow == OverflowPolicy::kDropOldest) {
-          free_slots.push_back(queue[head].slot);  // the oldest waiting frame
-          head = (head + 1) % capacity;
-          --count;
-          ++dropped;
-        }
-        slot_free.wait(lock, [&] { return stop || count < capacity; });
-        assert(stop || !free_slots.empty());
+        slot_free.wait(lock, [&] {
+          return stop || options.overflow == OverflowPolicy::kDropOldest || count < capacity;
+        });
         if (stop) break;
+        assert(!free_slots.empty());
         slot = free_slots.back();
         free_slots.pop_back();
       }
@@ -111,7 +107,13 @@ struct LiveSource::Impl {
         free_slots.push_back(slot);
         break;
       }
-      queue[(head + count) % queue.size()] = {slot, t_ns, i};
+      if (count >= capacity) {  // kDropOldest: the oldest waiting frame goes
+        free_slots.push_back(queue[head].slot);
+        head = (head + 1) % capacity;
+        --count;
+        ++dropped;
+      }
+      queue[(head + count) % capacity] = {slot, t_ns, i};
       ++count;
       ++captured;
       frame_ready.notify_one();
@@ -129,7 +131,7 @@ LiveSource::LiveSource(int width, int height, CaptureFunction capture,
   Impl& m = *impl_;
   m.capture = std::move(capture);
   m.options = options;
-  const int slots = options.buffer_frames + 1;
+  const int slots = options.buffer_frames + 2;
   m.images.assign(static_cast<std::size_t>(slots), GrayImage(width, height));
   m.free_slots.reserve(static_cast<std::size_t>(slots));
   for (int i = slots - 1; i >= 0; --i) m.free_slots.push_back(i);

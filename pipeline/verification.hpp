@@ -5,10 +5,10 @@
 ///
 /// Per view:
 ///  1. board pose T_cam_target: the board is detected in the clear image (in the laser image only
-///     when the view has no clear image; views in parallel) and its pose solved from the undistorted features (PnP). When it is not found (e.g. the
-///     board leaves the image), the pose comes from the robot: T_cam_target =
-///     (T_base_end T_end_cam)^-1 T_base_target, with T_base_target averaged over the detected views
-///     (one target placement).
+///     when the view has no clear image; views in parallel) and its pose solved from the
+///     undistorted features (PnP). When it is not found (e.g. the board leaves the image), the pose
+///     comes from the robot: T_cam_target = (T_base_end T_end_cam)^-1 T_base_target, with
+///     T_base_target averaged over the detected views (one target placement).
 ///  2. stripe: the frame pipeline's StripeExtractor + filterProfile on (laser - clear).
 ///  3. crossings (findGridCrossings): the grid lines are x_target = k s (k = 0..cols-1) and
 ///     y_target = k s (k = 0..rows-1) through the inner corners. The stripe pixels are placed on
@@ -60,8 +60,8 @@ struct GridCrossingOptions {
   /// too dim on the dark squares to be extracted, and each grid line has a dark square on one
   /// side of the stripe.
   double fit_half_length_spacings = 1.5;
-  int min_points_each_side = 3;     ///< of the grid line, for the local fit (no extrapolation)
-  double max_fit_rms_mm = 0.3;      ///< a local fit worse than this is rejected
+  int min_points_each_side = 3;  ///< of the grid line, for the local fit (no extrapolation)
+  double max_fit_rms_mm = 0.3;   ///< a local fit worse than this is rejected
   double min_crossing_angle_rad = 0.5235988;  ///< 30 deg between stripe and grid line
   double margin_spacings = 0.5;  ///< crossings must lie within the inner corners +- this (along)
 };

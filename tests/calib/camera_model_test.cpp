@@ -17,24 +17,12 @@
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core.hpp>
 
+#include "support/paper_rig.hpp"
+
 namespace lscan::calib {
 namespace {
 
-/// The paper's camera (eq. 18), 1280 x 1024, with the given distortion and skew.
-CameraModel paperCamera(const std::array<double, 8>& distortion, double skew = 0.005,
-                        DistortionModel model = DistortionModel::kRadialTangential5) {
-  CameraModel camera;
-  camera.width = 1280;
-  camera.height = 1024;
-  camera.fx = 2545.694;
-  camera.fy = 2545.396;
-  camera.cx = 637.162;
-  camera.cy = 509.826;
-  camera.skew = skew;
-  camera.distortion_model = model;
-  camera.distortion = distortion;
-  return camera;
-}
+using test::paperCamera;
 
 struct NamedLens {
   std::string name;

@@ -12,24 +12,14 @@
 
 #include <Eigen/Geometry>
 
+#include "support/paper_rig.hpp"
+
 namespace lscan::calib {
 namespace {
 
 constexpr double kDegToRad = 3.14159265358979323846 / 180.0;
 
-/// The paper's camera (eq. 18) with the twin's lens.
-CameraModel paperCamera() {
-  CameraModel camera;
-  camera.width = 1280;
-  camera.height = 1024;
-  camera.fx = 2545.694;
-  camera.fy = 2545.396;
-  camera.cx = 637.162;
-  camera.cy = 509.826;
-  camera.skew = 0.005;
-  camera.distortion = {-0.08, 0.12, 0.0005, -0.0003, 0.0, 0, 0, 0};
-  return camera;
-}
+using test::paperCamera;
 
 bool insideImage(const CameraModel& camera, const Eigen::Vector2d& uv) {
   return uv.x() >= -0.5 && uv.y() >= -0.5 && uv.x() <= camera.width - 0.5 &&

@@ -11,6 +11,8 @@
 #include <string>
 #include <vector>
 
+#include "support/paper_rig.hpp"
+
 namespace lscan::calib {
 namespace {
 
@@ -228,14 +230,7 @@ TEST(PlaneFit, CovarianceMatchesMonteCarlo) {
 }
 
 TEST(PointsOnBoardPlane, RoundTripThroughADistortedCamera) {
-  CameraModel cam;
-  cam.width = 1280;
-  cam.height = 1024;
-  cam.fx = 2545.694;
-  cam.fy = 2545.396;
-  cam.cx = 637.162;
-  cam.cy = 509.826;
-  cam.distortion = {-0.08, 0.12, 0.0005, -0.0003, 0.01, 0, 0, 0};
+  const CameraModel cam = test::paperCamera({-0.08, 0.12, 0.0005, -0.0003, 0.01, 0, 0, 0}, 0.0);
   Eigen::Isometry3d T_cam_target = Eigen::Isometry3d::Identity();
   T_cam_target.linear() = (Eigen::AngleAxisd(0.3, Eigen::Vector3d::UnitX()) *
                            Eigen::AngleAxisd(-0.2, Eigen::Vector3d::UnitY()) *

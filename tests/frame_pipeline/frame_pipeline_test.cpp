@@ -165,7 +165,13 @@ TEST(FramePipeline, ParallelIsBitIdenticalToSerial) {
     expectIdentical(serial.cloud, parallel.cloud);
     EXPECT_EQ(parallel.stats.points, serial.stats.points);
     EXPECT_EQ(parallel.stats.frames_rejected, serial.stats.frames_rejected);
-  expectIdentical(serial.cloud, parallel.cloud);
+    EXPECT_EQ(parallel.stats.discontinuous, serial.stats.discontinuous);
+    EXPECT_EQ(parallel.stats.triangulation, serial.stats.triangulation);
+  }
+  // Few tokens (frames in flight) with more threads: slots are reused while others run.
+  const PipelineRun tight = runRecording(Execution::kTbb, 4, 2);
+  EXPECT_EQ(tight.stats.tokens, 2);
+  expectIdentical(serial.cloud, tight.cloud);
 }
 
 TEST(FramePipeline, StatsAreConsistent) {

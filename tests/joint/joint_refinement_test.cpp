@@ -11,6 +11,7 @@
 
 #include "calib/detail/joint_residuals.hpp"
 #include "calib/pose.hpp"
+#include "support/paper_rig.hpp"
 
 namespace lscan::calib {
 namespace {
@@ -22,28 +23,6 @@ struct Truth {
   std::vector<Eigen::Isometry3d> T_cam_target_free;  // step-1 views
   std::vector<Eigen::Vector3d> board;
 };
-
-CameraModel paperCamera() {
-  CameraModel c;
-  c.width = 1280;
-  c.height = 1024;
-  c.fx = 2545.694;
-  c.fy = 2545.396;
-  c.cx = 637.162;
-  c.cy = 509.826;
-  c.distortion = {-0.08, 0.12, 0.0005, -0.0003, 0, 0, 0, 0};
-  return c;
-}
-
-Eigen::Isometry3d paperHandEye() {
-  Eigen::Matrix3d R;
-  R << -0.7009, -0.7132, 0.0132, 0.7130, -0.7010, -0.0149, 0.0199, -0.0011, 0.9998;
-  Eigen::JacobiSVD<Eigen::Matrix3d> svd(R, Eigen::ComputeFullU | Eigen::ComputeFullV);
-  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-  T.linear() = svd.matrixU() * svd.matrixV().transpose();
-  T.translation() = Eigen::Vector3d(141.8965, 75.8074, 51.6516);
-  return T;
-}
 
 /// Camera looking at the board centre from `distance`, tilted by (ax, ay) and turned by az.
 Eigen::Isometry3d cameraOverBoard(double distance, double ax, double ay, double az) {
@@ -58,9 +37,9 @@ Eigen::Isometry3d cameraOverBoard(double distance, double ax, double ay, double 
 
 Truth makeTruth() {
   Truth t;
-  t.model.camera = paperCamera();
-  t.model.laser_plane = planeFromPaperForm({0.020, 5.269, 167.335});
-  t.model.T_end_cam = paperHandEye();
+  t.model.camera = test::paperCamera(test::kPaperLensDistortion, 0.0);
+  t.model.laser_plane = test::paperLaserPlane();
+  t.model.T_end_cam = test::paperHandEye();
   t.T_base_target = isometryFromAxisAngle({400.0, -100.0, 20.0}, {0.02, -0.03, 1.2});
   for (int r = 0; r < 8; ++r) {
     for (int c = 0; c < 11; ++c) t.board.emplace_back(10.0 * c, 10.0 * r, 0.0);

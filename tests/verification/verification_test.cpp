@@ -2,19 +2,19 @@
 // board, four robot poses about 20 mm apart (with height and tilt changes, as in the paper's
 // Table I), the stripe pixels computed exactly from the true laser plane. With the true model
 // every error vanishes; a laser plane moved by 0.5 mm shows clearly.
+#include "pipeline/verification.hpp"
+
 #include <gtest/gtest.h>
 
+#include <Eigen/Geometry>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <random>
 
-#include <Eigen/Geometry>
-
 #include "calib/camera_model.hpp"
 #include "calib/input_error.hpp"
 #include "calib/laser_plane.hpp"
-#include "pipeline/verification.hpp"
 
 namespace lscan::pipeline {
 namespace {
@@ -46,8 +46,8 @@ struct Scene {
 std::vector<Eigen::Vector2d> renderStripe(const calib::SensorModel& m,
                                           const Eigen::Isometry3d& T_cam_target) {
   const Eigen::Vector3d n_t = T_cam_target.linear().transpose() * m.laser_plane.normal_cam;
-  const double d_t = m.laser_plane.distance_mm - m.laser_plane.normal_cam.dot(
-                                                     T_cam_target.translation());
+  const double d_t =
+      m.laser_plane.distance_mm - m.laser_plane.normal_cam.dot(T_cam_target.translation());
   std::vector<Eigen::Vector2d> samples;
   for (double x = -30.0; x <= 130.0; x += 0.02) {
     const double y = (d_t - n_t.x() * x) / n_t.y();
