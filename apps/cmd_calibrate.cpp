@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstdio>
 #include <ctime>
+#include <filesystem>
 #include <iostream>
 #include <sstream>
 
@@ -275,8 +276,18 @@ void registerCalibrateCommand(CLI::App& app) {
     if (bar) bar->finish();
     const double seconds =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    // A stage whose data is there but too weak is an error (nothing is written); a stage whose
+    // data is absent (no laser images, no robot poses) leaves its part out of the model.
     if (!result.camera_status.ok) {
       throw std::runtime_error("camera calibration failed: " + result.camera_status.reason +
+                               " (no output written)");
+    }
+    if (result.hand_eye_status.ran && !result.hand_eye_status.ok) {
+      throw std::runtime_error("hand-eye calibration failed: " + result.hand_eye_status.reason +
+                               " (no output written)");
+    }
+    if (result.plane_status.ran && !result.plane_status.ok) {
+      throw std::runtime_error("laser plane calibration failed: " + result.plane_status.reason +
                                " (no output written)");
     }
     if (!result.complete()) {
@@ -293,6 +304,8 @@ void registerCalibrateCommand(CLI::App& app) {
     result.info.source = dataset.directory.string();
     for (const auto& w : result.warnings) result.info.warnings.push_back(w);
     result.info.residuals["compute_time_s"] = seconds;
+    const std::filesystem::path out_dir = std::filesystem::path(opts->out).parent_path();
+    if (!out_dir.empty()) std::filesystem::create_directories(out_dir);
     calib::writeSensorModel(opts->out, result.model, result.info);
     if (opts->json) {
       printJson(result, seconds, opts->out);

@@ -1,4 +1,4 @@
-// `lscan simulate calibration|verification`: writes datasets of the digital twin (sim/,
+// `lscan simulate calibration|verification|scan|model`: writes datasets of the digital twin (sim/,
 // docs/twin.md) in the documented formats, with truth.yaml beside them.
 #include <CLI/CLI.hpp>
 #include <chrono>
@@ -13,7 +13,10 @@
 #include "apps/cli_common.hpp"
 #include "calib/input_error.hpp"
 #include "sim/dataset_generator.hpp"
+#include "sim/prism_model.hpp"
+#include "sim/scan_generator.hpp"
 #include "sim/scenario.hpp"
+#include "sim/stl_io.hpp"
 
 namespace lscan::apps {
 namespace {
@@ -88,6 +91,67 @@ void run(const SimulateOptions& o, const char* kind, Generator generate) {
   std::cout << line << "\n";
 }
 
+struct ScanCliOptions {
+  SimulateOptions common;
+  double angle_deg = 0.0;
+  double speed_mm_s = 0.0;
+  CLI::Option* angle = nullptr;  ///< given: overrides scan.platform_angle_deg
+  CLI::Option* speed = nullptr;  ///< given: overrides scan.sweep_speed_mm_s
+  bool png = false;
+};
+
+void runScan(const ScanCliOptions& o) {
+  sim::Scenario scenario = o.common.scenario.empty() ? sim::defaultScenario()
+                                                     : sim::readScenario(o.common.scenario);
+  if (o.common.noise_free) scenario.imaging.noise_free = true;
+  sim::ScanSpec spec = scenario.scan;
+  if (o.angle->count() > 0) spec.platform_angle_deg = o.angle_deg;
+  if (o.speed->count() > 0) spec.sweep_speed_mm_s = o.speed_mm_s;
+  const std::filesystem::path dir(o.common.out);
+  checkOutputDirectory(dir, o.common.force);
+  std::unique_ptr<ProgressBar> bar;
+  sim::ScanOptions g;
+  g.directory = dir;
+  g.seed = o.common.seed;
+  g.png = o.png;
+  g.progress = [&](long done, long total) {
+    if (!bar) bar = std::make_unique<ProgressBar>("simulate scan", total, o.common.quiet);
+    bar->update(done);
+  };
+  const auto t0 = std::chrono::steady_clock::now();
+  const sim::ScanSummary s = sim::generateScanRecording(scenario, spec, g);
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  if (bar) bar->finish();
+  if (!s.valid) {
+    throw InputError(o.common.scenario.empty() ? "<built-in scenario>" : o.common.scenario, 0, "",
+                     s.reason);
+  }
+  char line[512];
+  std::snprintf(line, sizeof(line),
+                "simulate scan: %d frames, %d robot samples in %s (seed %llu, %s, platform "
+                "%.1f deg, %.1f mm/s), median render %.1f ms a frame, %.1f s in all",
+                s.frames, s.robot_samples, dir.string().c_str(),
+                static_cast<unsigned long long>(o.common.seed),
+                scenario.imaging.noise_free ? "noise-free" : "with noise",
+                spec.platform_angle_deg, spec.sweep_speed_mm_s, s.median_render_ms, seconds);
+  std::cout << line << "\n";
+}
+
+void runModel(const std::string& out, bool force) {
+  const std::filesystem::path path(out);
+  std::error_code ec;
+  if (!force && std::filesystem::exists(path, ec)) {
+    throw InputError(path.string(), 0, "--out", "exists (use --force to overwrite it)");
+  }
+  const sim::Mesh mesh = sim::prismTargetMesh();
+  sim::writeBinaryStl(path, mesh);
+  char line[512];
+  std::snprintf(line, sizeof(line), "simulate model: %zu faces, %.0f mm^2 in %s", mesh.faces.size(),
+                sim::meshArea(mesh), path.string().c_str());
+  std::cout << line << "\n";
+}
+
 }  // namespace
 
 void registerSimulateCommand(CLI::App& app) {
@@ -110,6 +174,27 @@ void registerSimulateCommand(CLI::App& app) {
       "crossing the grid lines; truth.yaml");
   addCommonOptions(v, *ver);
   v->callback([ver]() { run(*ver, "verification", &sim::generateVerificationDataset); });
+
+  auto scan = std::make_shared<ScanCliOptions>();
+  CLI::App* sc = sim->add_subcommand(
+      "scan",
+      "A scan recording (IV-D): the robot sweeps the sensor over the prism target on a rotary "
+      "platform; 93 fps frames, 125 Hz robot poses, truth.yaml");
+  addCommonOptions(sc, scan->common);
+  scan->angle = sc->add_option("--angle", scan->angle_deg,
+                               "platform rotation, degrees (default: scan.platform_angle_deg, 30)");
+  scan->speed = sc->add_option("--speed", scan->speed_mm_s,
+                               "sweep speed, mm/s (default: scan.sweep_speed_mm_s, 50)")
+                    ->check(CLI::PositiveNumber);
+  sc->add_flag("--png", scan->png, "frames/NNNNNN.png instead of frames.raw");
+  sc->callback([scan]() { runScan(*scan); });
+
+  auto model = std::make_shared<SimulateOptions>();
+  CLI::App* m = sim->add_subcommand(
+      "model", "Write the prism target's CAD model (binary STL, mm; models/prism.stl)");
+  m->add_option("--out", model->out, "the STL file to write")->required();
+  m->add_flag("--force", model->force, "overwrite an existing file");
+  m->callback([model]() { runModel(model->out, model->force); });
 }
 
 }  // namespace lscan::apps

@@ -59,6 +59,26 @@ procedure:                   # section III-E and IV-C
   verification_distance_mm: 350
   verification_step_mm: 20
 
+scan:                        # lscan simulate scan (IV-D): prism target on the rotary platform
+  frame_rate_hz: 93
+  frame_jitter_ns: 20000     # sigma of the exposure mid-time jitter (camera clock)
+  robot_rate_hz: 125         # T_base_end stream on the robot clock
+  robot_clock_offset_ns: 3200000   # camera clock = robot clock + offset
+  sweep_speed_mm_s: 50
+  standoff_mm: 330           # camera above the platform, looking down
+  sweep_margin_mm: 15        # beyond the object's footprint at both ends
+  platform_angle_deg: 30     # rotary platform about its vertical axis (--angle overrides)
+  robot_jitter_mm: 0.01      # sample-to-sample
+  robot_jitter_deg: 0.001
+  robot_drift_mm: 0.03       # slowly drifting systematic error, amplitude per axis
+  robot_drift_deg: 0.003
+  robot_drift_period_s: 4
+  housing_reflectance: 0.55
+  glass_reflectance: 0.35    # diffuse part of the prism face
+  spurious_rate: 0.05        # secondary peaks per column on the glass face
+  spurious_strength: 0.4     # at most, relative to the main peak
+  spurious_max_offset_px: 40
+
 hand_eye:                    # eq. (20), re-orthonormalised when read
   T_end_cam: [-0.7009, -0.7132,  0.0132, 141.8965,
                0.7130, -0.7010, -0.0149,  75.8074,

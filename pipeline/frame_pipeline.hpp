@@ -76,10 +76,12 @@ struct LiveSourceOptions {
 
 /// Fills `image` (already sized) with frame `index` and sets its camera-clock time; false ends the
 /// stream. Called on the producer thread; must not throw.
-using CaptureFunction = std::function<bool(std::uint32_t index, GrayImage& image, std::int64_t& t_ns)>;
+using CaptureFunction =
+    std::function<bool(std::uint32_t index, GrayImage& image, std::int64_t& t_ns)>;
 
 /// A camera-like source: a producer thread captures frames at a fixed rate into a ring of
-/// buffer_frames + 2 images (allocated once). A frame's view stays valid until the next next() call.
+/// buffer_frames + 2 images (allocated once). A frame's view stays valid until the next next()
+/// call. The destructor stops the producer and joins it.
 class LiveSource : public FrameSource {
  public:
   LiveSource(int width, int height, CaptureFunction capture, const LiveSourceOptions& options = {});

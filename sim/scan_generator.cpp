@@ -86,15 +86,16 @@ Eigen::Isometry3d perturb(const Eigen::Isometry3d& T, const Eigen::Vector3d& d_m
 
 Eigen::Isometry3d ScanPlan::trueTBaseEnd(std::int64_t t_cam_ns, const Scenario& s) const {
   Eigen::Isometry3d T_base_cam = T_base_cam_start;
-  T_base_cam.translation() += velocity_base_mm_s * (static_cast<double>(t_cam_ns - t_start_ns) * 1e-9);
+  T_base_cam.translation() +=
+      velocity_base_mm_s * (static_cast<double>(t_cam_ns - t_start_ns) * 1e-9);
   return T_base_cam * s.T_end_cam.inverse();
 }
 
 ScanPlan planScan(const Scenario& s, const ScanSpec& spec, std::uint64_t seed, int max_frames) {
   ScanPlan plan;
   plan.T_base_platform.translation() = s.platform.centre_base_mm;
-  plan.T_base_object = plan.T_base_platform *
-                       Eigen::AngleAxisd(degToRad(spec.platform_angle_deg), Eigen::Vector3d::UnitZ());
+  plan.T_base_object = plan.T_base_platform * Eigen::AngleAxisd(degToRad(spec.platform_angle_deg),
+                                                                Eigen::Vector3d::UnitZ());
   if (!(spec.sweep_speed_mm_s > 0) || !(spec.frame_rate_hz > 0) || !(spec.robot_rate_hz > 0)) {
     plan.reason = "sweep speed, frame rate and robot rate must be > 0";
     return plan;
@@ -117,11 +118,14 @@ ScanPlan planScan(const Scenario& s, const ScanSpec& spec, std::uint64_t seed, i
     radius = std::max(radius, v.head<2>().norm());
     height = std::max(height, v.z());
   }
-  const double reach = radius + spec.sweep_margin_mm + height / std::abs(L.normal_cam.y());
+  // The stripe on a surface h above the platform lies h |n_z / n_y| further along y (parallax).
+  const double parallax = height * std::abs(L.normal_cam.z() / L.normal_cam.y());
+  const double reach = radius + spec.sweep_margin_mm + parallax;
   const Eigen::Vector3d c = s.platform.centre_base_mm;
   plan.T_base_cam_start.linear() = R_base_cam;
   // Stripe at base y = camera y - y_s (camera y axis is -base y).
-  plan.T_base_cam_start.translation() = Eigen::Vector3d(c.x(), c.y() - reach + y_s, c.z() + spec.standoff_mm);
+  plan.T_base_cam_start.translation() =
+      Eigen::Vector3d(c.x(), c.y() - reach + y_s, c.z() + spec.standoff_mm);
   plan.velocity_base_mm_s = Eigen::Vector3d(0.0, spec.sweep_speed_mm_s, 0.0);
   plan.t_start_ns = 1'000'000'000;
   const double duration_s = 2.0 * reach / spec.sweep_speed_mm_s;
@@ -135,8 +139,7 @@ ScanPlan planScan(const Scenario& s, const ScanSpec& spec, std::uint64_t seed, i
   Rng rng(deriveSeed(seed, kStreamFrameTime, 0));
   for (int i = 0; i < n; ++i) {
     const double jitter = s.imaging.noise_free ? 0.0 : spec.frame_jitter_ns * rng.normal();
-    plan.frame_t_ns.push_back(plan.t_start_ns +
-                              std::llround((first + i) * period_ns + jitter));
+    plan.frame_t_ns.push_back(plan.t_start_ns + std::llround((first + i) * period_ns + jitter));
   }
   // Robot samples on the robot clock covering the frames with 50 ms to spare.
   const double robot_period_ns = 1e9 / spec.robot_rate_hz;
@@ -244,7 +247,7 @@ void ScanRenderer::render(const Eigen::Isometry3d& T_base_cam, std::uint64_t see
     const int k1 = std::min(limit, static_cast<int>(std::floor(std::max(a0, a1))));
     const double reflectance = fc.material == SurfaceMaterial::kPlatform ? s.platform.reflectance
                                : fc.material == SurfaceMaterial::kGlass  ? spec_.glass_reflectance
-                                                                         : spec_.housing_reflectance;
+                                                                        : spec_.housing_reflectance;
     for (int k = k0; k <= k1; ++k) {
       // Solve axis(project(P(t))) = k by secant steps from the linear guess.
       double t = (k - a0) / (a1 - a0);
@@ -259,7 +262,7 @@ void ScanRenderer::render(const Eigen::Isometry3d& T_base_cam, std::uint64_t see
       const Eigen::Vector3d to_emitter = emitter - P;
       const double range = to_emitter.norm();
       const double cos_incidence = fc.normal.dot(to_emitter) / range;
-      if (cos_incidence <= 0.0) continue;                             // faces away from the laser
+      if (cos_incidence <= 0.0) continue;                           // faces away from the laser
       if (blocked(faces, f, Eigen::Vector3d::Zero(), P)) continue;  // occluded
       if (blocked(faces, f, emitter, P)) continue;                  // shadowed
       double peak = s.laser.peak_white_dn_at_250mm * reflectance * cos_incidence * 250.0 / range;
@@ -267,8 +270,8 @@ void ScanRenderer::render(const Eigen::Isometry3d& T_base_cam, std::uint64_t see
         peak *= std::max(0.0, 1.0 + s.laser.speckle_contrast * rng.normal());
       }
       const double sigma_sheet = s.laser.thickness_sigma_mm * cam.fy / P.z();
-      const double sigma = std::sqrt(sigma_sheet * sigma_sheet +
-                                     s.imaging.blur_sigma_px * s.imaging.blur_sigma_px);
+      const double sigma =
+          std::sqrt(sigma_sheet * sigma_sheet + s.imaging.blur_sigma_px * s.imaging.blur_sigma_px);
       ops.push_back({uv.x(), uv.y(), sigma, peak, per_column});
       if (drawn) drawn->push_back({uv.x(), uv.y(), P, fc.material, per_column});
       if (noisy && per_column && fc.material == SurfaceMaterial::kGlass &&
@@ -294,7 +297,8 @@ void ScanRenderer::render(const Eigen::Isometry3d& T_base_cam, std::uint64_t see
     const double inv2s2 = 1.0 / (2.0 * op.sigma_px * op.sigma_px);
     const double centre = op.per_column ? op.v : op.u;
     const int lo = std::max(op.per_column ? r0 : 0, static_cast<int>(std::ceil(centre - reach)));
-    const int hi = std::min(op.per_column ? r1 : w - 1, static_cast<int>(std::floor(centre + reach)));
+    const int hi =
+        std::min(op.per_column ? r1 : w - 1, static_cast<int>(std::floor(centre + reach)));
     const int fixed = static_cast<int>(std::lround(op.per_column ? op.u : op.v));
     if (!op.per_column && (fixed < r0 || fixed > r1)) continue;
     for (int k = lo; k <= hi; ++k) {
@@ -381,8 +385,7 @@ ScanSummary generateScanRecording(const Scenario& s, const ScanSpec& spec,
     writer.addRobotSample(sample);
   }
 
-  const ScanRenderer renderer(s, spec, prismTargetMesh(), plan.T_base_object,
-                              plan.T_base_platform);
+  const ScanRenderer renderer(s, spec, prismTargetMesh(), plan.T_base_object, plan.T_base_platform);
   const int n = static_cast<int>(plan.frame_t_ns.size());
   constexpr int kBatch = 16;
   std::vector<GrayImage> batch(kBatch);
@@ -409,9 +412,11 @@ ScanSummary generateScanRecording(const Scenario& s, const ScanSpec& spec,
   {
     cv::FileStorage fs(tmp.string(), cv::FileStorage::WRITE);
     if (!fs.isOpened()) throw InputError(truth.string(), 0, "", "cannot write the truth file");
-    fs << "format" << "lscan-sim-truth";
+    fs << "format"
+       << "lscan-sim-truth";
     fs << "format_version" << 1;
-    fs << "dataset" << "scan";
+    fs << "dataset"
+       << "scan";
     fs << "seed" << std::to_string(options.seed);
     calib::SensorModel model;
     model.camera = s.camera.model;
@@ -419,26 +424,32 @@ ScanSummary generateScanRecording(const Scenario& s, const ScanSpec& spec,
     model.T_end_cam = s.T_end_cam;
     calib::writeSensorModelNodes(fs, model);
     fs << "noise_free" << (noisy ? 0 : 1);
-    fs << "object_model" << "models/prism.stl";
+    fs << "object_model"
+       << "models/prism.stl";
     fs << "T_base_object" << toMat(plan.T_base_object);
     fs << "T_base_platform" << toMat(plan.T_base_platform);
     fs << "platform_angle_deg" << spec.platform_angle_deg;
     fs << "robot_clock_offset_ns" << std::to_string(spec.robot_clock_offset_ns);
-    fs << "robot_error" << "{";
+    fs << "robot_error"
+       << "{";
     fs << "jitter_mm" << (noisy ? spec.robot_jitter_mm : 0.0);
     fs << "jitter_deg" << (noisy ? spec.robot_jitter_deg : 0.0);
     fs << "drift_mm" << (noisy ? spec.robot_drift_mm : 0.0);
     fs << "drift_deg" << (noisy ? spec.robot_drift_deg : 0.0);
     fs << "}";
-    fs << "frames" << "[";
+    fs << "frames"
+       << "[";
     for (int i = 0; i < n; ++i) {
-      fs << "{" << "frame" << i << "t_ns" << std::to_string(plan.frame_t_ns[i]);
+      fs << "{"
+         << "frame" << i << "t_ns" << std::to_string(plan.frame_t_ns[i]);
       fs << "T_base_end" << toMat(frame_true[i]) << "}";
     }
     fs << "]";
-    fs << "robot_samples" << "[";
+    fs << "robot_samples"
+       << "[";
     for (std::size_t k = 0; k < robot_true.size(); ++k) {
-      fs << "{" << "t_ns" << std::to_string(plan.robot_t_ns[k]);
+      fs << "{"
+         << "t_ns" << std::to_string(plan.robot_t_ns[k]);
       fs << "T_base_end" << toMat(robot_true[k]) << "}";
     }
     fs << "]";

@@ -23,28 +23,6 @@
 
 namespace lscan::sim {
 
-/// The scan's settings (defaults: the paper's section IV-D set-up).
-struct ScanSpec {
-  double frame_rate_hz = 93.0;
-  double frame_jitter_ns = 20000.0;          ///< sigma of the exposure mid-time jitter
-  double robot_rate_hz = 125.0;
-  std::int64_t robot_clock_offset_ns = 3'200'000;  ///< camera clock = robot clock + this
-  double sweep_speed_mm_s = 50.0;
-  double standoff_mm = 330.0;        ///< camera centre above the platform top
-  double sweep_margin_mm = 15.0;     ///< beyond the object's footprint at both ends
-  double platform_angle_deg = 30.0;  ///< rotation of the platform about its vertical axis
-  double robot_jitter_mm = 0.01;     ///< sample-to-sample, per axis
-  double robot_jitter_deg = 0.001;
-  double robot_drift_mm = 0.03;      ///< slowly drifting systematic error, amplitude per axis
-  double robot_drift_deg = 0.003;
-  double robot_drift_period_s = 4.0;
-  double housing_reflectance = 0.55;
-  double glass_reflectance = 0.35;  ///< diffuse part of the glass face
-  double spurious_rate = 0.05;      ///< probability per column on the glass face
-  double spurious_strength = 0.4;   ///< secondary peak relative to the main one (at most)
-  double spurious_max_offset_px = 40.0;
-};
-
 /// Where everything is: the platform, the object on it, the sweep.
 struct ScanPlan {
   bool valid = false;

@@ -122,7 +122,8 @@ Scenario parseNode(const YAML::Node& root, const std::string& file) {
   Scenario s = defaultScenario();
   const Section top(root, "", file);
   top.checkKeys(
-      {"camera", "board", "platform", "laser", "imaging", "robot", "procedure", "hand_eye"});
+      {"camera", "board", "platform", "laser", "imaging", "robot", "procedure", "hand_eye",
+       "scan"});
 
   const Section cam = top.sub("camera");
   cam.checkKeys(
@@ -214,6 +215,38 @@ Scenario parseNode(const YAML::Node& root, const std::string& file) {
   proc.get("step2_rotation_deg", s.procedure.step2_rotation_deg);
   proc.get("verification_distance_mm", s.procedure.verification_distance_mm);
   proc.get("verification_step_mm", s.procedure.verification_step_mm);
+
+  const Section scan = top.sub("scan");
+  scan.checkKeys({"frame_rate_hz", "frame_jitter_ns", "robot_rate_hz", "robot_clock_offset_ns",
+                  "sweep_speed_mm_s", "standoff_mm", "sweep_margin_mm", "platform_angle_deg",
+                  "robot_jitter_mm", "robot_jitter_deg", "robot_drift_mm", "robot_drift_deg",
+                  "robot_drift_period_s", "housing_reflectance", "glass_reflectance",
+                  "spurious_rate", "spurious_strength", "spurious_max_offset_px"});
+  ScanSpec& sc = s.scan;
+  scan.get("frame_rate_hz", sc.frame_rate_hz);
+  scan.get("frame_jitter_ns", sc.frame_jitter_ns);
+  scan.get("robot_rate_hz", sc.robot_rate_hz);
+  scan.get("robot_clock_offset_ns", sc.robot_clock_offset_ns);
+  scan.get("sweep_speed_mm_s", sc.sweep_speed_mm_s);
+  scan.get("standoff_mm", sc.standoff_mm);
+  scan.get("sweep_margin_mm", sc.sweep_margin_mm);
+  scan.get("platform_angle_deg", sc.platform_angle_deg);
+  scan.get("robot_jitter_mm", sc.robot_jitter_mm);
+  scan.get("robot_jitter_deg", sc.robot_jitter_deg);
+  scan.get("robot_drift_mm", sc.robot_drift_mm);
+  scan.get("robot_drift_deg", sc.robot_drift_deg);
+  scan.get("robot_drift_period_s", sc.robot_drift_period_s);
+  scan.get("housing_reflectance", sc.housing_reflectance);
+  scan.get("glass_reflectance", sc.glass_reflectance);
+  scan.get("spurious_rate", sc.spurious_rate);
+  scan.get("spurious_strength", sc.spurious_strength);
+  scan.get("spurious_max_offset_px", sc.spurious_max_offset_px);
+  scan.require(sc.frame_rate_hz > 0, "frame_rate_hz", "must be > 0");
+  scan.require(sc.robot_rate_hz > 0, "robot_rate_hz", "must be > 0");
+  scan.require(sc.sweep_speed_mm_s > 0, "sweep_speed_mm_s", "must be > 0");
+  scan.require(sc.standoff_mm > 0, "standoff_mm", "must be > 0");
+  scan.require(sc.spurious_rate >= 0 && sc.spurious_rate <= 1, "spurious_rate",
+               "must be in [0, 1]");
 
   const Section he = top.sub("hand_eye");
   he.checkKeys({"T_end_cam"});

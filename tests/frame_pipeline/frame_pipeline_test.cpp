@@ -295,7 +295,8 @@ TEST(LiveSource, DropOldestPolicyCountsEveryLostFrame) {
   EXPECT_EQ(previous, f.spec.frame_count - 1);  // the newest frame always survives
   EXPECT_EQ(source.captured(), f.spec.frame_count);
   EXPECT_EQ(delivered + source.dropped(), source.captured());
-  (void)checksum;
+  std::cout << "delivered " << delivered << ", dropped " << source.dropped() << " (checksum "
+            << checksum << ")\n";
 }
 
 }  // namespace

@@ -56,7 +56,8 @@ void renderStripe(const SyntheticScan& scan, const Eigen::Isometry3d& T_base_cam
   image = GrayImage(cam.width, cam.height, 0);
   // Surface in the camera frame: n_c . p = d_c.
   const Eigen::Vector3d n_c = T_base_cam.linear().transpose() * scan.surface_normal_base;
-  const double d_c = scan.surface_distance_mm - scan.surface_normal_base.dot(T_base_cam.translation());
+  const double d_c =
+      scan.surface_distance_mm - scan.surface_normal_base.dot(T_base_cam.translation());
   const Eigen::Vector3d n_l = scan.model.laser_plane.normal_cam;
   const double d_l = scan.model.laser_plane.distance_mm;
   // Points of the line for x_cam on a fine grid: solve the two plane equations for (y, z).

@@ -1,5 +1,7 @@
 // The prism target's CAD model: closed, positive area and volume, asymmetric, and its binary STL
 // round trip (own reader and registration's loadMesh).
+#include "sim/prism_model.hpp"
+
 #include <gtest/gtest.h>
 
 #include <Eigen/Eigenvalues>
@@ -8,7 +10,6 @@
 
 #include "registration/mesh.hpp"
 #include "registration/mesh_io.hpp"
-#include "sim/prism_model.hpp"
 #include "sim/stl_io.hpp"
 
 namespace lscan::sim {

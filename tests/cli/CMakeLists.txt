@@ -1,0 +1,5 @@
+# The lscan command end to end: a twin dataset through `lscan calibrate`, and every bad input of
+# the calibration dataset: non-zero exit, a message naming the file / line / field, no output file.
+add_test(NAME cli.calibrate_and_bad_inputs
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/calibrate_cli_test.sh $<TARGET_FILE:lscan>)
+set_tests_properties(cli.calibrate_and_bad_inputs PROPERTIES TIMEOUT 600 LABELS cli)

@@ -1,0 +1,109 @@
+#!/usr/bin/env bash
+# lscan calibrate / info / compare on a twin dataset, then each malformed input.
+set -u
+lscan=$1
+tmp=$(mktemp -d)
+trap 'rm -rf "$tmp"' EXIT
+checks=0
+
+fail() {
+  echo "FAIL: $*"
+  exit 1
+}
+
+# expect_error NAME EXPECTED_TEXT OUTPUT_FILE -- COMMAND...: non-zero exit, the text in the
+# message, and no output file left behind.
+expect_error() {
+  local name=$1 want=$2 output=$3
+  shift 4
+  local out rc
+  out=$("$@" 2>&1)
+  rc=$?
+  [ "$rc" -ne 0 ] || fail "$name: exit code 0 ($out)"
+  grep -qF -- "$want" <<<"$out" || fail "$name: message lacks '$want': $out"
+  [ ! -e "$output" ] || fail "$name: output file $output was written"
+  ls "$(dirname "$output")" 2>/dev/null | grep -q '\.tmp' && fail "$name: temporary file left"
+  echo "ok: $name: $(tail -n 1 <<<"$out")"
+  checks=$((checks + 1))
+}
+
+# A blank 8-bit gray PNG of the given size (python's zlib; no image library needed).
+blank_png() {
+  python3 - "$1" "$2" "$3" <<'PY'
+import struct, sys, zlib
+path, w, h = sys.argv[1], int(sys.argv[2]), int(sys.argv[3])
+raw = b"".join(b"\x00" + bytes([40]) * w for _ in range(h))
+def chunk(t, d):
+    c = struct.pack(">I", len(d)) + t + d
+    return c + struct.pack(">I", zlib.crc32(t + d) & 0xFFFFFFFF)
+png = b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", struct.pack(">IIBBBBB", w, h, 8, 0, 0, 0, 0))
+png += chunk(b"IDAT", zlib.compress(raw)) + chunk(b"IEND", b"")
+open(path, "wb").write(png)
+PY
+}
+
+"$lscan" simulate calibration --out "$tmp/ds" --seed 3 -q >/dev/null || fail "simulate"
+"$lscan" calibrate "$tmp/ds" --out "$tmp/out/calib.yaml" --json -q >"$tmp/calib.json" 2>"$tmp/calib.err" ||
+  fail "calibrate: $(cat "$tmp/calib.err")"
+grep -q '"converged": true' "$tmp/calib.json" || fail "joint refinement did not converge"
+"$lscan" info "$tmp/out/calib.yaml" >/dev/null || fail "info on the written model"
+"$lscan" compare "$tmp/out/calib.yaml" "$tmp/ds/truth.yaml" >"$tmp/compare.txt" || fail "compare"
+grep -q "T_end_cam_translation_error_mm" "$tmp/compare.txt" || fail "compare output"
+checks=$((checks + 1))
+echo "ok: calibrate, info and compare on a twin dataset"
+
+copy() { rm -rf "$tmp/$1"; cp -r "$tmp/ds" "$tmp/$1"; mkdir -p "$tmp/o_$1"; }
+
+copy missing
+rm "$tmp/missing/images/view05_board.png"
+expect_error "missing image" "view05_board.png" "$tmp/o_missing/c.yaml" -- \
+  "$lscan" calibrate "$tmp/missing" --out "$tmp/o_missing/c.yaml" -q
+
+copy nan
+sed -i '7s/,[^,]*$/,nan/' "$tmp/nan/captures.csv"
+expect_error "NaN in a pose" "captures.csv:7" "$tmp/o_nan/c.yaml" -- \
+  "$lscan" calibrate "$tmp/nan" --out "$tmp/o_nan/c.yaml" -q
+
+copy fields
+sed -i '8s/,[^,]*$//' "$tmp/fields/captures.csv"
+expect_error "a pose with a missing field" "captures.csv:8" "$tmp/o_fields/c.yaml" -- \
+  "$lscan" calibrate "$tmp/fields" --out "$tmp/o_fields/c.yaml" -q
+
+copy unknown_key
+echo "robot_pose_formt: axis_angle" >>"$tmp/unknown_key/dataset.yaml"
+expect_error "unknown key in dataset.yaml" "robot_pose_formt" "$tmp/o_unknown_key/c.yaml" -- \
+  "$lscan" calibrate "$tmp/unknown_key" --out "$tmp/o_unknown_key/c.yaml" -q
+
+copy few_poses
+# Keep robot poses on two of the six step-2 views (target 4): hand-eye needs three.
+awk -F, 'BEGIN { OFS = "," } NR > 1 && $4 == 4 { n++; if (n > 2) for (i = 5; i <= 10; i++) $i = "" } { print }' \
+  "$tmp/ds/captures.csv" >"$tmp/few_poses/captures.csv"
+expect_error "fewer than 3 robot poses" "hand-eye calibration failed" "$tmp/o_few_poses/c.yaml" -- \
+  "$lscan" calibrate "$tmp/few_poses" --out "$tmp/o_few_poses/c.yaml" -q
+
+copy no_board
+for f in "$tmp"/no_board/images/*_board.png; do blank_png "$f" 1280 1024; done
+expect_error "board found in no image" "camera calibration failed" "$tmp/o_no_board/c.yaml" -- \
+  "$lscan" calibrate "$tmp/no_board" --out "$tmp/o_no_board/c.yaml" -q
+
+copy bad_png
+echo "not a png" >"$tmp/bad_png/images/view02_board.png"
+expect_error "unreadable image" "view02_board.png" "$tmp/o_bad_png/c.yaml" -- \
+  "$lscan" calibrate "$tmp/bad_png" --out "$tmp/o_bad_png/c.yaml" -q
+
+expect_error "no dataset" "dataset.yaml" "$tmp/o_none/c.yaml" -- \
+  "$lscan" calibrate "$tmp/does_not_exist" --out "$tmp/o_none/c.yaml" -q
+
+# Camera only (no laser images, no poses): a partial model without plane or hand-eye keys.
+copy camera_only
+awk -F, 'BEGIN { OFS = "," } NR > 1 { $3 = ""; for (i = 5; i <= 10; i++) $i = "" } { print }' \
+  "$tmp/ds/captures.csv" >"$tmp/camera_only/captures.csv"
+"$lscan" calibrate "$tmp/camera_only" --out "$tmp/o_camera_only/c.yaml" -q >/dev/null ||
+  fail "camera-only calibration"
+grep -q "T_end_cam" "$tmp/o_camera_only/c.yaml" && fail "camera-only model has a T_end_cam"
+"$lscan" info "$tmp/o_camera_only/c.yaml" | grep -q "laser_plane: not calibrated" ||
+  fail "info does not say the plane is missing"
+checks=$((checks + 1))
+echo "ok: camera-only dataset gives a camera-only model"
+
+echo "$checks passed, 0 failed"
