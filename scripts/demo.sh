@@ -3,7 +3,8 @@
 #   1. render the paper's 16-image calibration dataset (4 placements at pose I, 6 robot poses),
 #   2. calibrate camera, laser plane and hand-eye at once, then refine jointly with uncertainty,
 #   3. compare the result with the twin's truth (which is the paper's eqs. 18-20),
-#   4. render the accuracy-verification dataset (IV-C) and measure Table II.
+#   4. render the accuracy-verification dataset (IV-C) and measure Table II,
+#   5. render a sweep over the prism target (IV-D) and turn it into a point cloud in the base frame.
 # Everything is written under BUILD_DIR/demo.
 set -euo pipefail
 build=${1:-build}
@@ -26,4 +27,8 @@ echo "== 4. accuracy verification (the paper's Table II: interval 0.125 mm, plan
 "$lscan" simulate verification --out "$out/verification" --seed "$((seed + 1))"
 "$lscan" verify "$out/verification" --calib "$out/calib.yaml"
 echo
-echo "demo: outputs in $out (calib.yaml, calibration/, verification/)"
+echo "== 5. a sweep over the prism target on the rotary platform, through the frame pipeline"
+"$lscan" simulate scan --out "$out/scan" --seed "$((seed + 2))"
+"$lscan" scan "$out/scan" --calib "$out/calib.yaml" --out "$out/cloud.ply"
+echo
+echo "demo: outputs in $out (calib.yaml, cloud.ply, calibration/, verification/, scan/)"
