@@ -162,9 +162,25 @@ ProcedurePlan planVerification(const Scenario& s) {
     v.laser_image = true;
     v.T_base_target = T_base_flat;
     // Stripes verification_step_mm apart, centred on the board (by default in the middle of
-    // square rows: target y = 5, 25, 45, 65 mm), crossing the grid's vertical lines.
+    // square rows: target y = 5, 25, 45, 65 mm), crossing the grid's vertical lines. Like the
+    // paper's Table I the poses also differ in height (up to 8 mm) and orientation (a few degrees
+    // about the optical axis and a tilt), so that a wrong laser plane shows in the errors.
+    constexpr double kHeightMm[4] = {0.0, 8.0, -2.0, 4.0};
+    constexpr double kRollDeg[4] = {0.0, 3.0, -2.0, 4.0};
+    constexpr double kTiltDeg[4] = {0.0, 2.0, -3.0, 1.0};
     const double y_target = c.y() + (k - 1.5) * p.verification_step_mm;
-    const Eigen::Isometry3d T_base_cam = T_base_flat * translation(c.x(), y_target - y_stripe, -D);
+    const Eigen::Matrix3d R =
+        (Eigen::AngleAxisd(degToRad(kRollDeg[k]), Eigen::Vector3d::UnitZ()) *
+         Eigen::AngleAxisd(degToRad(kTiltDeg[k]), Eigen::Vector3d::UnitX()))
+            .toRotationMatrix();
+    Eigen::Isometry3d T_target_cam = translation(c.x(), y_target - y_stripe, -(D + kHeightMm[k]));
+    T_target_cam.linear() = R;
+    // Move the camera along target y until the stripe crosses target x = c.x() at y_target (a
+    // translation along y moves the stripe on the flat board by the same amount).
+    const Eigen::Vector3d n_t = T_target_cam.linear() * L.normal_cam;
+    const double d_t = L.distance_mm + n_t.dot(T_target_cam.translation());
+    T_target_cam.translation().y() += y_target - (d_t - n_t.x() * c.x()) / n_t.y();
+    const Eigen::Isometry3d T_base_cam = T_base_flat * T_target_cam;
     if (!reach(s, T_base_cam, v, plan)) return plan;
     plan.views.push_back(v);
   }
