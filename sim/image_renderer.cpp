@@ -15,6 +15,24 @@
 namespace lscan::sim {
 namespace {
 
+/// Sum of sample(ray) over n x n sub-pixel positions of pixel (u, v), each ray (x, y, 1)
+/// interpolated bilinearly between the pixel's corner rays cornerRay(u, v) .. cornerRay(u+1, v+1).
+template <typename CornerRay, typename Sample>
+double sumOverSubpixels(const CornerRay& cornerRay, int u, int v, int n, const Sample& sample) {
+  const Eigen::Vector2d r00 = cornerRay(u, v), r10 = cornerRay(u + 1, v), r01 = cornerRay(u, v + 1),
+                        r11 = cornerRay(u + 1, v + 1);
+  double sum = 0.0;
+  for (int b = 0; b < n; ++b) {
+    const double fb = (b + 0.5) / n;
+    const Eigen::Vector2d left = r00 + (r01 - r00) * fb, right = r10 + (r11 - r10) * fb;
+    for (int a = 0; a < n; ++a) {
+      const Eigen::Vector2d xy = left + (right - left) * ((a + 0.5) / n);
+      sum += sample(Eigen::Vector3d(xy.x(), xy.y(), 1.0));
+    }
+  }
+  return sum;
+}
+
 constexpr std::int32_t kKeyNothing = -2;
 constexpr std::int32_t kKeyPlatform = -1;
 constexpr std::int32_t kKeyMargin = 0;  // board squares are 1 + cell index
@@ -297,17 +315,9 @@ void ImageRenderer::renderInto(const SceneView& scene, ImageKind kind, std::uint
           rho = buf.corner_reflectance[k00];
         } else {
           ++st.supersampled_pixels;
-          const Eigen::Vector2d r00 = cornerRay(u, v), r10 = cornerRay(u + 1, v),
-                                r01 = cornerRay(u, v + 1), r11 = cornerRay(u + 1, v + 1);
-          double sum = 0.0;
-          for (int b = 0; b < n; ++b) {
-            const double fb = (b + 0.5) / n;
-            const Eigen::Vector2d left = r00 + (r01 - r00) * fb, right = r10 + (r11 - r10) * fb;
-            for (int a = 0; a < n; ++a) {
-              const Eigen::Vector2d xy = left + (right - left) * ((a + 0.5) / n);
-              sum += geo.hit({xy.x(), xy.y(), 1.0}).reflectance;
-            }
-          }
+          const double sum = sumOverSubpixels(
+              [this](int i, int j) { return cornerRay(i, j); }, u, v, n,
+              [&](const Eigen::Vector3d& ray) { return geo.hit(ray).reflectance; });
           rho = sum / (n * n);
         }
         row[u] = static_cast<float>(scale * rho * illum(u, v));
@@ -368,32 +378,26 @@ void ImageRenderer::renderInto(const SceneView& scene, ImageKind kind, std::uint
         st.band_first_row = std::min(st.band_first_row, buf.band_lo[u]);
         st.band_last_row = std::max(st.band_last_row, buf.band_hi[u]);
         for (int v = buf.band_lo[u]; v <= buf.band_hi[u]; ++v) {
-          const Eigen::Vector2d r00 = cornerRay(u, v), r10 = cornerRay(u + 1, v),
-                                r01 = cornerRay(u, v + 1), r11 = cornerRay(u + 1, v + 1);
-          double sum = 0.0;
-          for (int b = 0; b < kSub; ++b) {
-            const double fb = (b + 0.5) / kSub;
-            const Eigen::Vector2d left = r00 + (r01 - r00) * fb, right = r10 + (r11 - r10) * fb;
-            for (int a = 0; a < kSub; ++a) {
-              const Eigen::Vector2d xy = left + (right - left) * ((a + 0.5) / kSub);
-              const Eigen::Vector3d ray(xy.x(), xy.y(), 1.0);
-              ++st.band_samples;
-              const Hit h = geo.hit(ray);
-              if (h.surface < 0) continue;
-              const Eigen::Vector3d p = h.t * ray;
-              const double sd = nL.dot(p) - dL;
-              if (std::abs(sd) > s_max) continue;
-              Eigen::Vector3d N = geo.patch(h.surface).normal;
-              if (N.dot(p) > 0) N = -N;  // the face the camera sees
-              const Eigen::Vector3d to_laser = L.origin_cam_mm - p;
-              const double dist = to_laser.norm();
-              const double cos_inc = N.dot(to_laser) / dist;
-              if (cos_inc <= 0) continue;  // the laser lights the other face
-              if (geo.blocked(p, L.origin_cam_mm, h.surface)) continue;  // shadow
-              sum += peak * h.reflectance * cos_inc * (kReferenceDistanceMm / dist) *
-                     std::exp(-sd * sd * inv2s2);
-            }
-          }
+          const double sum =
+              sumOverSubpixels([this](int i, int j) { return cornerRay(i, j); }, u, v, kSub,
+                               [&](const Eigen::Vector3d& ray) {
+                                 ++st.band_samples;
+                                 const Hit h = geo.hit(ray);
+                                 if (h.surface < 0) return 0.0;
+                                 const Eigen::Vector3d p = h.t * ray;
+                                 const double sd = nL.dot(p) - dL;
+                                 if (std::abs(sd) > s_max) return 0.0;
+                                 Eigen::Vector3d N = geo.patch(h.surface).normal;
+                                 if (N.dot(p) > 0) N = -N;  // the face the camera sees
+                                 const Eigen::Vector3d to_laser = L.origin_cam_mm - p;
+                                 const double dist = to_laser.norm();
+                                 const double cos_inc = N.dot(to_laser) / dist;
+                                 if (cos_inc <= 0) return 0.0;  // lit from behind
+                                 if (geo.blocked(p, L.origin_cam_mm, h.surface))
+                                   return 0.0;  // shadow
+                                 return peak * h.reflectance * cos_inc *
+                                        (kReferenceDistanceMm / dist) * std::exp(-sd * sd * inv2s2);
+                               });
           if (sum <= 0) continue;
           double value = sum / (kSub * kSub);
           if (speckle) value *= std::max(0.0, 1.0 + L.speckle_contrast * rng.normal());

@@ -69,11 +69,19 @@ Eigen::Isometry3d flatBoardPose(const Scenario& s) {
          translation(-boardCentreTarget(s.board).x(), -boardCentreTarget(s.board).y(), 0.0);
 }
 
-ProcedurePlan planCalibration(const Scenario& s) {
+namespace {
+/// A valid plan without views, the platform placed as the scenario says.
+ProcedurePlan emptyPlan(const Scenario& s) {
   ProcedurePlan plan;
   plan.valid = true;
   plan.T_base_platform = translation(s.platform.centre_base_mm.x(), s.platform.centre_base_mm.y(),
                                      s.platform.centre_base_mm.z());
+  return plan;
+}
+}  // namespace
+
+ProcedurePlan planCalibration(const Scenario& s) {
+  ProcedurePlan plan = emptyPlan(s);
   const ProcedureSpec& p = s.procedure;
   const Eigen::Isometry3d T_base_flat = flatBoardPose(s);
   const Eigen::Vector3d c = boardCentreTarget(s.board);
@@ -141,10 +149,7 @@ ProcedurePlan planCalibration(const Scenario& s) {
 }
 
 ProcedurePlan planVerification(const Scenario& s) {
-  ProcedurePlan plan;
-  plan.valid = true;
-  plan.T_base_platform = translation(s.platform.centre_base_mm.x(), s.platform.centre_base_mm.y(),
-                                     s.platform.centre_base_mm.z());
+  ProcedurePlan plan = emptyPlan(s);
   const ProcedureSpec& p = s.procedure;
   const Eigen::Isometry3d T_base_flat = flatBoardPose(s);
   const Eigen::Vector3d c = boardCentreTarget(s.board);
@@ -169,10 +174,9 @@ ProcedurePlan planVerification(const Scenario& s) {
     constexpr double kRollDeg[4] = {0.0, 3.0, -2.0, 4.0};
     constexpr double kTiltDeg[4] = {0.0, 2.0, -3.0, 1.0};
     const double y_target = c.y() + (k - 1.5) * p.verification_step_mm;
-    const Eigen::Matrix3d R =
-        (Eigen::AngleAxisd(degToRad(kRollDeg[k]), Eigen::Vector3d::UnitZ()) *
-         Eigen::AngleAxisd(degToRad(kTiltDeg[k]), Eigen::Vector3d::UnitX()))
-            .toRotationMatrix();
+    const Eigen::Matrix3d R = (Eigen::AngleAxisd(degToRad(kRollDeg[k]), Eigen::Vector3d::UnitZ()) *
+                               Eigen::AngleAxisd(degToRad(kTiltDeg[k]), Eigen::Vector3d::UnitX()))
+                                  .toRotationMatrix();
     Eigen::Isometry3d T_target_cam = translation(c.x(), y_target - y_stripe, -(D + kHeightMm[k]));
     T_target_cam.linear() = R;
     // Move the camera along target y until the stripe crosses target x = c.x() at y_target (a
