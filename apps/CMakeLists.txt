@@ -13,3 +13,29 @@ add_executable(lscan
 target_link_libraries(lscan PRIVATE lscan::calib lscan::pipeline lscan::registration lscan::sim
                                     lscan::version CLI11::CLI11)
 lscan_set_warnings(lscan)
+
+# lscan::report — PNG plots (OpenCV drawing, private) and a tiny HTML page builder for reports.
+add_library(lscan_report report/plot.cpp report/html.cpp)
+add_library(lscan::report ALIAS lscan_report)
+target_include_directories(lscan_report PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(lscan_report PUBLIC lscan::errors PRIVATE opencv_core opencv_imgproc opencv_imgcodecs)
+target_include_directories(lscan_report SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
+lscan_set_warnings(lscan_report)
+target_link_libraries(lscan PRIVATE lscan::report)
+# lscan::app_config — config/pipeline.yaml and config/registration.yaml read into the option structs
+# (apps/config/; yaml-cpp private), and `lscan config show`.
+add_library(lscan_app_config config/config_entry.cpp config/pipeline_config.cpp config/registration_config.cpp)
+add_library(lscan::app_config ALIAS lscan_app_config)
+target_include_directories(lscan_app_config PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(lscan_app_config PUBLIC lscan::pipeline lscan::registration PRIVATE yaml-cpp)
+lscan_set_warnings(lscan_app_config)
+target_sources(lscan PRIVATE cmd_config.cpp)
+target_link_libraries(lscan PRIVATE lscan::app_config)
+add_subdirectory(experiment)  # lscan::experiment and `lscan experiment` (apps/experiment/CMakeLists.txt)
+# lscan pose (apps/cloud_input.cmake: its sources and their PCL io / OpenCV dependencies).
+include(${CMAKE_CURRENT_SOURCE_DIR}/cloud_input.cmake)
+target_sources(lscan PRIVATE cmd_run.cpp line/line_config.cpp line/cell_source.cpp line/scan_signal.cpp line/line_calibration.cpp line/line_runner.cpp)  # lscan run (apps/line/)
+target_link_libraries(lscan PRIVATE yaml-cpp)  # lscan run: apps/line/line_config.cpp
+target_sources(lscan PRIVATE cmd_bench.cpp bench_baseline.cpp)  # lscan bench; the naive OpenCV baseline:
+target_link_libraries(lscan PRIVATE opencv_core opencv_imgproc opencv_calib3d)  # bench_baseline.cpp
+target_sources(lscan PRIVATE calibration_report.cpp)  # lscan calibrate --report

@@ -21,6 +21,11 @@ void registerCalibrateCommand(CLI::App& app);
 void registerScanCommand(CLI::App& app);
 void registerCompareCommand(CLI::App& app);
 void registerVerifyCommand(CLI::App& app);
+void registerExperimentCommand(CLI::App& app);
+void registerConfigCommand(CLI::App& app);
+void registerPoseCommand(CLI::App& app);
+void registerRunCommand(CLI::App& app);
+void registerBenchCommand(CLI::App& app);
 
 /// Escapes a string for a JSON string literal (without the quotes).
 std::string jsonEscape(const std::string& s);

@@ -10,10 +10,12 @@
 #include <iostream>
 #include <sstream>
 
+#include "apps/calibration_report.hpp"
 #include "apps/cli_common.hpp"
 #include "calib/calibration_dataset.hpp"
 #include "calib/input_error.hpp"
 #include "calib/pose.hpp"
+#include "calib/pose_set_check.hpp"
 #include "calib/sensor_model_io.hpp"
 #include "lscan/version.hpp"
 #include "pipeline/calibration_stage.hpp"
@@ -24,6 +26,7 @@ namespace {
 struct CalibrateOptions {
   std::string dataset;
   std::string out;
+  std::string report;
   bool json = false;
   bool quiet = false;
   std::string hand_eye_method = "tsai";
@@ -57,6 +60,48 @@ calib::HandEyeMethod methodOrThrow(const std::string& name) {
 std::string statusText(const pipeline::StageStatus& s) {
   if (s.ok) return "ok";
   return (s.ran ? "failed: " : "not run: ") + s.reason;
+}
+
+std::string vec3(const Eigen::Vector3d& v, int precision) {
+  return "(" + num(v.x(), precision) + ", " + num(v.y(), precision) + ", " + num(v.z(), precision) +
+         ")";
+}
+
+std::string finiteOr(double v, int precision, const std::string& otherwise) {
+  return std::isfinite(v) ? num(v, precision) : otherwise;
+}
+
+void printPoseCheck(const calib::PoseSetCheck& c, const std::vector<int>& view_ids) {
+  const calib::HandEyeConditioning& h = c.conditioning;
+  std::cout << "pose-set check: " << c.posed_views << " posed views, " << c.pairs.size()
+            << " pairs (" << h.pairs_used << " used)";
+  if (!c.pairs.empty()) {
+    std::cout << ", pair rotation " << num(radToDeg(c.min_rotation_rad), 1) << " .. "
+              << num(radToDeg(c.max_rotation_rad), 1) << " deg (median "
+              << num(radToDeg(c.median_rotation_rad), 1) << ")";
+  }
+  std::cout << "\n";
+  if (h.pairs_used > 0) {
+    std::cout << "  axis spread " << num(radToDeg(h.axis_spread_rad), 1)
+              << " deg, information condition " << finiteOr(h.information_condition, 2, "infinite")
+              << " (lambda " << vec3(h.information_eigenvalues, 4) << "), Tsai rotation system "
+              << finiteOr(h.tsai_rotation_condition, 2, "infinite") << "\n";
+  }
+  if (c.depth_points > 0) {
+    std::cout << "  stripe depth " << num(c.depth_min_mm, 1) << " .. " << num(c.depth_max_mm, 1)
+              << " mm (span " << num(c.depth_span_mm, 1) << " mm)\n";
+  }
+  for (const auto& w : c.warnings) std::cout << "  warning: " << w << "\n";
+  if (c.suggestion) {
+    const calib::SuggestedPose& s = *c.suggestion;
+    std::cout << "  suggested extra pose (x y z mm, rx ry rz rad): "
+              << vec3(s.T_base_end.translation(), 2) << ", "
+              << vec3(rotationVector(s.T_base_end.linear()), 5) << "\n"
+              << "    = view " << view_ids[s.reference_view] << "'s flange rotated "
+              << num(radToDeg(s.rotation_rad), 1) << " deg about end axis "
+              << vec3(s.rotation_axis_end, 3) << " through the board centre; information "
+              << "condition -> " << finiteOr(s.after.information_condition, 2, "infinite") << "\n";
+  }
 }
 
 void printText(const pipeline::CalibrationStageResult& r, const calib::CalibrationDataset& d,
@@ -155,8 +200,63 @@ void printText(const pipeline::CalibrationStageResult& r, const calib::Calibrati
   std::cout << "time: " << num(seconds, 3) << " s\n";
 }
 
+std::string jsonNumber(double v) {
+  if (!std::isfinite(v)) return "null";
+  std::ostringstream o;
+  o.precision(12);
+  o << v;
+  return o.str();
+}
+
+std::string jsonVec3(const Eigen::Vector3d& v) {
+  return "[" + jsonNumber(v.x()) + ", " + jsonNumber(v.y()) + ", " + jsonNumber(v.z()) + "]";
+}
+
+std::string poseCheckJson(const calib::PoseSetCheck& c, const std::vector<int>& view_ids) {
+  const calib::HandEyeConditioning& h = c.conditioning;
+  std::ostringstream j;
+  j << "{\"posed_views\": " << c.posed_views << ", \"placements\": " << c.placements
+    << ", \"pairs\": " << c.pairs.size() << ", \"pairs_used\": " << h.pairs_used
+    << ", \"min_rotation_rad\": " << jsonNumber(c.min_rotation_rad)
+    << ", \"median_rotation_rad\": " << jsonNumber(c.median_rotation_rad)
+    << ", \"max_rotation_rad\": " << jsonNumber(c.max_rotation_rad)
+    << ", \"axis_spread_rad\": " << jsonNumber(h.axis_spread_rad)
+    << ", \"information_eigenvalues\": " << jsonVec3(h.information_eigenvalues)
+    << ", \"information_condition\": " << jsonNumber(h.information_condition)
+    << ", \"tsai_rotation_condition\": " << jsonNumber(h.tsai_rotation_condition)
+    << ", \"weakest_direction_end\": " << jsonVec3(h.weakest_direction_end)
+    << ", \"least_excited_axis_end\": " << jsonVec3(h.least_excited_axis_end)
+    << ", \"depth_points\": " << c.depth_points
+    << ", \"depth_min_mm\": " << jsonNumber(c.depth_min_mm)
+    << ", \"depth_max_mm\": " << jsonNumber(c.depth_max_mm)
+    << ", \"depth_span_mm\": " << jsonNumber(c.depth_span_mm)
+    << ", \"hand_eye_weak\": " << (c.hand_eye_weak ? "true" : "false")
+    << ", \"depth_weak\": " << (c.depth_weak ? "true" : "false") << ", \"warnings\": [";
+  for (std::size_t i = 0; i < c.warnings.size(); ++i) {
+    j << (i ? ", " : "") << "\"" << jsonEscape(c.warnings[i]) << "\"";
+  }
+  j << "], \"suggestion\": ";
+  if (!c.suggestion) {
+    j << "null";
+  } else {
+    const calib::SuggestedPose& s = *c.suggestion;
+    j << "{\"reference_view\": " << view_ids[s.reference_view]
+      << ", \"t_mm\": " << jsonVec3(s.T_base_end.translation())
+      << ", \"rotvec_rad\": " << jsonVec3(rotationVector(s.T_base_end.linear()))
+      << ", \"rotation_axis_end\": " << jsonVec3(s.rotation_axis_end)
+      << ", \"rotation_rad\": " << jsonNumber(s.rotation_rad)
+      << ", \"view_tilt_rad\": " << jsonNumber(s.view_tilt_rad)
+      << ", \"information_condition_after\": " << jsonNumber(s.after.information_condition)
+      << ", \"information_eigenvalues_after\": " << jsonVec3(s.after.information_eigenvalues)
+      << "}";
+  }
+  j << "}";
+  return j.str();
+}
+
 void printJson(const pipeline::CalibrationStageResult& r, double seconds,
-               const std::string& out) {
+               const std::string& out, const calib::PoseSetCheck& pose_check,
+               const std::vector<int>& pose_view_ids, const std::string& report) {
   std::ostringstream j;
   j.precision(12);
   const auto& cam = r.closed_form.camera;
@@ -226,6 +326,8 @@ void printJson(const pipeline::CalibrationStageResult& r, double seconds,
     for (int i = 0; i < 16; ++i) j << (i ? ", " : "") << M(i / 4, i % 4);
     j << "]}";
   }
+  j << ", \"pose_set_check\": " << poseCheckJson(pose_check, pose_view_ids);
+  j << ", \"report\": " << (report.empty() ? "null" : "\"" + jsonEscape(report) + "\"");
   j << ", \"warnings\": [";
   for (std::size_t i = 0; i < r.warnings.size(); ++i) {
     j << (i ? ", " : "") << "\"" << jsonEscape(r.warnings[i]) << "\"";
@@ -243,10 +345,19 @@ void registerCalibrateCommand(CLI::App& app) {
       "Calibrate camera, laser plane and hand-eye at once from one calibration dataset "
       "(docs/formats.md), as in the paper's section III: Zhang's method on every clear board "
       "image, the laser plane from the stripes on the board, T_end_cam by Tsai-Lenz. Runs every "
-      "stage the data allows and writes the sensor model as OpenCV FileStorage YAML.\n"
-      "Example: lscan calibrate build/demo/calibration --out build/demo/calib.yaml");
+      "stage the data allows and writes the sensor model as OpenCV FileStorage YAML. Then checks "
+      "the pose set (rotation diversity and conditioning of the hand-eye problem, depth coverage "
+      "of the laser plane) and, when it is weak, suggests an extra robot pose. With --report DIR "
+      "also writes DIR/index.html, DIR/report.md and PNG figures comparing the closed-form and "
+      "the refined calibration (per-view reprojection RMS, feature residuals, laser-plane "
+      "residuals, hand-eye pairs), with 1-sigma of every parameter.\n"
+      "Example: lscan calibrate build/demo/calibration --out build/demo/calib.yaml "
+      "--report build/demo/calib_report");
   cmd->add_option("dataset", opts->dataset, "calibration dataset directory")->required();
   cmd->add_option("--out,-o", opts->out, "sensor model to write (YAML)")->required();
+  cmd->add_option("--report", opts->report,
+                  "write a human-readable report folder (index.html, report.md, PNG figures); "
+                  "an existing folder of that name is replaced");
   cmd->add_flag("--json", opts->json, "print the summary as one JSON object");
   cmd->add_flag("--quiet,-q", opts->quiet, "no progress output");
   cmd->add_option("--hand-eye-method", opts->hand_eye_method,
@@ -257,6 +368,10 @@ void registerCalibrateCommand(CLI::App& app) {
     const auto t0 = std::chrono::steady_clock::now();
     pipeline::CalibrationStageOptions options;
     options.hand_eye.method = methodOrThrow(opts->hand_eye_method);
+    if (std::error_code ec; !opts->report.empty() && std::filesystem::exists(opts->report, ec) &&
+                            !std::filesystem::is_directory(opts->report, ec)) {
+      throw InputError(opts->report, 0, "--report", "exists and is not a directory");
+    }
     const calib::CalibrationDataset dataset = calib::readCalibrationDataset(opts->dataset);
     const pipeline::CalibrationImages images =
         pipeline::loadCalibrationImages(dataset, options.laser_channel);
@@ -304,14 +419,41 @@ void registerCalibrateCommand(CLI::App& app) {
     result.info.source = dataset.directory.string();
     for (const auto& w : result.warnings) result.info.warnings.push_back(w);
     result.info.residuals["compute_time_s"] = seconds;
-    const std::filesystem::path out_dir = std::filesystem::path(opts->out).parent_path();
-    if (!out_dir.empty()) std::filesystem::create_directories(out_dir);
-    calib::writeSensorModel(opts->out, result.model, result.info);
+    const calib::PoseSetCheck pose_check = calib::checkPoseSet(poseSetInput(dataset, result));
+    const std::vector<int> pose_view_ids = poseSetViewIds(dataset, result);
+    // The report first (it appears complete or not at all), then the model; a model that cannot
+    // be written takes the report with it.
+    if (!opts->report.empty()) {
+      CalibrationReportInput report;
+      report.dataset = &dataset;
+      report.result = &result;
+      report.options = &options;
+      report.pose_check = &pose_check;
+      report.model_path = opts->out;
+      report.command_line = "lscan calibrate " + opts->dataset + " --out " + opts->out +
+                            " --report " + opts->report + " --hand-eye-method " +
+                            opts->hand_eye_method;
+      report.seconds = seconds;
+      writeCalibrationReport(opts->report, report);
+    }
+    try {
+      const std::filesystem::path out_dir = std::filesystem::path(opts->out).parent_path();
+      if (!out_dir.empty()) std::filesystem::create_directories(out_dir);
+      calib::writeSensorModel(opts->out, result.model, result.info);
+    } catch (...) {
+      if (!opts->report.empty()) {
+        std::error_code ec;
+        std::filesystem::remove_all(opts->report, ec);
+      }
+      throw;
+    }
     if (opts->json) {
-      printJson(result, seconds, opts->out);
+      printJson(result, seconds, opts->out, pose_check, pose_view_ids, opts->report);
     } else {
       printText(result, dataset, seconds);
+      printPoseCheck(pose_check, pose_view_ids);
       std::cout << "wrote " << opts->out << "\n";
+      if (!opts->report.empty()) std::cout << "wrote " << opts->report << "/index.html\n";
     }
   });
 }

@@ -1,6 +1,7 @@
-// `lscan scan SEQ --calib calib.yaml --out cloud.pcd|cloud.ply`: turns a scan recording into a
-// point cloud in the robot base frame with the frame pipeline (pipeline/frame_pipeline.hpp), and
-// prints what became of every frame and point.
+// `lscan scan SEQ --calib calib.yaml --out cloud.pcd|cloud.ply [--config pipeline.yaml]`: turns a
+// scan recording into a point cloud in the robot base frame with the frame pipeline
+// (pipeline/frame_pipeline.hpp) and the cloud filters (pipeline/cloud_filter.hpp), and prints
+// what became of every frame and point.
 #include <CLI/CLI.hpp>
 
 #include <array>
@@ -14,9 +15,12 @@
 #include <vector>
 
 #include "apps/cli_common.hpp"
+#include "apps/config/pipeline_config.hpp"
+#include "apps/scan_to_cloud.hpp"
 #include "calib/input_error.hpp"
 #include "calib/scan_recording.hpp"
 #include "calib/sensor_model_io.hpp"
+#include "pipeline/cloud_filter.hpp"
 #include "pipeline/frame_pipeline.hpp"
 #include "pipeline/point_cloud.hpp"
 
@@ -29,11 +33,15 @@ struct ScanOptions {
   std::string sequence;
   std::string calib;
   std::string out;
+  std::string config;
   int threads = 0;
   int frames_in_flight = 0;
   bool serial = false;
   bool json = false;
   bool quiet = false;
+  // Whether the flags were given (they override the configuration file).
+  bool threads_given = false;
+  bool frames_in_flight_given = false;
 };
 
 // Ordered (key, number) pairs printed as "key: value" lines or one JSON object.
@@ -47,8 +55,8 @@ void add(Summary& s, const std::string& key, T value) {
   s.emplace_back(key, v.str());
 }
 
-Summary summarise(const pipeline::FramePipelineStats& st, const std::string& out,
-                  std::size_t cloud_points) {
+Summary summarise(const pipeline::FramePipelineStats& st, const pipeline::CloudFilterStats& cf,
+                  const std::string& out, std::size_t cloud_points) {
   using pipeline::PoseQueryStatus;
   const auto rejected = [&](PoseQueryStatus r) { return st.frames_rejected[static_cast<int>(r)]; };
   Summary s;
@@ -78,6 +86,11 @@ Summary summarise(const pipeline::FramePipelineStats& st, const std::string& out
   }};
   for (const auto& [key, status] : tri) add(s, key, st.triangulation[static_cast<int>(status)]);
   add(s, "points_rescued", st.rescued);
+  add(s, "points_before_cloud_filter", cf.input);
+  add(s, "points_rejected.cloud_outlier", cf.outliers);
+  add(s, "points_merged.voxel", cf.merged);
+  add(s, "cloud_filter_ms.outlier", cf.outlier_ns * 1e-6);
+  add(s, "cloud_filter_ms.voxel", cf.voxel_ns * 1e-6);
   add(s, "threads", st.threads);
   add(s, "frames_in_flight", st.tokens);
   add(s, "seconds", st.wall_ns * 1e-9);
@@ -112,39 +125,28 @@ void runScan(const ScanOptions& o) {
   // Usage errors before any work.
   const std::optional<pipeline::CloudFormat> format = pipeline::cloudFormatFromPath(o.out);
   if (!format) {
-    throw CLI::ValidationError("--out", "unknown extension of '" + o.out + "' (use .pcd or .ply)");
+    throw InputError(o.out, 0, "--out", "unknown cloud file extension (use .pcd or .ply)");
   }
   const fs::path out_dir = fs::path(o.out).parent_path();
   if (!out_dir.empty() && !fs::is_directory(out_dir)) {
     throw InputError(o.out, 0, "--out", "the output's directory does not exist");
   }
+  const PipelineConfig config = o.config.empty() ? PipelineConfig{} : readPipelineConfig(o.config);
   const calib::LoadedSensorModel model = calib::readSensorModel(o.calib);
   const calib::ScanRecording recording = calib::readScanRecording(o.sequence);
-  const calib::CameraModel& camera = model.model.camera;
-  if (camera.width != recording.info.width || camera.height != recording.info.height) {
-    throw InputError(o.calib, 0, "image_width",
-                     "the model's camera is " + std::to_string(camera.width) + "x" +
-                         std::to_string(camera.height) + " but the recording's frames are " +
-                         std::to_string(recording.info.width) + "x" +
-                         std::to_string(recording.info.height));
-  }
 
-  pipeline::FramePipelineOptions options;
-  options.execution = o.serial ? pipeline::Execution::kSerial : pipeline::Execution::kTbb;
-  options.threads = o.threads;
-  options.max_frames_in_flight = o.frames_in_flight;
-  const pipeline::FramePipeline frame_pipeline(model.model, options);
-  const pipeline::RobotTrajectory trajectory(recording.robot, recording.info.robot_clock_offset_ns,
-                                             options.pose);
-  pipeline::RecordingSource source(recording);
-  pipeline::PointCloud cloud;
-  ProgressBar bar("scan", recording.info.frame_count, o.quiet || o.json);
-  const pipeline::FramePipelineStats stats =
-      frame_pipeline.run(source, trajectory, cloud, [&bar](long done) { bar.update(done); });
-  bar.finish();
+  ScanToCloudOptions options;
+  options.pipeline = config.frame;
+  if (o.serial) options.pipeline.execution = pipeline::Execution::kSerial;
+  if (o.threads_given) options.pipeline.threads = o.threads;
+  if (o.frames_in_flight_given) options.pipeline.max_frames_in_flight = o.frames_in_flight;
+  options.cloud_filter = config.cloud_filter;
+  options.show_progress = !(o.quiet || o.json);
+  const ScanToCloudResult result = scanToCloud(model, o.calib, recording, options);
+  const pipeline::PointCloud& cloud = result.cloud;
 
   pipeline::writePointCloud(o.out, cloud, *format);
-  print(summarise(stats, o.out, cloud.size()), o.json);
+  print(summarise(result.stats, result.cloud_filter, o.out, cloud.size()), o.json);
   if (cloud.empty() && !o.json) {
     std::cerr << "lscan scan: warning: the cloud is empty (see the rejection counts)\n";
   }
@@ -158,24 +160,34 @@ void registerScanCommand(CLI::App& app) {
       "scan",
       "Turn a scan recording (sequence.yaml, frames, robot.csv) into a point cloud in the robot "
       "base frame with a calibrated sensor model: stripe extraction, filtering, triangulation, "
-      "robot pose at each frame's time (never extrapolated). Writes binary PCD or PLY (by the "
-      "extension of --out) and prints counts of frames and points rejected by reason.");
+      "robot pose at each frame's time (never extrapolated), then the cloud filters (outlier "
+      "removal, optional voxel downsampling). Settings from --config (config/pipeline.yaml; "
+      "defaults without it; --threads, --frames-in-flight and --serial override it). Writes "
+      "binary PCD or PLY (by the extension of --out) and prints counts of frames and points "
+      "rejected by reason, throughput, latency and the cloud filter's time.");
   cmd->add_option("sequence", opts->sequence, "scan recording directory")->required();
   cmd->add_option("--calib", opts->calib, "sensor model YAML (lscan calibrate's output)")
       ->required();
   cmd->add_option("--out", opts->out, "output cloud, .pcd or .ply (written atomically)")
       ->required();
-  cmd->add_option("--threads", opts->threads, "worker threads (0: all cores)")
-      ->check(CLI::NonNegativeNumber)
-      ->capture_default_str();
-  cmd->add_option("--frames-in-flight", opts->frames_in_flight,
-                  "frames processed at once at most (0: 2 x threads)")
-      ->check(CLI::NonNegativeNumber)
-      ->capture_default_str();
+  cmd->add_option("--config", opts->config,
+                  "pipeline configuration YAML (config/pipeline.yaml; `lscan config show`)");
+  CLI::Option* threads =
+      cmd->add_option("--threads", opts->threads, "worker threads (0: all cores)")
+          ->check(CLI::NonNegativeNumber)
+          ->capture_default_str();
+  CLI::Option* in_flight = cmd->add_option("--frames-in-flight", opts->frames_in_flight,
+                                           "frames processed at once at most (0: 2 x threads)")
+                               ->check(CLI::NonNegativeNumber)
+                               ->capture_default_str();
   cmd->add_flag("--serial", opts->serial, "run the serial reference path (no threads)");
   cmd->add_flag("--json", opts->json, "print the summary as one JSON object");
   cmd->add_flag("-q,--quiet", opts->quiet, "no progress bar");
-  cmd->callback([opts]() { runScan(*opts); });
+  cmd->callback([opts, threads, in_flight]() {
+    opts->threads_given = threads->count() > 0;
+    opts->frames_in_flight_given = in_flight->count() > 0;
+    runScan(*opts);
+  });
 }
 
 }  // namespace lscan::apps

@@ -25,6 +25,11 @@ int main(int argc, char** argv) {
   lscan::apps::registerScanCommand(app);
   lscan::apps::registerCompareCommand(app);
   lscan::apps::registerVerifyCommand(app);
+  lscan::apps::registerExperimentCommand(app);
+  lscan::apps::registerConfigCommand(app);
+  lscan::apps::registerPoseCommand(app);
+  lscan::apps::registerRunCommand(app);
+  lscan::apps::registerBenchCommand(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

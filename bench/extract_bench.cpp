@@ -1,5 +1,5 @@
 // Stripe extraction on a synthetic 1280 x 1024 Mono8 frame, single thread, against a memory-read
-// baseline that sums every byte of the same frame with a vector loop. "hot": the same frame every
+// baseline that sums every byte of the same frame with a vector loop (pipeline::sumBytes). "hot": the same frame every
 // iteration (it stays in the cache hierarchy); "cold": 48 copies in turn (64 MB, more than the
 // last-level cache), so every frame comes from DRAM as in a live stream.
 #include <benchmark/benchmark.h>
@@ -8,10 +8,6 @@
 #include <cstdint>
 #include <random>
 #include <vector>
-
-#if defined(__x86_64__)
-#include <immintrin.h>
-#endif
 
 #include "pipeline/coarse_peak.hpp"
 #include "pipeline/profile_filter.hpp"
@@ -63,42 +59,7 @@ const std::vector<std::uint8_t>& coldFrames() {
 
 ImageView view(const std::uint8_t* data) { return {data, kWidth, kHeight, kWidth}; }
 
-// --- memory-read baselines: sum of all bytes ---------------------------------------------------
-
-std::uint64_t sumBytesSse2(const std::uint8_t* p, std::size_t n) {
-  __m128i acc0 = _mm_setzero_si128(), acc1 = _mm_setzero_si128();
-  const __m128i zero = _mm_setzero_si128();
-  std::size_t i = 0;
-  for (; i + 32 <= n; i += 32) {
-    acc0 = _mm_add_epi64(
-        acc0, _mm_sad_epu8(_mm_loadu_si128(reinterpret_cast<const __m128i*>(p + i)), zero));
-    acc1 = _mm_add_epi64(
-        acc1, _mm_sad_epu8(_mm_loadu_si128(reinterpret_cast<const __m128i*>(p + i + 16)), zero));
-  }
-  const __m128i acc = _mm_add_epi64(acc0, acc1);
-  std::uint64_t sum = static_cast<std::uint64_t>(_mm_cvtsi128_si64(acc)) +
-                      static_cast<std::uint64_t>(_mm_cvtsi128_si64(_mm_unpackhi_epi64(acc, acc)));
-  for (; i < n; ++i) sum += p[i];
-  return sum;
-}
-
-__attribute__((target("avx2"))) std::uint64_t sumBytesAvx2(const std::uint8_t* p, std::size_t n) {
-  __m256i acc0 = _mm256_setzero_si256(), acc1 = _mm256_setzero_si256();
-  const __m256i zero = _mm256_setzero_si256();
-  std::size_t i = 0;
-  for (; i + 64 <= n; i += 64) {
-    acc0 = _mm256_add_epi64(
-        acc0, _mm256_sad_epu8(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(p + i)), zero));
-    acc1 = _mm256_add_epi64(
-        acc1,
-        _mm256_sad_epu8(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(p + i + 32)), zero));
-  }
-  alignas(32) std::uint64_t lanes[4];
-  _mm256_store_si256(reinterpret_cast<__m256i*>(lanes), _mm256_add_epi64(acc0, acc1));
-  std::uint64_t sum = lanes[0] + lanes[1] + lanes[2] + lanes[3];
-  for (; i < n; ++i) sum += p[i];
-  return sum;
-}
+// --- memory-read baseline: pipeline::sumBytes, the sum of all bytes -----------------------------
 
 const std::uint8_t* frameFor(bool cold, std::int64_t iteration) {
   if (!cold) return hotFrame().data();
@@ -117,9 +78,7 @@ void BM_MemoryRead(benchmark::State& state, SimdLevel level, bool cold) {
   }
   std::int64_t i = 0;
   for (auto _ : state) {
-    const std::uint8_t* p = frameFor(cold, i++);
-    const std::size_t n = static_cast<std::size_t>(kWidth) * kHeight;
-    std::uint64_t s = level == SimdLevel::kAvx2 ? sumBytesAvx2(p, n) : sumBytesSse2(p, n);
+    std::uint64_t s = sumBytes(view(frameFor(cold, i++)), level);
     benchmark::DoNotOptimize(s);
   }
   finish(state);

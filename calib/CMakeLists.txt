@@ -34,3 +34,4 @@ target_link_libraries(lscan_calib
   PRIVATE ${OpenCV_LIBS} yaml-cpp Ceres::ceres lscan::version)
 target_include_directories(lscan_calib SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
 lscan_set_warnings(lscan_calib)
+target_sources(lscan_calib PRIVATE pose_set_check.cpp)  # pose-set check (issue 4 item 5)

@@ -228,6 +228,34 @@ std::vector<Eigen::Vector3d> boardPointsTargetMm(const BoardSpec& board) {
   return pts;
 }
 
+namespace {
+
+/// cornerSubPix half window for a detected chessboard: a fraction of the smallest distance
+/// between neighbouring corners (row-major grid of cols x rows), so that the window never
+/// reaches the next corner and grows with the squares' size in the image.
+int subpixHalfWindow(const std::vector<cv::Point2f>& corners, const BoardSpec& board,
+                     const BoardDetectionOptions& options) {
+  if (options.subpix_half_window_px > 0) return options.subpix_half_window_px;
+  double min_spacing = 1e300;
+  for (int r = 0; r < board.rows; ++r) {
+    for (int c = 0; c < board.cols; ++c) {
+      const cv::Point2f& p = corners[static_cast<std::size_t>(r * board.cols + c)];
+      if (c + 1 < board.cols) {
+        min_spacing = std::min(min_spacing, static_cast<double>(cv::norm(
+                                                p - corners[static_cast<std::size_t>(r * board.cols + c + 1)])));
+      }
+      if (r + 1 < board.rows) {
+        min_spacing = std::min(min_spacing, static_cast<double>(cv::norm(
+                                                p - corners[static_cast<std::size_t>((r + 1) * board.cols + c)])));
+      }
+    }
+  }
+  const int w = static_cast<int>(std::floor(options.subpix_window_fraction * min_spacing));
+  return std::clamp(w, 3, std::max(3, options.subpix_max_half_window_px));
+}
+
+}  // namespace
+
 BoardDetection detectBoard(const ImageView& image, const BoardSpec& board,
                            const BoardDetectionOptions& options) {
   BoardDetection out;
@@ -246,19 +274,28 @@ BoardDetection detectBoard(const ImageView& image, const BoardSpec& board,
   std::vector<cv::Point2f> raw;
   bool found = false;
   if (board.type == BoardType::kChessboard) {
-    if (options.use_sector_based) found = cv::findChessboardCornersSB(img, pattern, raw, 0);
+    if (options.use_sector_based) {
+      if (std::min(img.cols, img.rows) >= options.sector_based_half_resolution_min_px) {
+        cv::Mat half;
+        cv::resize(img, half, cv::Size(), 0.5, 0.5, cv::INTER_AREA);
+        found = cv::findChessboardCornersSB(half, pattern, raw, 0);
+        // Pixel centres: full-resolution u = 2 u_half + 0.5 (INTER_AREA averages 2 x 2 blocks).
+        for (cv::Point2f& p : raw) p = cv::Point2f(2.f * p.x + 0.5f, 2.f * p.y + 0.5f);
+      }
+      if (!found) found = cv::findChessboardCornersSB(img, pattern, raw, 0);
+    }
     if (!found && options.fallback_classic) {
       // FAST_CHECK: an image without the whole board (cut off, blank) fails in milliseconds
       // instead of tens of seconds of quad search.
       found = cv::findChessboardCorners(img, pattern, raw,
                                         cv::CALIB_CB_ADAPTIVE_THRESH | cv::CALIB_CB_NORMALIZE_IMAGE |
                                             cv::CALIB_CB_FAST_CHECK);
-      if (found) {
-        const int w = options.subpix_half_window_px;
-        cv::cornerSubPix(
-            img, raw, cv::Size(w, w), cv::Size(-1, -1),
-            cv::TermCriteria(cv::TermCriteria::EPS + cv::TermCriteria::COUNT, 50, 1e-3));
-      }
+    }
+    if (found && raw.size() == static_cast<std::size_t>(board.cols * board.rows)) {
+      const int w = subpixHalfWindow(raw, board, options);
+      cv::cornerSubPix(
+          img, raw, cv::Size(w, w), cv::Size(-1, -1),
+          cv::TermCriteria(cv::TermCriteria::EPS + cv::TermCriteria::COUNT, 50, 1e-3));
     }
   } else {
     // A new buffer: assigning the expression to a header of `img` would write into the caller's

@@ -38,10 +38,24 @@
 
 namespace lscan::calib {
 
+/// Chessboards: cv::findChessboardCornersSB (flags 0: no histogram equalisation, no exhaustive
+/// search, no CALIB_CB_ACCURACY upsampling, which costs 7x the time), on a half-resolution copy of
+/// large images (4x fewer pixels), then at full resolution if that fails; then, if enabled, the
+/// classic detector. Every chessboard detection is refined by cv::cornerSubPix at full resolution
+/// with a window scaled to the board's square size in the image. On the twin's 1280 x 1024 views
+/// this gives 0.03 px RMS corner error against truth in 0.04 s per image (full-resolution SB
+/// alone: 0.034 px in 0.17 s).
 struct BoardDetectionOptions {
-  bool use_sector_based = true;   ///< cv::findChessboardCornersSB first (chessboards)
-  bool fallback_classic = true;   ///< then cv::findChessboardCorners + cv::cornerSubPix
-  int subpix_half_window_px = 5;  ///< cornerSubPix half window of the classic detector
+  bool use_sector_based = true;  ///< cv::findChessboardCornersSB first (chessboards)
+  bool fallback_classic = true;  ///< then cv::findChessboardCorners + cv::cornerSubPix
+  /// SB runs on a half-resolution copy first when the image's smaller side is at least this.
+  int sector_based_half_resolution_min_px = 800;
+  /// cornerSubPix half window: this fraction of the smallest distance between neighbouring
+  /// corners in the image, clamped to [3, subpix_max_half_window_px]. A fixed half window when
+  /// subpix_half_window_px > 0.
+  double subpix_window_fraction = 0.3;
+  int subpix_max_half_window_px = 21;
+  int subpix_half_window_px = 0;
 };
 
 struct BoardDetection {
@@ -63,7 +77,11 @@ struct CameraCalibrationOptions {
   DistortionModel distortion_model = DistortionModel::kRadialTangential5;
   bool fix_aspect_ratio = false;     ///< CALIB_FIX_ASPECT_RATIO (fx / fy = 1)
   bool zero_tangential = false;      ///< CALIB_ZERO_TANGENT_DIST (p1 = p2 = 0)
-  bool fix_k3 = false;               ///< CALIB_FIX_K3 (k3 = 0)
+  /// CALIB_FIX_K3 (k3 = 0). On by default: with a 12 mm lens k3 is barely observable (over 20
+  /// twin datasets a free k3 ranged from -1.8 to +1.9 around the true 0, i.e. up to 1.3 px of
+  /// extrapolated distortion in the image corners) while the median fx, fy, cx, cy, plane and
+  /// hand-eye errors were the same within 5 % either way (bench/calibration_accuracy.sh).
+  bool fix_k3 = true;
   bool fix_principal_point = false;  ///< CALIB_FIX_PRINCIPAL_POINT (at the image centre)
   int max_iterations = 100;
   int min_views = 3;  ///< fewer detected views -> valid = false

@@ -384,6 +384,11 @@ JointRefinementResult refineJointly(const JointRefinementInput& input,
   s.T_end_cam_rotation_rad = C_rot.diagonal().cwiseSqrt();
   s.T_end_cam_translation_mm = C.block<3, 3>(offset[2] + 3, offset[2] + 3).diagonal().cwiseSqrt();
   const Eigen::Matrix2d C_n = C.block<2, 2>(offset[3], offset[3]);
+  {
+    Eigen::Matrix<double, 3, 2, Eigen::RowMajor> J_plus;
+    ceres::SphereManifold<3>().PlusJacobian(b.n.data(), J_plus.data());
+    s.plane_normal_covariance_cam = J_plus * C_n * J_plus.transpose();
+  }
   s.plane_normal_rad = std::sqrt(Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d>(C_n)
                                      .eigenvalues()
                                      .maxCoeff());

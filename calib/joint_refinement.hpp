@@ -55,7 +55,9 @@ struct JointRefinementInput {
 struct JointRefinementOptions {
   bool refine_intrinsics = true;
   bool refine_distortion = true;
-  bool fix_k3 = false;           ///< hold k3 (and k4..k6) at their initial values
+  /// Hold k3 (and k4..k6) at their initial values; on by default like
+  /// CameraCalibrationOptions::fix_k3 (k3 is poorly observable with long lenses).
+  bool fix_k3 = true;
   bool zero_tangential = false;  ///< hold p1, p2 at their initial values
   /// Starting noise levels; re-estimated from the residuals (0: take them from the data).
   double feature_sigma_px = 0.0;
@@ -67,7 +69,7 @@ struct JointRefinementOptions {
   int max_iterations = 100;
   int reweighting_rounds = 2;  ///< solves with re-estimated noise levels
   double working_distance_mm = 250.0;  ///< where the predicted point uncertainty is evaluated
-  int threads = 1;
+  int threads = 2;  ///< Ceres threads (Jacobian evaluation, covariance)
 };
 
 /// 1-sigma of the refined parameters.
@@ -77,6 +79,8 @@ struct JointSigmas {
   Eigen::Vector3d T_end_cam_rotation_rad = Eigen::Vector3d::Zero();   ///< about end-frame axes
   Eigen::Vector3d T_end_cam_translation_mm = Eigen::Vector3d::Zero();
   double plane_normal_rad = 0;  ///< largest tilt sigma of the normal
+  /// Covariance of the unit normal in the camera frame (rank 2: nothing along the normal).
+  Eigen::Matrix3d plane_normal_covariance_cam = Eigen::Matrix3d::Zero();
   double plane_distance_mm = 0;
   /// Predicted 1-sigma (x, y, z) of a measured point at the working distance, image centre
   /// column: in the camera frame (camera + plane only) and in the end frame (with T_end_cam).

@@ -13,6 +13,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <limits>
 #include <stdexcept>
 #include <string>
 #include <string_view>
@@ -176,11 +177,18 @@ std::vector<std::int64_t> readFramesCsv(const std::filesystem::path& path, const
   return t_ns;
 }
 
-std::vector<RobotSample> readRobotCsv(const std::filesystem::path& path, const SequenceInfo& info) {
+constexpr std::string_view kScanIdColumn = "scan_id";
+
+std::vector<RobotSample> readRobotCsv(const std::filesystem::path& path, SequenceInfo& info) {
   const CsvTable table = CsvTable::read(path);
   std::vector<std::string> header{"t_ns"};
   for (std::string_view c : poseColumns(info.robot_pose_format)) header.emplace_back(c);
+  // The optional last column: the robot-side scan signal.
+  const std::vector<std::string>& found = table.header();
+  info.robot_scan_id = found.size() == header.size() + 1 && found.back() == kScanIdColumn;
+  if (info.robot_scan_id) header.emplace_back(kScanIdColumn);
   table.requireHeader(header);
+  const int scan_id_column = info.robot_scan_id ? static_cast<int>(header.size()) - 1 : -1;
   std::vector<RobotSample> samples;
   samples.reserve(table.rowCount());
   for (std::size_t row = 0; row < table.rowCount(); ++row) {
@@ -194,6 +202,15 @@ std::vector<RobotSample> readRobotCsv(const std::filesystem::path& path, const S
     }
     sample.T_base_end = *detail::poseFromCsvRow(table, row, 1, info.robot_pose_format,
                                                 info.robot_pose_unit, /*allow_empty=*/false);
+    if (scan_id_column >= 0) {
+      const std::int64_t id = table.integer(row, scan_id_column);
+      if (id < 0 || id > std::numeric_limits<std::int32_t>::max()) {
+        throw table.error(row, scan_id_column,
+                          "scan id must be 0 (no scan) or a positive 32-bit integer, found " +
+                              std::to_string(id));
+      }
+      sample.scan_id = static_cast<std::int32_t>(id);
+    }
     samples.push_back(sample);
   }
   return samples;
@@ -251,7 +268,7 @@ ScanRecording readScanRecording(const std::filesystem::path& directory) {
     checkPngFrames(directory / info.frames, info, sequence.string());
   }
   recording.frame_t_ns = readFramesCsv(directory / "frames.csv", info, sequence.string());
-  recording.robot = readRobotCsv(directory / "robot.csv", info);
+  recording.robot = readRobotCsv(directory / "robot.csv", recording.info);
   return recording;
 }
 
@@ -392,7 +409,8 @@ ScanRecordingWriter::ScanRecordingWriter(const std::filesystem::path& directory,
   s.robot_csv = openForWrite(s.robot_csv_path);
   s.line = "frame,t_ns\n";
   writeAll(s.frames_csv, s.line.data(), s.line.size(), s.frames_csv_path);
-  s.line = "t_ns" + detail::poseHeader(info.robot_pose_format) + "\n";
+  s.line = "t_ns" + detail::poseHeader(info.robot_pose_format) +
+           (info.robot_scan_id ? "," + std::string(kScanIdColumn) : std::string()) + "\n";
   writeAll(s.robot_csv, s.line.data(), s.line.size(), s.robot_csv_path);
   s.line.reserve(512);
 }
@@ -436,11 +454,18 @@ void ScanRecordingWriter::addRobotSample(const RobotSample& sample) {
   if (s.has_robot && sample.t_ns <= s.last_robot_t_ns) {
     throw std::invalid_argument("ScanRecordingWriter::addRobotSample: t_ns must increase strictly");
   }
+  if (s.info.robot_scan_id && sample.scan_id < 0) {
+    throw std::invalid_argument("ScanRecordingWriter::addRobotSample: scan_id must be >= 0");
+  }
   s.line.clear();
   char buf[24];
   s.line.append(buf, std::to_chars(buf, buf + sizeof(buf), sample.t_ns).ptr);
   detail::appendPoseFields(s.line, sample.T_base_end, s.info.robot_pose_format,
                            s.info.robot_pose_unit);
+  if (s.info.robot_scan_id) {
+    s.line += ',';
+    s.line.append(buf, std::to_chars(buf, buf + sizeof(buf), sample.scan_id).ptr);
+  }
   s.line += '\n';
   writeAll(s.robot_csv, s.line.data(), s.line.size(), s.robot_csv_path);
   s.has_robot = true;

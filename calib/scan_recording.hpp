@@ -6,7 +6,9 @@
 ///   frames.raw     frames back to back, row-major, one byte a pixel, no header
 ///   frames/NNNNNN.png  (alternative to frames.raw)
 ///   frames.csv     frame,t_ns        exposure mid-time on the camera clock
-///   robot.csv      t_ns,<pose columns>   the robot's T_base_end stream on the robot clock
+///   robot.csv      t_ns,<pose columns>[,scan_id]   the robot's T_base_end stream on the robot
+///                  clock; the optional scan_id column is the cell's scan signal (0: no scan in
+///                  progress, k > 0: the robot is sweeping scan k)
 /// A robot time stamp t_robot is on the camera clock at t_robot + robot_clock_offset_ns.
 
 #include <cstdint>
@@ -36,12 +38,21 @@ struct SequenceInfo {
   PoseFormat robot_pose_format = PoseFormat::kAxisAngle;
   LengthUnit robot_pose_unit = LengthUnit::kMillimetre;
   std::int64_t robot_clock_offset_ns = 0;  ///< add to robot stamps to reach the camera clock
+  /// robot.csv has the optional scan_id column (the reader sets it from the header; the writer
+  /// writes the column when set).
+  bool robot_scan_id = false;
 };
+
+/// scan_id of a robot sample outside any scan.
+inline constexpr std::int32_t kNoScan = 0;
 
 /// One robot sample, on the robot's own clock.
 struct RobotSample {
   std::int64_t t_ns = 0;
   Eigen::Isometry3d T_base_end = Eigen::Isometry3d::Identity();
+  /// The robot-side scan signal: kNoScan, or the id (> 0) of the scan being swept. kNoScan in
+  /// every sample of a recording without the scan_id column.
+  std::int32_t scan_id = kNoScan;
 };
 
 struct ScanRecording {
@@ -85,6 +96,7 @@ class ScanRecordingWriter {
 
   /// Precondition: image size equals info's; t_ns strictly increasing.
   void addFrame(const ImageView& image, std::int64_t t_ns);
+  /// Writes sample.scan_id too when info.robot_scan_id (precondition: scan_id >= 0).
   void addRobotSample(const RobotSample& sample);
   void finish();
 

@@ -17,10 +17,12 @@ target_sources(lscan_pipeline PRIVATE
 )
 # The coarse peak search dispatches at run time (never -march=native): SSE2 is the x86-64
 # baseline; the AVX2 kernels live in their own translation unit compiled with -mavx2 and are
-# called only when __builtin_cpu_supports("avx2") says so.
+# called only when __builtin_cpu_supports("avx2") says so. The sub-pixel kernel's body
+# (stripe_extractor_kernels.inc) is compiled in both stripe_extractor.cpp and its AVX2 twin.
 if(CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64|amd64)$")
-  target_sources(lscan_pipeline PRIVATE coarse_peak_avx2.cpp)
-  set_source_files_properties(coarse_peak_avx2.cpp PROPERTIES COMPILE_OPTIONS "-mavx2")
+  target_sources(lscan_pipeline PRIVATE coarse_peak_avx2.cpp stripe_extractor_avx2.cpp)
+  set_source_files_properties(coarse_peak_avx2.cpp stripe_extractor_avx2.cpp
+                              PROPERTIES COMPILE_OPTIONS "-mavx2")
   target_compile_definitions(lscan_pipeline PRIVATE LSCAN_PIPELINE_HAVE_AVX2_TU=1)
 endif()
 target_include_directories(lscan_pipeline PUBLIC ${PROJECT_SOURCE_DIR})
@@ -29,3 +31,4 @@ target_link_libraries(lscan_pipeline PUBLIC lscan::calib Eigen3::Eigen PRIVATE T
 target_link_libraries(lscan_pipeline PRIVATE ${OpenCV_LIBS})
 target_include_directories(lscan_pipeline SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
 lscan_set_warnings(lscan_pipeline)
+include(${CMAKE_CURRENT_SOURCE_DIR}/cloud_filter.cmake)  # cloud-level filters (PCL)

@@ -317,10 +317,13 @@ CalibrationStageResult runCalibrationStage(const calib::CalibrationDataset& data
     // Only the plane fit's RANSAC inliers take part (outliers are reflections or stray pixels).
     std::vector<std::vector<Eigen::Vector2d>> inlier_pixels(result.plane_point_pixels.size());
     std::vector<std::size_t> next(result.plane_point_pixels.size(), 0);
+    const std::size_t stride =
+        static_cast<std::size_t>(std::max(1, options.refinement_stripe_stride));
     for (std::size_t p = 0; p < result.plane_points_cam_mm.size(); ++p) {
       const int vi = result.plane_point_views[p];
-      const Eigen::Vector2d& uv = result.plane_point_pixels[vi][next[vi]++];
-      if (result.plane->inlier_mask[p]) inlier_pixels[vi].push_back(uv);
+      const std::size_t q = next[vi]++;
+      const Eigen::Vector2d& uv = result.plane_point_pixels[vi][q];
+      if (result.plane->inlier_mask[p] && q % stride == 0) inlier_pixels[vi].push_back(uv);
     }
     std::map<int, int> laser_entry;  // view id -> index into laser_views
     for (std::size_t k = 0; k < result.plane_point_pixels.size(); ++k) {

@@ -47,6 +47,11 @@ struct CalibrationStageOptions {
   double board_margin_spacings = 0.5;
   /// Refine camera, plane and hand-eye jointly after the closed-form stages (when all three ran).
   bool joint_refinement = true;
+  /// Every n-th stripe point of a view (along the stripe) enters the joint refinement. Neighbouring
+  /// columns share their errors (the extractor's Steger smoothing, sigma 1.5 px, the optics' blur
+  /// and the speckle): counted as independent they would overstate the information on the plane
+  /// and understate its sigma. At 4 columns the smoothing's correlation is below 0.2.
+  int refinement_stripe_stride = 4;
   calib::JointRefinementOptions refinement;
 };
 

@@ -43,7 +43,29 @@ void reduceBlocksScalar(const std::uint8_t* block_max, int count, int block_coun
   }
 }
 
+std::uint64_t sumBytesScalar(const std::uint8_t* data, std::size_t n) {
+  std::uint64_t sum = 0;
+  for (std::size_t i = 0; i < n; ++i) sum += data[i];
+  return sum;
+}
+
 #if defined(__SSE2__)
+
+std::uint64_t sumBytesSse2(const std::uint8_t* data, std::size_t n) {
+  __m128i acc0 = _mm_setzero_si128(), acc1 = _mm_setzero_si128();
+  const __m128i zero = _mm_setzero_si128();
+  std::size_t i = 0;
+  for (; i + 32 <= n; i += 32) {
+    acc0 = _mm_add_epi64(
+        acc0, _mm_sad_epu8(_mm_loadu_si128(reinterpret_cast<const __m128i*>(data + i)), zero));
+    acc1 = _mm_add_epi64(
+        acc1, _mm_sad_epu8(_mm_loadu_si128(reinterpret_cast<const __m128i*>(data + i + 16)), zero));
+  }
+  const __m128i acc = _mm_add_epi64(acc0, acc1);
+  return static_cast<std::uint64_t>(_mm_cvtsi128_si64(acc)) +
+         static_cast<std::uint64_t>(_mm_cvtsi128_si64(_mm_unpackhi_epi64(acc, acc))) +
+         sumBytesScalar(data + i, n - i);
+}
 
 namespace {
 
@@ -124,6 +146,10 @@ void reduceBlocksSse2(const std::uint8_t* block_max, int count, int block_count,
 }
 
 #else  // no SSE2 (not x86-64): the "SSE2" level is the scalar code
+
+std::uint64_t sumBytesSse2(const std::uint8_t* data, std::size_t n) {
+  return sumBytesScalar(data, n);
+}
 
 void blockMaxSse2(const std::uint8_t* data, std::ptrdiff_t stride, int width, int height,
                   int block_len, std::uint8_t* block_max) {
@@ -268,6 +294,30 @@ void findCoarsePeaks(const ImageView& image, SimdLevel level, CoarsePeaks& peaks
     }
     peaks.peak[line] = static_cast<std::uint16_t>(a);
   }
+}
+
+std::uint64_t sumBytes(const ImageView& image, SimdLevel level) {
+  assert(simdLevelSupported(level));
+  const auto sum = [level](const std::uint8_t* p, std::size_t n) -> std::uint64_t {
+    switch (level) {
+      case SimdLevel::kScalar:
+        return detail::sumBytesScalar(p, n);
+      case SimdLevel::kSse2:
+        return detail::sumBytesSse2(p, n);
+      case SimdLevel::kAvx2:
+#if defined(LSCAN_PIPELINE_HAVE_AVX2_TU)
+        return detail::sumBytesAvx2(p, n);
+#else
+        break;
+#endif
+    }
+    return 0;
+  };
+  const std::size_t width = static_cast<std::size_t>(image.width);
+  if (image.stride_bytes == image.width) return sum(image.data, width * image.height);
+  std::uint64_t total = 0;
+  for (int v = 0; v < image.height; ++v) total += sum(image.row(v), width);
+  return total;
 }
 
 }  // namespace lscan::pipeline

@@ -56,4 +56,8 @@ struct CoarsePeaks {
 /// Precondition: simdLevelSupported(level); the image matches the sizes given to resize().
 void findCoarsePeaks(const ImageView& image, SimdLevel level, CoarsePeaks& peaks);
 
+/// The memory-read bound the coarse search is measured against: the sum of every byte of `image`
+/// in one vectorised pass (the same instruction sets). Precondition: simdLevelSupported(level).
+std::uint64_t sumBytes(const ImageView& image, SimdLevel level);
+
 }  // namespace lscan::pipeline

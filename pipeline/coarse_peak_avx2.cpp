@@ -89,4 +89,23 @@ void reduceBlocksAvx2(const std::uint8_t* block_max, int count, int block_count,
   if (i < count) reduce32(block_max, count, block_count, count - 32, max_value, block_index);
 }
 
+std::uint64_t sumBytesAvx2(const std::uint8_t* data, std::size_t n) {
+  __m256i acc0 = _mm256_setzero_si256(), acc1 = _mm256_setzero_si256();
+  const __m256i zero = _mm256_setzero_si256();
+  std::size_t i = 0;
+  for (; i + 64 <= n; i += 64) {
+    acc0 = _mm256_add_epi64(
+        acc0,
+        _mm256_sad_epu8(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(data + i)), zero));
+    acc1 = _mm256_add_epi64(
+        acc1,
+        _mm256_sad_epu8(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(data + i + 32)), zero));
+  }
+  const __m256i acc = _mm256_add_epi64(acc0, acc1);
+  const __m128i half =
+      _mm_add_epi64(_mm256_castsi256_si128(acc), _mm256_extracti128_si256(acc, 1));
+  return static_cast<std::uint64_t>(_mm_cvtsi128_si64(half)) +
+         static_cast<std::uint64_t>(_mm_extract_epi64(half, 1)) + sumBytesScalar(data + i, n - i);
+}
+
 }  // namespace lscan::pipeline::detail

@@ -26,4 +26,9 @@ void reduceBlocksSse2(const std::uint8_t* block_max, int count, int block_count,
 void reduceBlocksAvx2(const std::uint8_t* block_max, int count, int block_count,
                       std::uint8_t* max_value, std::uint8_t* block_index);
 
+// Sum of n bytes.
+std::uint64_t sumBytesScalar(const std::uint8_t* data, std::size_t n);
+std::uint64_t sumBytesSse2(const std::uint8_t* data, std::size_t n);
+std::uint64_t sumBytesAvx2(const std::uint8_t* data, std::size_t n);
+
 }  // namespace lscan::pipeline::detail

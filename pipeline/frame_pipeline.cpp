@@ -19,13 +19,16 @@
 #include "pipeline/triangulate_profile.hpp"
 
 namespace lscan::pipeline {
-namespace {
 
-std::int64_t nowNs() {
+std::int64_t steadyNowNs() {
   return std::chrono::duration_cast<std::chrono::nanoseconds>(
              std::chrono::steady_clock::now().time_since_epoch())
       .count();
 }
+
+namespace {
+
+std::int64_t nowNs() { return steadyNowNs(); }
 
 // Nearest-rank percentile of sorted values.
 std::int64_t percentile(const std::vector<std::int64_t>& sorted, double p) {
@@ -39,13 +42,19 @@ std::int64_t percentile(const std::vector<std::int64_t>& sorted, double p) {
 // ---- RecordingSource ----
 
 RecordingSource::RecordingSource(const calib::ScanRecording& recording)
-    : recording_(&recording), reader_(recording) {}
+    : recording_(&recording),
+      own_reader_(std::make_unique<calib::FrameReader>(recording)),
+      reader_(own_reader_.get()) {}
+
+RecordingSource::RecordingSource(const calib::ScanRecording& recording, calib::FrameReader& reader)
+    : recording_(&recording), reader_(&reader) {}
 
 bool RecordingSource::next(Frame& frame) {
-  if (next_ >= reader_.frameCount()) return false;
-  frame.image = reader_.frame(next_);
+  if (next_ >= reader_->frameCount()) return false;
+  frame.image = reader_->frame(next_);
   frame.t_ns = recording_->frame_t_ns[static_cast<std::size_t>(next_)];
   frame.index = static_cast<std::uint32_t>(next_);
+  frame.available_ns = 0;
   ++next_;
   return true;
 }
@@ -54,7 +63,7 @@ bool RecordingSource::stableViews() const {
   return recording_->info.storage == calib::FrameStorage::kRaw;
 }
 
-long RecordingSource::sizeHint() const { return reader_.frameCount(); }
+long RecordingSource::sizeHint() const { return reader_->frameCount(); }
 
 // ---- LiveSource ----
 
@@ -63,6 +72,7 @@ struct LiveSource::Impl {
     int slot = 0;
     std::int64_t t_ns = 0;
     std::uint32_t index = 0;
+    std::int64_t available_ns = 0;
   };
 
   CaptureFunction capture;
@@ -113,7 +123,7 @@ struct LiveSource::Impl {
         --count;
         ++dropped;
       }
-      queue[(head + count) % capacity] = {slot, t_ns, i};
+      queue[(head + count) % capacity] = {slot, t_ns, i, steadyNowNs()};
       ++count;
       ++captured;
       frame_ready.notify_one();
@@ -165,6 +175,7 @@ bool LiveSource::next(Frame& frame) {
   frame.image = m.images[static_cast<std::size_t>(q.slot)].view();
   frame.t_ns = q.t_ns;
   frame.index = q.index;
+  frame.available_ns = q.available_ns;
   return true;
 }
 
@@ -178,6 +189,137 @@ long LiveSource::captured() const {
   return impl_->captured;
 }
 
+// ---- the frame loop ----
+
+namespace {
+
+// One frame in flight as the loop sees it.
+struct LoopSlot {
+  Frame frame;
+  GrayImage copy;              // used when the source's views do not stay valid
+  std::int64_t source_ns = 0;  // next() and the copy
+  std::int64_t start_ns = 0;   // latency start
+  std::atomic<bool> busy{false};  // checks that the pool is never over-subscribed
+};
+
+// Reads the next frame into the slot, copying the image when the source reuses its buffer.
+bool fetchFrame(FrameSource& source, LoopSlot& slot, bool copy_images) {
+  const std::int64_t t0 = nowNs();
+  if (!source.next(slot.frame)) return false;
+  const std::int64_t t_next = nowNs();
+  if (copy_images) {
+    const ImageView& in = slot.frame.image;
+    if (slot.copy.width != in.width || slot.copy.height != in.height) {
+      slot.copy = GrayImage(in.width, in.height);  // first frame only (sources keep one size)
+    }
+    for (int v = 0; v < in.height; ++v) {
+      std::memcpy(slot.copy.row(v), in.row(v), static_cast<std::size_t>(in.width));
+    }
+    slot.frame.image = slot.copy.view();
+  }
+  slot.start_ns = slot.frame.available_ns > 0 ? slot.frame.available_ns : t_next;
+  slot.source_ns = nowNs() - t0;
+  return true;
+}
+
+// The loop every execution shares: fetched(k, slot) serial and in order right after frame k of the
+// pool was read, work(k) in parallel, done(k) serial and in order; latency ends after done.
+template <class Fetched, class Work, class Done>
+FrameLoopStats frameLoop(FrameSource& source, const FrameLoopOptions& options,
+                         const Fetched& fetched, const Work& work, const Done& done) {
+  const std::int64_t start = nowNs();
+  const FrameLoopPlan plan = planFrameLoop(options);
+  FrameLoopStats stats;
+  stats.threads = plan.threads;
+  stats.tokens = plan.tokens;
+  std::vector<std::int64_t> latencies;
+  latencies.reserve(static_cast<std::size_t>(std::max(4096L, source.sizeHint())));
+  const bool copy = !source.stableViews();
+  std::vector<LoopSlot> pool(static_cast<std::size_t>(plan.tokens));
+  const auto finishFrame = [&](int k) {
+    done(k);
+    latencies.push_back(nowNs() - pool[static_cast<std::size_t>(k)].start_ns);
+    ++stats.frames;
+  };
+
+  if (options.execution == Execution::kSerial) {
+    while (fetchFrame(source, pool[0], copy)) {
+      fetched(0, pool[0]);
+      work(0);
+      finishFrame(0);
+    }
+  } else {
+    std::unique_ptr<tbb::task_arena> arena;
+    if (options.threads > 0) arena = std::make_unique<tbb::task_arena>(options.threads);
+    std::size_t sequence = 0;
+    // With at most `tokens` frames alive and an in-order output, frame k - tokens has left the
+    // pipeline before frame k is read, so slot k % tokens is free.
+    auto body = [&]() {
+      tbb::parallel_pipeline(
+          static_cast<std::size_t>(plan.tokens),
+          tbb::make_filter<void, int>(tbb::filter_mode::serial_in_order,
+                                      [&](tbb::flow_control& fc) -> int {
+                                        const int k = static_cast<int>(sequence % pool.size());
+                                        LoopSlot& slot = pool[static_cast<std::size_t>(k)];
+                                        [[maybe_unused]] const bool was_busy =
+                                            slot.busy.exchange(true);
+                                        assert(!was_busy);
+                                        if (!fetchFrame(source, slot, copy)) {
+                                          slot.busy = false;
+                                          fc.stop();
+                                          return -1;
+                                        }
+                                        fetched(k, slot);
+                                        ++sequence;
+                                        return k;
+                                      }) &
+              tbb::make_filter<int, int>(tbb::filter_mode::parallel,
+                                         [&](int k) -> int {
+                                           work(k);
+                                           return k;
+                                         }) &
+              tbb::make_filter<int, void>(tbb::filter_mode::serial_in_order, [&](int k) {
+                finishFrame(k);
+                pool[static_cast<std::size_t>(k)].busy = false;
+              }));
+    };
+    if (arena) {
+      arena->execute(body);
+    } else {
+      body();
+    }
+  }
+  stats.wall_ns = nowNs() - start;
+  std::sort(latencies.begin(), latencies.end());
+  stats.latency_p50_ns = percentile(latencies, 0.50);
+  stats.latency_p99_ns = percentile(latencies, 0.99);
+  stats.latency_max_ns = latencies.empty() ? 0 : latencies.back();
+  return stats;
+}
+
+}  // namespace
+
+FrameLoopPlan planFrameLoop(const FrameLoopOptions& options) {
+  FrameLoopPlan plan;
+  if (options.execution == Execution::kSerial) return plan;
+  plan.threads = options.threads > 0 ? options.threads : tbb::this_task_arena::max_concurrency();
+  plan.tokens = options.max_frames_in_flight > 0 ? options.max_frames_in_flight
+                                                 : std::max(2, 2 * plan.threads);
+  return plan;
+}
+
+FrameLoopStats runFrames(FrameSource& source, const FrameLoopOptions& options,
+                         const FrameWork& work, const FrameDone& done) {
+  std::vector<const Frame*> frames(static_cast<std::size_t>(planFrameLoop(options).tokens));
+  return frameLoop(
+      source, options,
+      [&](int k, const LoopSlot& slot) { frames[static_cast<std::size_t>(k)] = &slot.frame; },
+      [&](int k) { work(*frames[static_cast<std::size_t>(k)], k); },
+      [&](int k) {
+        if (done) done(*frames[static_cast<std::size_t>(k)], k);
+      });
+}
+
 long FramePipelineStats::framesRejected() const {
   long n = 0;
   for (long r : frames_rejected) n += r;
@@ -186,18 +328,16 @@ long FramePipelineStats::framesRejected() const {
 
 // ---- per-frame state ----
 
-// Everything one frame in flight needs, allocated once per run.
+// Everything one frame in flight needs besides its image, allocated once per run.
 struct FramePipeline::Slot {
-  Slot(const calib::CameraModel& camera, const StripeExtractorOptions& options, bool copy_images)
+  Slot(const calib::CameraModel& camera, const StripeExtractorOptions& options)
       : extractor(camera.width, camera.height, options) {
-    if (copy_images) image_copy = GrayImage(camera.width, camera.height);
     const int lines = options.axis == ScanAxis::kPerColumn ? camera.width : camera.height;
     profile.reset(options.axis, lines, extractor.slotsPerLine());
     points.reserve(lines);
   }
 
   Frame frame;
-  GrayImage image_copy;  // used when the source's views do not stay valid
   StripeExtractor extractor;
   StripeProfile profile;
   ProfilePoints points;
@@ -207,18 +347,7 @@ struct FramePipeline::Slot {
   ProfileFilterStats filter;
   ProfileTriangulationStats triangulation;
   StageTimes times;
-  std::int64_t handed_ns = 0;
-  std::atomic<bool> busy{false};  // checks that the pool is never over-subscribed
 };
-
-namespace {
-
-// Reads the next frame into the slot (copying the image when the source reuses its buffer) and
-// looks up its pose. Serial: the cursor makes in-order queries O(1).
-bool fetch(FrameSource& source, RobotTrajectory::Cursor& cursor, FramePipeline::Slot& slot,
-           bool copy_images);
-
-}  // namespace
 
 FramePipeline::FramePipeline(const calib::SensorModel& model, const FramePipelineOptions& options)
     : model_(model), options_(options), rays_(std::make_unique<calib::RayTable>(model.camera)) {}
@@ -271,30 +400,8 @@ void FramePipeline::process(Slot& s) const {
 
 namespace {
 
-bool fetch(FrameSource& source, RobotTrajectory::Cursor& cursor, FramePipeline::Slot& slot,
-           bool copy_images) {
-  const std::int64_t t0 = nowNs();
-  if (!source.next(slot.frame)) return false;
-  if (copy_images) {
-    const ImageView& in = slot.frame.image;
-    assert(in.width == slot.image_copy.width && in.height == slot.image_copy.height);
-    for (int v = 0; v < in.height; ++v) {
-      std::memcpy(slot.image_copy.row(v), in.row(v), static_cast<std::size_t>(in.width));
-    }
-    slot.frame.image = slot.image_copy.view();
-  }
-  const std::int64_t t1 = nowNs();
-  slot.handed_ns = t1;
-  slot.pose = cursor.at(slot.frame.t_ns);
-  slot.times = {};
-  slot.times.source_ns = t1 - t0;
-  slot.times.pose_ns = nowNs() - t1;
-  return true;
-}
-
 // Adds the slot's counters and points to the run's; serial, in frame order.
-void append(FramePipeline::Slot& s, PointCloud& cloud, FramePipelineStats& stats,
-            std::vector<std::int64_t>& latencies) {
+void append(FramePipeline::Slot& s, PointCloud& cloud, FramePipelineStats& stats) {
   const std::int64_t t0 = nowNs();
   ++stats.frames;
   if (s.pose.status != PoseQueryStatus::kOk) {
@@ -315,14 +422,24 @@ void append(FramePipeline::Slot& s, PointCloud& cloud, FramePipelineStats& stats
     for (int k = 0; k < calib::kTriangulationStatusCount; ++k) {
       stats.triangulation[k] += s.triangulation.by_status[k];
     }
-    for (int i = 0; i < s.points.count; ++i) {
+    // Bulk copies: one resize per field, then plain loops.
+    const std::size_t n0 = cloud.size();
+    const std::size_t n = static_cast<std::size_t>(s.points.count);
+    cloud.points_base_mm.insert(cloud.points_base_mm.end(), s.points.points_mm.begin(),
+                                s.points.points_mm.begin() + s.points.count);
+    cloud.frame.resize(n0 + n, s.frame.index);
+    cloud.line.resize(n0 + n);
+    cloud.intensity.resize(n0 + n);
+    cloud.width_px.resize(n0 + n);
+    std::uint16_t* line = cloud.line.data() + n0;
+    std::uint8_t* intensity = cloud.intensity.data() + n0;
+    float* width = cloud.width_px.data() + n0;
+    for (std::size_t i = 0; i < n; ++i) {
       const int l = s.points.line[i];
       const int slot_index = s.profile.index(l);
-      cloud.points_base_mm.push_back(s.points.points_mm[i]);
-      cloud.frame.push_back(s.frame.index);
-      cloud.line.push_back(static_cast<std::uint16_t>(l));
-      cloud.intensity.push_back(s.profile.peak_intensity[slot_index]);
-      cloud.width_px.push_back(s.profile.width_px[slot_index]);
+      line[i] = static_cast<std::uint16_t>(l);
+      intensity[i] = s.profile.peak_intensity[slot_index];
+      width[i] = s.profile.width_px[slot_index];
     }
     stats.points += s.points.count;
   }
@@ -333,116 +450,51 @@ void append(FramePipeline::Slot& s, PointCloud& cloud, FramePipelineStats& stats
   t.filter_ns += s.times.filter_ns;
   t.triangulate_ns += s.times.triangulate_ns;
   t.transform_ns += s.times.transform_ns;
-  const std::int64_t t1 = nowNs();
-  t.append_ns += t1 - t0;
-  latencies.push_back(t1 - s.handed_ns);
-}
-
-void finishStats(FramePipelineStats& stats, std::vector<std::int64_t>& latencies,
-                 std::int64_t start_ns) {
-  stats.wall_ns = nowNs() - start_ns;
-  std::sort(latencies.begin(), latencies.end());
-  stats.latency_p50_ns = percentile(latencies, 0.50);
-  stats.latency_p99_ns = percentile(latencies, 0.99);
-  stats.latency_max_ns = latencies.empty() ? 0 : latencies.back();
-}
-
-void reserveFor(const FrameSource& source, const calib::CameraModel& camera, PointCloud& cloud,
-                std::vector<std::int64_t>& latencies) {
-  const long n = source.sizeHint();
-  if (n <= 0) return;
-  latencies.reserve(static_cast<std::size_t>(n));
-  cloud.reserve(cloud.size() + static_cast<std::size_t>(n) *
-                                   static_cast<std::size_t>(std::max(camera.width, camera.height)));
+  t.append_ns += nowNs() - t0;
 }
 
 }  // namespace
 
 FramePipelineStats FramePipeline::run(FrameSource& source, const RobotTrajectory& trajectory,
                                       PointCloud& cloud, const FrameProgress& progress) const {
-  return options_.execution == Execution::kSerial ? runSerial(source, trajectory, cloud, progress)
-                                                  : runTbb(source, trajectory, cloud, progress);
-}
-
-FramePipelineStats FramePipeline::runSerial(FrameSource& source, const RobotTrajectory& trajectory,
-                                            PointCloud& cloud,
-                                            const FrameProgress& progress) const {
-  const std::int64_t start = nowNs();
-  FramePipelineStats stats;
-  std::vector<std::int64_t> latencies;
-  reserveFor(source, model_.camera, cloud, latencies);
-  const bool copy = !source.stableViews();
-  Slot slot(model_.camera, options_.extractor, copy);
-  RobotTrajectory::Cursor cursor(trajectory);
-  while (fetch(source, cursor, slot, copy)) {
-    process(slot);
-    append(slot, cloud, stats, latencies);
-    if (progress) progress(stats.frames);
-  }
-  finishStats(stats, latencies, start);
-  return stats;
-}
-
-FramePipelineStats FramePipeline::runTbb(FrameSource& source, const RobotTrajectory& trajectory,
-                                         PointCloud& cloud, const FrameProgress& progress) const {
-  const std::int64_t start = nowNs();
-  FramePipelineStats stats;
-  std::vector<std::int64_t> latencies;
-  reserveFor(source, model_.camera, cloud, latencies);
-
-  std::unique_ptr<tbb::task_arena> arena;
-  if (options_.threads > 0) arena = std::make_unique<tbb::task_arena>(options_.threads);
-  const int threads = arena ? options_.threads : tbb::this_task_arena::max_concurrency();
-  const int tokens =
-      options_.max_frames_in_flight > 0 ? options_.max_frames_in_flight : std::max(2, 2 * threads);
-  stats.threads = threads;
-  stats.tokens = tokens;
-
-  const bool copy = !source.stableViews();
+  const FrameLoopOptions loop{options_.execution, options_.threads, options_.max_frames_in_flight};
+  const FrameLoopPlan plan = planFrameLoop(loop);
   std::vector<std::unique_ptr<Slot>> pool;
-  pool.reserve(static_cast<std::size_t>(tokens));
-  for (int i = 0; i < tokens; ++i) {
-    pool.push_back(std::make_unique<Slot>(model_.camera, options_.extractor, copy));
+  pool.reserve(static_cast<std::size_t>(plan.tokens));
+  for (int i = 0; i < plan.tokens; ++i) {
+    pool.push_back(std::make_unique<Slot>(model_.camera, options_.extractor));
   }
+  const long n = source.sizeHint();
+  if (n > 0) {
+    cloud.reserve(cloud.size() +
+                  static_cast<std::size_t>(n) *
+                      static_cast<std::size_t>(std::max(model_.camera.width, model_.camera.height)));
+  }
+  FramePipelineStats stats;
+  // The cursor makes in-order pose queries O(1); it runs in the serial input stage.
   RobotTrajectory::Cursor cursor(trajectory);
-  std::size_t sequence = 0;
-
-  // With at most `tokens` frames alive and an in-order output, frame k - tokens has left the
-  // pipeline before frame k is read, so slot k % tokens is free.
-  auto body = [&]() {
-    tbb::parallel_pipeline(
-        static_cast<std::size_t>(tokens),
-        tbb::make_filter<void, Slot*>(tbb::filter_mode::serial_in_order,
-                                      [&](tbb::flow_control& fc) -> Slot* {
-                                        Slot* slot = pool[sequence % pool.size()].get();
-                                        [[maybe_unused]] const bool was_busy =
-                                            slot->busy.exchange(true);
-                                        assert(!was_busy);
-                                        if (!fetch(source, cursor, *slot, copy)) {
-                                          slot->busy = false;
-                                          fc.stop();
-                                          return nullptr;
-                                        }
-                                        ++sequence;
-                                        return slot;
-                                      }) &
-            tbb::make_filter<Slot*, Slot*>(tbb::filter_mode::parallel,
-                                           [&](Slot* slot) -> Slot* {
-                                             process(*slot);
-                                             return slot;
-                                           }) &
-            tbb::make_filter<Slot*, void>(tbb::filter_mode::serial_in_order, [&](Slot* slot) {
-              append(*slot, cloud, stats, latencies);
-              slot->busy = false;
-              if (progress) progress(stats.frames);
-            }));
-  };
-  if (arena) {
-    arena->execute(body);
-  } else {
-    body();
-  }
-  finishStats(stats, latencies, start);
+  const FrameLoopStats loop_stats = frameLoop(
+      source, loop,
+      [&](int k, const LoopSlot& in) {
+        Slot& s = *pool[static_cast<std::size_t>(k)];
+        s.frame = in.frame;
+        const std::int64_t t0 = nowNs();
+        s.pose = cursor.at(s.frame.t_ns);
+        s.times = {};
+        s.times.source_ns = in.source_ns;
+        s.times.pose_ns = nowNs() - t0;
+      },
+      [&](int k) { process(*pool[static_cast<std::size_t>(k)]); },
+      [&](int k) {
+        append(*pool[static_cast<std::size_t>(k)], cloud, stats);
+        if (progress) progress(stats.frames);
+      });
+  stats.wall_ns = loop_stats.wall_ns;
+  stats.latency_p50_ns = loop_stats.latency_p50_ns;
+  stats.latency_p99_ns = loop_stats.latency_p99_ns;
+  stats.latency_max_ns = loop_stats.latency_max_ns;
+  stats.threads = loop_stats.threads;
+  stats.tokens = loop_stats.tokens;
   return stats;
 }
 

@@ -32,7 +32,13 @@ struct Frame {
   ImageView image;
   std::int64_t t_ns = 0;
   std::uint32_t index = 0;  ///< position in the recording; stored with every point
+  /// steady_clock time (ns) at which the frame became available, where latency starts; 0: the
+  /// source does not know, and the pipeline takes the moment next() returned.
+  std::int64_t available_ns = 0;
 };
+
+/// steady_clock now in ns, the clock of Frame::available_ns and of every latency.
+std::int64_t steadyNowNs();
 
 /// Where frames come from. next() is called from one thread at a time, in order.
 class FrameSource {
@@ -52,13 +58,17 @@ class FrameSource {
 class RecordingSource : public FrameSource {
  public:
   explicit RecordingSource(const calib::ScanRecording& recording);
+  /// Reads through `reader` (made from `recording`; it must outlive the source), so that several
+  /// runs share one memory map (benchmarks: the pages are mapped once).
+  RecordingSource(const calib::ScanRecording& recording, calib::FrameReader& reader);
   bool next(Frame& frame) override;
   bool stableViews() const override;
   long sizeHint() const override;
 
  private:
   const calib::ScanRecording* recording_;
-  calib::FrameReader reader_;
+  std::unique_ptr<calib::FrameReader> own_reader_;
+  calib::FrameReader* reader_;
   int next_ = 0;
 };
 
@@ -101,6 +111,44 @@ class LiveSource : public FrameSource {
 };
 
 enum class Execution : std::uint8_t { kSerial, kTbb };
+
+/// How runFrames() (and FramePipeline) run frames: threads, frames in flight.
+struct FrameLoopOptions {
+  Execution execution = Execution::kTbb;
+  int threads = 0;               ///< kTbb: worker threads of a task arena; 0: the current arena
+  int max_frames_in_flight = 0;  ///< kTbb: tokens; 0: 2 x threads (at least 2)
+};
+
+/// Threads and frames in flight a loop with these options uses (kSerial: 1 and 1).
+struct FrameLoopPlan {
+  int threads = 1;
+  int tokens = 1;
+};
+FrameLoopPlan planFrameLoop(const FrameLoopOptions& options);
+
+/// Wall time and per-frame latency (Frame::available_ns -> the frame's `done` returned).
+struct FrameLoopStats {
+  long frames = 0;
+  std::int64_t wall_ns = 0;
+  std::int64_t latency_p50_ns = 0;
+  std::int64_t latency_p99_ns = 0;
+  std::int64_t latency_max_ns = 0;
+  int threads = 1;
+  int tokens = 1;
+  double framesPerSecond() const { return wall_ns > 0 ? frames * 1e9 / wall_ns : 0.0; }
+};
+
+/// Per-frame work: called concurrently for different frames. `slot` in [0, plan.tokens) belongs to
+/// this frame alone while it is in flight (index per-slot scratch with it).
+using FrameWork = std::function<void(const Frame& frame, int slot)>;
+/// Called serially, in frame order, after the frame's work.
+using FrameDone = std::function<void(const Frame& frame, int slot)>;
+
+/// The frame loop of FramePipeline with caller-supplied work, for benchmark variants measured the
+/// same way (same source handling, image copies, threads, tokens and latency): kSerial is a plain
+/// loop; kTbb a serial in-order input, a parallel middle and a serial in-order output.
+FrameLoopStats runFrames(FrameSource& source, const FrameLoopOptions& options,
+                         const FrameWork& work, const FrameDone& done = {});
 
 struct FramePipelineOptions {
   StripeExtractorOptions extractor;
@@ -175,10 +223,6 @@ class FramePipeline {
   struct Slot;  ///< one frame in flight (defined in the .cpp)
 
  private:
-  FramePipelineStats runSerial(FrameSource& source, const RobotTrajectory& trajectory,
-                               PointCloud& cloud, const FrameProgress& progress) const;
-  FramePipelineStats runTbb(FrameSource& source, const RobotTrajectory& trajectory,
-                            PointCloud& cloud, const FrameProgress& progress) const;
   void process(Slot& slot) const;
 
   calib::SensorModel model_;

@@ -5,8 +5,43 @@
 #include <array>
 #include <cassert>
 #include <cmath>
+#include <limits>
+
+#include "pipeline/stripe_extractor_kernels.hpp"
+
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
 
 namespace lscan::pipeline {
+
+namespace detail {
+
+// 4 bytes -> 4 floats of the baseline's sub-pixel kernel.
+#if defined(__SSE2__)
+#define LSCAN_REFINE_LOAD(dst, src)                                                     \
+  do {                                                                                  \
+    int bytes4_;                                                                        \
+    __builtin_memcpy(&bytes4_, (src), sizeof(bytes4_));                                 \
+    const __m128i zero4_ = _mm_setzero_si128();                                         \
+    const __m128 floats4_ = _mm_cvtepi32_ps(_mm_unpacklo_epi16(                         \
+        _mm_unpacklo_epi8(_mm_cvtsi32_si128(bytes4_), zero4_), zero4_));                \
+    __builtin_memcpy(&(dst), &floats4_, sizeof(floats4_));                              \
+  } while (0)
+#else
+#define LSCAN_REFINE_LOAD(dst, src)                                                    \
+  do {                                                                                 \
+    for (int lane4_ = 0; lane4_ < 4; ++lane4_) (dst)[lane4_] = (src)[lane4_];           \
+  } while (0)
+#endif
+#define LSCAN_REFINE_LINES refineLinesBaseline
+#define LSCAN_REFINE_LANES 4
+#include "pipeline/stripe_extractor_kernels.inc"
+#undef LSCAN_REFINE_LINES
+#undef LSCAN_REFINE_LANES
+#undef LSCAN_REFINE_LOAD
+
+}  // namespace detail
 
 namespace {
 
@@ -89,6 +124,24 @@ StripeExtractor::StripeExtractor(int width, int height, const StripeExtractorOpt
                               : kernel_radius_ + 2 * kStegerMaxSteps + 1;
   window_half_ = kPlateauHalf + std::max(method_half, kWidthWalk + 1);
   assert(2 * window_half_ + 1 <= kBufferSize);
+  static_assert(kWidthWalk == detail::kRefineWidthWalk);
+  static_assert(kBufferSize - 1 <= detail::kRefineMaxWindow);
+  assert(kernel_radius_ <= detail::kRefineMaxRadius);
+
+  const auto lines = static_cast<std::size_t>(coarse_.line_count);
+  lane_status_.resize(lines);
+  lane_num_.resize(lines);
+  lane_den_.resize(lines);
+  lane_width_.resize(lines);
+  lane_saturated_.resize(lines);
+}
+
+void StripeExtractor::storePeak(StripeProfile& profile, int i, const Peak& peak) {
+  profile.position_px[i] = peak.position;
+  profile.width_px[i] = peak.width;
+  profile.peak_intensity[i] = peak.intensity;
+  profile.saturated_count[i] = peak.saturated;
+  profile.status[i] = PointStatus::kValid;
 }
 
 int StripeExtractor::slotsPerLine() const {
@@ -139,7 +192,11 @@ bool StripeExtractor::refine(const ImageView& image, int line, int coarse_positi
     const int lo = b[c + right + 1], hi = b[c + right];
     x_right = (c + right) + (hi - half) * kReciprocal[hi - lo];
   }
-  peak.width = static_cast<float>(x_right - x_left);
+  // A walk that found no half-maximum crossing gives only a lower bound: the width is unbounded
+  // (+inf), so that a plateau wider than the walk (an all-saturated column) fails any width gate.
+  peak.width = left < kWidthWalk && right < kWidthWalk
+                   ? static_cast<float>(x_right - x_left)
+                   : std::numeric_limits<float>::infinity();
   peak.intensity = static_cast<std::uint8_t>(m);
   peak.saturated = static_cast<std::uint16_t>(saturated);
 
@@ -249,25 +306,10 @@ void StripeExtractor::extract(const ImageView& image, StripeProfile& profile) {
   const int slots = slotsPerLine();
   profile.reset(options_.axis, lines, slots);
 
-  const auto store = [&profile](int i, const Peak& peak) {
-    profile.position_px[i] = peak.position;
-    profile.width_px[i] = peak.width;
-    profile.peak_intensity[i] = peak.intensity;
-    profile.saturated_count[i] = peak.saturated;
-    profile.status[i] = PointStatus::kValid;
-  };
+  const auto store = [&profile](int i, const Peak& peak) { storePeak(profile, i, peak); };
 
   if (options_.policy == PeakPolicy::kStrongest) {
-    for (int line = 0; line < lines; ++line) {
-      if (coarse_.max_value[line] < options_.min_peak_intensity) continue;
-      profile.candidate_count[line] = 1;
-      Peak peak;
-      if (refine(image, line, coarse_.peak[line], peak)) {
-        store(profile.index(line), peak);
-      } else {
-        profile.status[profile.index(line)] = PointStatus::kRefineFailed;
-      }
-    }
+    extractStrongest(image, profile);
     return;
   }
 
@@ -305,6 +347,63 @@ void StripeExtractor::extract(const ImageView& image, StripeProfile& profile) {
       }
     }
     store(profile.index(line), candidates[best]);
+  }
+}
+
+void StripeExtractor::extractStrongest(const ImageView& image, StripeProfile& profile) {
+  const int lines = coarse_.line_count;
+  detail::RefineParams params;
+  params.data = image.data;
+  const bool per_column = options_.axis == ScanAxis::kPerColumn;
+  params.line_step = per_column ? 1 : image.stride_bytes;
+  params.along_step = per_column ? image.stride_bytes : 1;
+  params.along_count = coarse_.along_count;
+  params.window_half = window_half_;
+  params.steger = options_.method == SubpixelMethod::kSteger;
+  params.radius = kernel_radius_;
+  for (int k = 0; k <= kernel_radius_; ++k) {
+    // kernel_[R + k] = (G'(-k), G''(-k)); G'' is even.
+    params.g1[k] = static_cast<float>(kernel_[kernel_radius_ + k][0]);
+    params.g2[k] = static_cast<float>(kernel_[kernel_radius_ + k][1]);
+  }
+  params.centroid_half = options_.centroid_half_window_px;
+  params.centroid_threshold = options_.centroid_threshold;
+  params.saturation_level = options_.saturation_level;
+  params.min_peak_intensity = options_.min_peak_intensity;
+  const detail::RefineOutputs out{lane_status_.data(), lane_num_.data(), lane_den_.data(),
+                                  lane_width_.data(), lane_saturated_.data()};
+  if (options_.simd == SimdLevel::kAvx2) {
+#if defined(LSCAN_PIPELINE_HAVE_AVX2_TU)
+    detail::refineLinesAvx2(params, coarse_.max_value.data(), coarse_.peak.data(), lines, out);
+#endif
+  } else {
+    detail::refineLinesBaseline(params, coarse_.max_value.data(), coarse_.peak.data(), lines, out);
+  }
+
+  for (int line = 0; line < lines; ++line) {
+    const std::uint8_t status = lane_status_[line];
+    if (status == detail::kLaneNoPeak) continue;
+    profile.candidate_count[line] = 1;
+    const int i = profile.index(line);
+    if (status == detail::kLaneScalar) {
+      Peak peak;
+      if (refine(image, line, coarse_.peak[line], peak)) {
+        storePeak(profile, i, peak);
+      } else {
+        profile.status[i] = PointStatus::kRefineFailed;
+      }
+      continue;
+    }
+    if (status == detail::kLaneFailed) {
+      profile.status[i] = PointStatus::kRefineFailed;
+      continue;
+    }
+    profile.position_px[i] =
+        coarse_.peak[line] + static_cast<double>(lane_num_[line]) / lane_den_[line];
+    profile.width_px[i] = lane_width_[line];
+    profile.peak_intensity[i] = coarse_.max_value[line];
+    profile.saturated_count[i] = lane_saturated_[line];
+    profile.status[i] = PointStatus::kValid;
   }
 }
 

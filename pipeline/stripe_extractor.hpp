@@ -16,10 +16,16 @@
 /// Saturated peaks (a plateau of equal maxima, up to 9 px) start from the plateau's middle.
 /// The sub-pixel step reads one window of about +-15 px around each coarse peak (pixels outside
 /// the image count as 0, so stripes within that distance of the border are biased); FWHM widths
-/// are measured up to about 21 px (wider peaks report about 21 px).
+/// are measured up to about 21 px; a wider peak (a saturated plateau) reports +inf, which fails
+/// the profile filter's width gate.
 ///
 /// Several peaks in a line (reflections) are resolved by PeakPolicy. Each point carries its peak
 /// intensity, FWHM width and the number of saturated pixels (pipeline/stripe_profile.hpp).
+///
+/// For kStrongest the sub-pixel step runs on eight lines at a time in float (AVX2 or the baseline
+/// vector unit, by `simd`; both give the same bits); lines it does not cover (near the border,
+/// saturated plateaus, Steger zeros more than a pixel from the peak) take the scalar double path,
+/// which the other policies use throughout. The two agree within 1e-6 px (tests/pipeline).
 ///
 /// A StripeExtractor holds scratch buffers: use one per thread. extract() does not allocate.
 
@@ -84,9 +90,17 @@ class StripeExtractor {
   int height_;
   StripeExtractorOptions options_;
   CoarsePeaks coarse_;
+  void extractStrongest(const ImageView& image, StripeProfile& profile);
+  static void storePeak(StripeProfile& profile, int i, const Peak& peak);
+
   int kernel_radius_ = 0;
   int window_half_ = 0;                 ///< pixels read each side of a coarse peak
   std::vector<Eigen::Array2d> kernel_;  ///< (G'(-k), G''(-k)), k = -R..R
+  // Results of the eight-lines-at-a-time sub-pixel kernel (stripe_extractor_kernels.hpp), one
+  // entry per line, sized once.
+  std::vector<std::uint8_t> lane_status_;
+  std::vector<float> lane_num_, lane_den_, lane_width_;
+  std::vector<std::uint16_t> lane_saturated_;
 };
 
 }  // namespace lscan::pipeline

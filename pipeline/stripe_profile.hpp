@@ -34,7 +34,7 @@ struct StripeProfile {
 
   // One entry per slot, index line * slots_per_line + k.
   std::vector<double> position_px;             ///< sub-pixel position along the line
-  std::vector<float> width_px;                 ///< full width at half maximum of the peak
+  std::vector<float> width_px;                 ///< FWHM of the peak; +inf when wider than ~21 px
   std::vector<std::uint8_t> peak_intensity;    ///< brightest pixel of the peak (the score)
   std::vector<std::uint16_t> saturated_count;  ///< pixels at the saturation level in the peak
   std::vector<PointStatus> status;

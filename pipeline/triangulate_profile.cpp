@@ -1,6 +1,7 @@
 #include "pipeline/triangulate_profile.hpp"
 
 #include <cassert>
+#include <cmath>
 
 namespace lscan::pipeline {
 
@@ -19,6 +20,14 @@ ProfileTriangulationStats triangulateProfile(const StripeProfile& profile,
   ProfileTriangulationStats stats;
   out.count = 0;
   const double u_max = rays.width() - 1, v_max = rays.height() - 1;
+  // calib::intersectRayWithPlane for the table's rays r = (x, y, 1), with the angle test
+  // asin(|n . r| / |r|) < a written as |n . r| < sin(a) |r| (a <= pi / 2; beyond, every ray
+  // grazes): the same verdicts and the same bits of p = r d / (n . r), without an asin per point.
+  const Eigen::Vector3d& n = plane.normal_cam;
+  const double d = plane.distance_mm;
+  const double min_angle = options.min_ray_plane_angle_rad;
+  const bool all_grazing = !(d > 0.0) || min_angle > 0.5 * M_PI;
+  const double sin_min_angle = std::sin(min_angle);
   for (int l = 0; l < profile.line_count; ++l) {
     const int i = profile.index(l);
     if (!profile.valid(i)) continue;
@@ -29,15 +38,26 @@ ProfileTriangulationStats triangulateProfile(const StripeProfile& profile,
       continue;
     }
     const Eigen::Vector2d xy = rays.interpolate(uv.x(), uv.y());
-    calib::Triangulated t;
+    using calib::TriangulationStatus;
+    TriangulationStatus status = TriangulationStatus::kOk;
+    const Eigen::Vector3d ray(xy.x(), xy.y(), 1.0);
+    const double n_dot_r = n.dot(ray);
+    Eigen::Vector3d p = Eigen::Vector3d::Zero();
     if (!xy.allFinite()) {
-      t.status = calib::TriangulationStatus::kUndistortFailed;
+      status = TriangulationStatus::kUndistortFailed;
+    } else if (all_grazing || n_dot_r == 0.0 || std::abs(n_dot_r) < sin_min_angle * ray.norm()) {
+      status = TriangulationStatus::kGrazing;
     } else {
-      t = calib::intersectRayWithPlane(Eigen::Vector3d(xy.x(), xy.y(), 1.0), plane, options);
+      p = ray * (d / n_dot_r);  // eq. (15)
+      if (!(p.z() > options.min_depth_mm)) {
+        status = TriangulationStatus::kBehindCamera;
+      } else if (p.z() > options.max_depth_mm) {
+        status = TriangulationStatus::kTooFar;
+      }
     }
-    ++stats.by_status[static_cast<int>(t.status)];
-    if (t.status != calib::TriangulationStatus::kOk) continue;
-    out.points_mm[out.count] = t.p_cam_mm;
+    ++stats.by_status[static_cast<int>(status)];
+    if (status != TriangulationStatus::kOk) continue;
+    out.points_mm[out.count] = p;
     out.line[out.count] = l;
     ++out.count;
   }

@@ -1,7 +1,8 @@
 #pragma once
 /// Stripe profile -> 3-D points: every valid slot-0 point's pixel is unprojected through a
 /// precomputed calib::RayTable (bilinear, no per-point undistortion) and intersected with the laser
-/// plane (calib::intersectRayWithPlane, the paper's eq. 15). Then, optionally, the points are moved
+/// plane (the paper's eq. 15, with calib::intersectRayWithPlane's verdicts and arithmetic; its
+/// angle test is done without an asin). Then, optionally, the points are moved
 /// to the robot base with T_base_cam = T_base_end * T_end_cam. Outputs go into caller-owned
 /// buffers sized once (no allocation per frame).
 

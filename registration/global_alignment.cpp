@@ -7,6 +7,7 @@
 
 #include <Eigen/Geometry>
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <numbers>
 #include <optional>
@@ -153,6 +154,19 @@ GlobalAlignmentResult GlobalAligner::align(
     std::span<const Eigen::Vector3d> points_scan_mm,
     const std::optional<Eigen::Vector3d>& viewpoint_scan_mm) const {
   GlobalAlignmentResult result;
+  const auto start = std::chrono::steady_clock::now();
+  const auto since = [](std::chrono::steady_clock::time_point t) {
+    return std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now() -
+                                                                t)
+        .count();
+  };
+  const auto non_finite = std::count_if(points_scan_mm.begin(), points_scan_mm.end(),
+                                        [](const Eigen::Vector3d& p) { return !p.allFinite(); });
+  if (non_finite > 0) {
+    result.icp.reason = "the scan has " + std::to_string(non_finite) +
+                        " non-finite (NaN or inf) points; remove them first";
+    return result;
+  }
   const double voxel = table_->voxel_mm;
   std::vector<Eigen::Vector3d> points, unused_normals;
   voxelDownsample(points_scan_mm, nullptr, voxel, points, unused_normals);
@@ -303,8 +317,11 @@ GlobalAlignmentResult GlobalAligner::align(
       continue;
     result.runner_up_fitness = std::max(result.runner_up_fitness, screened[k].fitness);
   }
+  result.search_ns = since(start);
+  const auto refine_start = std::chrono::steady_clock::now();
   result.icp =
       alignScanToModel(model_, points_scan_mm, screened.front().T_model_scan, options_.icp);
+  result.refine_ns = since(refine_start);
   if (result.icp.registered &&
       result.runner_up_fitness > screened.front().fitness - options_.min_fitness_margin) {
     result.icp.registered = false;

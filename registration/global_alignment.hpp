@@ -46,6 +46,8 @@ struct GlobalAlignmentResult {
   int hypotheses_refined = 0;  ///< screening ICP runs
   /// Best screening fitness among poses distinct from the result (0 if none).
   double runner_up_fitness = 0.0;
+  std::int64_t search_ns = 0;  ///< normals, voting, clustering and screening (steady clock)
+  std::int64_t refine_ns = 0;  ///< the final ICP on every scan point
 };
 
 /// Holds the model's hashed point pairs; build once per model and reuse for every scan. `model`

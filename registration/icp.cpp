@@ -23,6 +23,11 @@ constexpr double kCoarseTranslationTolMm = 1e-3;
 constexpr double kCoarseRotationTolRad = 1e-5;
 // Next gate = clamp(kGateFactor * RMS point distance of the gated pairs, floor, current gate).
 constexpr double kGateFactor = 3.0;
+// On a noisy scan, closest-point correspondences that switch between model samples keep the full
+// stage's steps from shrinking below the tolerances: it has settled (stalled at that noise floor)
+// once kStallIterations successive steps are each below kStallFactor x the tolerances.
+constexpr double kStallFactor = 20.0;
+constexpr int kStallIterations = 4;
 
 /// Sums of one pass over (a subset of) the scan at a fixed pose.
 struct Accumulator {
@@ -164,6 +169,13 @@ IcpResult alignScanToModel(const RegistrationModel& model,
     result.reason = "the scan has " + std::to_string(points_scan_mm.size()) + " points (< 6)";
     return result;
   }
+  const auto non_finite = std::count_if(points_scan_mm.begin(), points_scan_mm.end(),
+                                        [](const Eigen::Vector3d& p) { return !p.allFinite(); });
+  if (non_finite > 0) {
+    result.reason = "the scan has " + std::to_string(non_finite) + " non-finite (NaN or inf) of " +
+                    std::to_string(points_scan_mm.size()) + " points; remove them first";
+    return result;
+  }
   const double gate_floor = std::max(options.min_correspondence_mm, 2.0 * model.spacing_mm());
   double gate = std::min(std::max(options.max_correspondence_mm, gate_floor), model.band_mm());
   const Eigen::Vector3d c = model.centroid_mm();
@@ -186,6 +198,7 @@ IcpResult alignScanToModel(const RegistrationModel& model,
   Accumulator last;
   bool have_last_full = false;
   int stage_iterations = 0;
+  int stalled_iterations = 0;  // successive full-stage steps below the stall bound
   for (int it = 0; it < options.max_iterations; ++it) {
     const bool full = stage == Stage::kFull || (coarse.empty() && stage == Stage::kSubsetExact);
     const bool exact = stage != Stage::kSubsetGrid;
@@ -241,7 +254,10 @@ IcpResult alignScanToModel(const RegistrationModel& model,
             ? (v.norm() < kCoarseTranslationTolMm && angle < kCoarseRotationTolRad)
             : (v.norm() < options.translation_tolerance_mm &&
                angle < options.rotation_tolerance_rad);
-    if (full && small_step && gate_settled) {
+    const bool stall_step = v.norm() < kStallFactor * options.translation_tolerance_mm &&
+                            angle < kStallFactor * options.rotation_tolerance_rad;
+    stalled_iterations = full && stall_step && gate_settled ? stalled_iterations + 1 : 0;
+    if (full && gate_settled && (small_step || stalled_iterations >= kStallIterations)) {
       result.converged = true;
       break;
     }

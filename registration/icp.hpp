@@ -38,7 +38,9 @@ struct IcpOptions {
   double kernel_scale_mm = 1.0;
   /// Scan points used for the coarse iterations (a stride subset); 0 = always all points.
   int coarse_point_count = 15000;
-  /// Converged when one step moves less than both (translation measured at the model centroid).
+  /// Converged when one step moves less than both (translation measured at the model centroid),
+  /// or when 4 successive steps each move less than 20 x both (a noisy scan whose closest points
+  /// switch between model samples stalls there, far below its measurement noise).
   double translation_tolerance_mm = 1e-4;
   double rotation_tolerance_rad = 1e-6;
   /// A scan point is an inlier if its closest model point is within this distance (mm).
@@ -75,8 +77,8 @@ struct IcpResult {
 };
 
 /// Registers the scan to the model starting from T_model_scan_guess. Never fails silently: a
-/// result that is not `registered` carries the reason (too few correspondences, no convergence,
-/// low fitness, ill-conditioned geometry, high residual).
+/// result that is not `registered` carries the reason (non-finite scan points, too few
+/// correspondences, no convergence, low fitness, ill-conditioned geometry, high residual).
 IcpResult alignScanToModel(const RegistrationModel& model,
                            std::span<const Eigen::Vector3d> points_scan_mm,
                            const Eigen::Isometry3d& T_model_scan_guess,

@@ -212,9 +212,10 @@ RegistrationModel::RegistrationModel(OrientedCloud model_mm,
 
 int RegistrationModel::SeedGrid::lookup(const Eigen::Vector3d& query_mm) const {
   const Eigen::Vector3d g = (query_mm - origin_mm) * inv_voxel;
+  // Compared before the cast (a far or NaN query must not overflow the int conversion).
   if (!(g.x() >= 0.0 && g.y() >= 0.0 && g.z() >= 0.0)) return -1;  // also rejects NaN
+  if (!(g.x() < dims[0] && g.y() < dims[1] && g.z() < dims[2])) return -1;
   const int x = static_cast<int>(g.x()), y = static_cast<int>(g.y()), z = static_cast<int>(g.z());
-  if (x >= dims[0] || y >= dims[1] || z >= dims[2]) return -1;
   return cells[static_cast<std::size_t>(x) +
                static_cast<std::size_t>(dims[0]) *
                    (static_cast<std::size_t>(y) +

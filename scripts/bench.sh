@@ -1,8 +1,31 @@
 #!/usr/bin/env bash
-# `make bench`: every Google Benchmark kernel that is built (build/bin/*_bench), medians of 5 runs
-# reported with their spread. Machines are shared and noisy: compare ratios within one run.
+# `make bench`:
+#  1. `lscan bench` on a twin scan recording of at least 2000 frames of 1280 x 1024 (simulated once
+#     into BUILD/bench/scan: the prism sweep at 5.5 mm/s instead of 50 gives about 2090 frames,
+#     2.7 GB), with the twin's true sensor model, 2 threads, medians of 5 runs. It reads the
+#     recording from the page cache after one untimed pass.
+#  2. every Google Benchmark kernel that is built (BUILD/bin/*_bench), medians of 5 runs.
+# Machines are shared and noisy: compare the ratios measured within one run.
 set -euo pipefail
 build=${1:-build}
+threads=${LSCAN_BENCH_THREADS:-2}
+speed_mm_s=${LSCAN_BENCH_SPEED_MM_S:-5.5}
+lscan="$build/bin/lscan"
+dir="$build/bench"
+if [ ! -x "$lscan" ]; then
+  echo "bench: $lscan is not built" >&2
+  exit 1
+fi
+if [ ! -f "$dir/scan/sequence.yaml" ]; then
+  echo "== simulating the bench recording ($dir/scan, sweep at $speed_mm_s mm/s)"
+  rm -rf "$dir/scan"
+  mkdir -p "$dir"
+  "$lscan" simulate scan --out "$dir/scan" --speed "$speed_mm_s" --seed 3
+fi
+echo "== lscan bench ($threads threads)"
+"$lscan" bench "$dir/scan" --calib "$dir/scan/truth.yaml" --config config/pipeline.yaml \
+  --threads "$threads" --repeat 5
+
 ran=0
 for b in "$build"/bin/*_bench; do
   [ -x "$b" ] || continue

@@ -19,3 +19,4 @@ target_link_libraries(lscan_sim
   PRIVATE ${OpenCV_LIBS} TBB::tbb yaml-cpp)
 target_include_directories(lscan_sim SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
 lscan_set_warnings(lscan_sim)
+target_sources(lscan_sim PRIVATE live_cell.cpp)  # the twin as a production cell (lscan run)

@@ -2,13 +2,15 @@
 /// Renders the twin's camera images: the scene (board, platform) seen through the full camera
 /// model, the laser stripe where the laser plane meets it, optical blur and sensor noise.
 ///
-/// Board texture: per output pixel the rays of its four corners are undistorted (a table built
-/// once), intersected with the scene's planes and looked up in the board texture; pixels whose
-/// corners do not all fall on one square are supersampled n x n (ImagingSpec::supersampling).
-/// Laser stripe: a Gaussian sheet of physical thickness (LaserSpec) lighting each surface point by
-/// exp(-s^2 / 2 sigma^2) (s: distance to the laser plane, mm) times reflectance times the cosine of
-/// incidence, over distance to the emitter; shadowed where the emitter cannot see the point;
-/// evaluated only in the band of rows the stripe can occupy. Same inputs and seed, same pixels.
+/// Board texture: the rays of every pixel corner are undistorted once (a table built in the
+/// constructor) and mapped onto the scene's planes (a homography per plane). The image is done in
+/// blocks of 8 x 8 pixels: a block whose region lies on one key (one square, the margin, the
+/// platform, nothing) takes its reflectance; in the others each pixel whose corners do not all
+/// fall on one key is supersampled n x n (ImagingSpec::supersampling).
+/// Laser stripe: a Gaussian sheet (sim/laser_sheet.hpp) lighting each surface point by its
+/// irradiance times reflectance times the cosine of incidence; shadowed where the emitter cannot
+/// see the point; evaluated 2 x 2 per pixel only in the band of rows the stripe can occupy.
+/// Same inputs and seed, same pixels.
 
 #include <Eigen/Geometry>
 #include <cstdint>
@@ -46,9 +48,11 @@ struct RenderStats {
 struct RenderBuffers {
   std::vector<float> radiance;
   std::vector<float> blurred;
-  std::vector<std::int32_t> corner_keys;
-  std::vector<float> corner_reflectance;
+  std::vector<std::int32_t> corner_keys;  ///< one block's corner keys
   std::vector<int> band_lo, band_hi;
+  std::vector<float> corner_sd;  ///< two corner columns: distance to the laser plane
+  std::vector<std::int8_t> corner_surface;
+  std::vector<int> corner_column;
   std::vector<float> illum_u, illum_v;
 };
 

@@ -61,6 +61,22 @@ class Rng {
     constexpr float kInvSigma = 1.0f / 37837.23f;  // sqrt(4 * (65536^2 - 1) / 12)
     return (static_cast<float>(sum) - kMean) * kInvSigma;
   }
+  /// Two approximately standard normals from one draw, for per-pixel image noise: each the sum of
+  /// four 8-bit uniforms (Irwin-Hall as fastNormal: exact mean 0 and variance 1, tails cut at
+  /// +-3.46 sigma, in steps of 0.0068 sigma).
+  void fastNormalPair(float& a, float& b) {
+    const std::uint64_t r = next();
+    // Four 16-bit lanes, each the sum of two bytes; then two lanes per normal.
+    const std::uint64_t lanes = (r & 0x00FF00FF00FF00FFull) + ((r >> 8) & 0x00FF00FF00FF00FFull);
+    const auto lane = [lanes](int k) {
+      return static_cast<std::uint32_t>((lanes >> (16 * k)) & 0xFFFF);
+    };
+    // Each byte uniform on {0..255}: mean 127.5, variance (256^2 - 1) / 12.
+    constexpr float kMean = 4.0f * 127.5f;
+    constexpr float kInvSigma = 1.0f / 147.80054f;  // sqrt(4 * (256^2 - 1) / 12)
+    a = (static_cast<float>(lane(0) + lane(1)) - kMean) * kInvSigma;
+    b = (static_cast<float>(lane(2) + lane(3)) - kMean) * kInvSigma;
+  }
 
  private:
   static std::uint64_t rotl(std::uint64_t x, int k) { return (x << k) | (x >> (64 - k)); }

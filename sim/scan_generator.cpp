@@ -8,6 +8,8 @@
 #include <cmath>
 #include <opencv2/core.hpp>
 #include <opencv2/core/eigen.hpp>
+#include <opencv2/imgproc.hpp>
+#include <optional>
 #include <system_error>
 
 #include "calib/camera_model.hpp"
@@ -15,6 +17,7 @@
 #include "calib/input_error.hpp"
 #include "calib/pose.hpp"
 #include "calib/scan_recording.hpp"
+#include "sim/laser_sheet.hpp"
 #include "sim/procedure.hpp"
 #include "sim/random.hpp"
 #include "sim/ur5_kinematics.hpp"
@@ -38,6 +41,42 @@ struct DrawOp {
   double u, v, sigma_px, peak_dn;
   bool per_column;
 };
+
+/// The width (1-sigma, px) of the stripe's profile across image column round(u) (per_column) or
+/// row round(v) at the image of the surface point P (camera frame, mm; surface normal N, laser
+/// plane normal n_L), before the optical blur. The sheet (1-sigma thickness sigma_mm along n_L)
+/// meets the surface in a band: along the unit surface direction g^ = (n_L - (n_L . N) N) / |.|
+/// the distance to the plane grows by |n_L - (n_L . N) N| = sin(angle between the planes) per mm,
+/// along l = n_L x N it is constant. With a = J l and b = J g^ (J: the projection's Jacobian at P,
+/// central differences of calib::project), a step of one pixel along the column (du = 0) moves
+/// |a_x| / |a_x b_y - a_y b_x| mm along g^, so
+///   sigma_px = sigma_mm |a_x b_y - a_y b_x| / (|a_x| |n_L - (n_L . N) N|)   (a_y for rows).
+double profileSigmaPx(const calib::CameraModel& cam, const Eigen::Vector3d& P,
+                      const Eigen::Vector3d& N, const Eigen::Vector3d& n_L, double sigma_mm,
+                      bool per_column) {
+  constexpr double kMaxSigmaPx = 50.0;  // a sheet grazing the surface: a broad glow, capped
+  const Eigen::Vector3d g = n_L - n_L.dot(N) * N;
+  const double g_norm = g.norm();
+  const Eigen::Vector3d l = n_L.cross(N);
+  const double l_norm = l.norm();
+  if (g_norm < 1e-9 || l_norm < 1e-9) return kMaxSigmaPx;
+  const auto image = [&](const Eigen::Vector3d& dir) -> std::optional<Eigen::Vector2d> {
+    constexpr double kStepMm = 0.01;
+    const auto plus = calib::project(cam, P + kStepMm * dir);
+    const auto minus = calib::project(cam, P - kStepMm * dir);
+    if (!plus || !minus) return std::nullopt;
+    return Eigen::Vector2d((*plus - *minus) / (2.0 * kStepMm));
+  };
+  const auto a = image(l / l_norm), b = image(g / g_norm);
+  const int axis = per_column ? 0 : 1;
+  if (!a || !b || std::abs((*a)[axis]) < 1e-12) return kMaxSigmaPx;
+  const double det = std::abs(a->x() * b->y() - a->y() * b->x());
+  return std::min(kMaxSigmaPx, sigma_mm * det / (std::abs((*a)[axis]) * g_norm));
+}
+
+/// Mean length (columns) of a spurious reflection on the glass face: a ghost segment of the
+/// stripe, not isolated peaks.
+constexpr int kGhostRunColumns = 16;
 
 /// Whether the open segment origin + t dir, t in (0, 1 - 1e-7), hits face f.
 bool hitsBefore(const FaceCam& f, const Eigen::Vector3d& origin, const Eigen::Vector3d& dir) {
@@ -192,6 +231,7 @@ void ScanRenderer::render(const Eigen::Isometry3d& T_base_cam, std::uint64_t see
   thread_local std::vector<FaceCam> faces;
   thread_local std::vector<DrawOp> ops;
   thread_local std::vector<float> band;
+  thread_local std::vector<float> band_blurred;
   const Eigen::Isometry3d T_cam_base = T_base_cam.inverse();
   verts.resize(scene_.vertices_mm.size());
   dist.resize(verts.size());
@@ -248,6 +288,8 @@ void ScanRenderer::render(const Eigen::Isometry3d& T_base_cam, std::uint64_t see
     const double reflectance = fc.material == SurfaceMaterial::kPlatform ? s.platform.reflectance
                                : fc.material == SurfaceMaterial::kGlass  ? spec_.glass_reflectance
                                                                         : spec_.housing_reflectance;
+    int ghost_left = 0;  // columns left in the current spurious reflection
+    double ghost_offset = 0.0, ghost_slope = 0.0, ghost_strength = 0.0;
     for (int k = k0; k <= k1; ++k) {
       // Solve axis(project(P(t))) = k by secant steps from the linear guess.
       double t = (k - a0) / (a1 - a0);
@@ -265,45 +307,62 @@ void ScanRenderer::render(const Eigen::Isometry3d& T_base_cam, std::uint64_t see
       if (cos_incidence <= 0.0) continue;                           // faces away from the laser
       if (blocked(faces, f, Eigen::Vector3d::Zero(), P)) continue;  // occluded
       if (blocked(faces, f, emitter, P)) continue;                  // shadowed
-      double peak = s.laser.peak_white_dn_at_250mm * reflectance * cos_incidence * 250.0 / range;
+      const double sigma =
+          profileSigmaPx(cam, P, fc.normal, n, sheetSigmaMm(s.laser, range), per_column);
+      double peak = s.laser.peak_white_dn_at_250mm * reflectance * cos_incidence *
+                    sheetIrradiance(s.laser, 0.0, range);
       if (noisy && s.laser.speckle_contrast > 0) {
         peak *= std::max(0.0, 1.0 + s.laser.speckle_contrast * rng.normal());
       }
-      const double sigma_sheet = s.laser.thickness_sigma_mm * cam.fy / P.z();
-      const double sigma =
-          std::sqrt(sigma_sheet * sigma_sheet + s.imaging.blur_sigma_px * s.imaging.blur_sigma_px);
       ops.push_back({uv.x(), uv.y(), sigma, peak, per_column});
       if (drawn) drawn->push_back({uv.x(), uv.y(), P, fc.material, per_column});
-      if (noisy && per_column && fc.material == SurfaceMaterial::kGlass &&
-          rng.uniform() < spec_.spurious_rate) {
-        const double offset = (rng.uniform() < 0.5 ? -1.0 : 1.0) *
-                              (4.0 * sigma + rng.uniform() * spec_.spurious_max_offset_px);
-        const double strength = spec_.spurious_strength * (0.5 + 0.5 * rng.uniform());
-        ops.push_back({uv.x(), uv.y() + offset, sigma, peak * strength, true});
+      // Spurious reflections on the glass face: ghost segments of the stripe (runs of about
+      // kGhostRunColumns columns, offset by 4 sigma + U(0, max offset), drifting by up to 0.2 px
+      // a column), so that a fraction spurious_rate of the face's columns carries one.
+      if (noisy && per_column && fc.material == SurfaceMaterial::kGlass) {
+        if (ghost_left == 0 && rng.uniform() < spec_.spurious_rate / kGhostRunColumns) {
+          ghost_left = 1 + static_cast<int>(rng.uniform() * (2 * kGhostRunColumns - 1));
+          ghost_offset = (rng.uniform() < 0.5 ? -1.0 : 1.0) *
+                         (4.0 * sigma + rng.uniform() * spec_.spurious_max_offset_px);
+          ghost_slope = 0.4 * (rng.uniform() - 0.5);
+          ghost_strength = spec_.spurious_strength * (0.5 + 0.5 * rng.uniform());
+        }
+        if (ghost_left > 0) {
+          ops.push_back({uv.x(), uv.y() + ghost_offset, sigma, peak * ghost_strength, true});
+          ghost_offset += ghost_slope;
+          --ghost_left;
+        }
       }
     }
   }
-  // The band of rows the stripe occupies.
+  // The band of rows the stripe occupies, with room for the blur.
+  const double blur = s.imaging.blur_sigma_px;
+  const int blur_rows = blur > 0 ? static_cast<int>(std::ceil(4.0 * blur)) + 1 : 0;
   int r0 = h, r1 = -1;
   for (const DrawOp& op : ops) {
-    const double reach = op.per_column ? 4.0 * op.sigma_px : 0.5;
+    const double reach = (op.per_column ? 4.0 * op.sigma_px : 0.5) + blur_rows;
     r0 = std::min(r0, std::max(0, static_cast<int>(std::floor(op.v - reach))));
     r1 = std::max(r1, std::min(h - 1, static_cast<int>(std::ceil(op.v + reach))));
   }
   const std::size_t band_rows = r1 >= r0 ? static_cast<std::size_t>(r1 - r0 + 1) : 0;
   band.assign(band_rows * w, 0.0f);
+  // Each profile integrated over the pixels it covers: peak * integral of
+  // exp(-(x - centre)^2 / 2 sigma^2) over [k - 1/2, k + 1/2].
   for (const DrawOp& op : ops) {
     const double reach = 4.0 * op.sigma_px;
-    const double inv2s2 = 1.0 / (2.0 * op.sigma_px * op.sigma_px);
+    const double inv = 1.0 / (std::sqrt(2.0) * op.sigma_px);
+    const double scale = op.peak_dn * op.sigma_px * std::sqrt(3.141592653589793 / 2.0);
     const double centre = op.per_column ? op.v : op.u;
     const int lo = std::max(op.per_column ? r0 : 0, static_cast<int>(std::ceil(centre - reach)));
     const int hi =
         std::min(op.per_column ? r1 : w - 1, static_cast<int>(std::floor(centre + reach)));
     const int fixed = static_cast<int>(std::lround(op.per_column ? op.u : op.v));
     if (!op.per_column && (fixed < r0 || fixed > r1)) continue;
+    double erf_lo = std::erf((lo - 0.5 - centre) * inv);
     for (int k = lo; k <= hi; ++k) {
-      const double x = k - centre;
-      const float value = static_cast<float>(op.peak_dn * std::exp(-x * x * inv2s2));
+      const double erf_hi = std::erf((k + 0.5 - centre) * inv);
+      const float value = static_cast<float>(scale * (erf_hi - erf_lo));
+      erf_lo = erf_hi;
       if (op.per_column) {
         band[static_cast<std::size_t>(k - r0) * w + fixed] += value;
       } else {
@@ -311,24 +370,51 @@ void ScanRenderer::render(const Eigen::Isometry3d& T_base_cam, std::uint64_t see
       }
     }
   }
+  // Optical blur, as in the board images (sim/image_renderer): over the band, 2-D, so that the
+  // speckle and the spurious peaks of neighbouring columns blend as they do on the sensor.
+  if (blur > 0 && band_rows > 0) {
+    band_blurred.resize(band.size());
+    const cv::Mat src(static_cast<int>(band_rows), w, CV_32F, band.data());
+    cv::Mat dst(static_cast<int>(band_rows), w, CV_32F, band_blurred.data());
+    cv::GaussianBlur(src, dst, cv::Size(0, 0), blur, blur, cv::BORDER_REFLECT);
+    std::swap(band, band_blurred);
+  }
   // Sensor: ambient, shot noise (variance signal / electrons_per_dn), read noise, 8 bits.
   const float ambient = static_cast<float>(s.imaging.scan_ambient_dn);
   const float inv_e = static_cast<float>(1.0 / s.imaging.electrons_per_dn);
   const float read2 = static_cast<float>(s.imaging.read_noise_dn * s.imaging.read_noise_dn);
   const float ambient_sigma = std::sqrt(ambient * inv_e + read2);
+  const auto quantise = [](float x) {  // round half up, clip to 0..255, branch-free
+    return static_cast<std::uint8_t>(static_cast<int>(std::min(std::max(x + 0.5f, 0.0f), 255.0f)));
+  };
   for (int v = 0; v < h; ++v) {
     std::uint8_t* row = out.row(v);
     const bool in_band = v >= r0 && v <= r1;
-    const float* radiance = in_band ? &band[static_cast<std::size_t>(v - r0) * w] : nullptr;
+    if (!in_band) {  // the even background
+      if (noisy) {
+        int u = 0;
+        for (; u + 1 < w; u += 2) {
+          float z0, z1;
+          rng.fastNormalPair(z0, z1);
+          row[u] = quantise(ambient + ambient_sigma * z0);
+          row[u + 1] = quantise(ambient + ambient_sigma * z1);
+        }
+        if (u < w) row[u] = quantise(ambient + ambient_sigma * rng.fastNormal());
+      } else {
+        std::fill(row, row + w, quantise(ambient));
+      }
+      continue;
+    }
+    const float* radiance = &band[static_cast<std::size_t>(v - r0) * w];
     for (int u = 0; u < w; ++u) {
       float x = ambient;
       float sigma = ambient_sigma;
-      if (radiance && radiance[u] > 0.0f) {
+      if (radiance[u] > 0.0f) {
         x += radiance[u];
         sigma = std::sqrt(x * inv_e + read2);
       }
       if (noisy) x += sigma * rng.fastNormal();
-      row[u] = static_cast<std::uint8_t>(std::clamp(std::lround(x), 0L, 255L));
+      row[u] = quantise(x);
     }
   }
 }

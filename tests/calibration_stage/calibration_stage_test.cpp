@@ -157,5 +157,57 @@ TEST_F(CalibrationStageTest, BlankImagesAreSkippedAndNamed) {
   fs::remove_all(copy);
 }
 
+TEST_F(CalibrationStageTest, ALaserImageWithoutStripeIsSkippedAndNamed) {
+  const fs::path copy = freshDir("nostripe");
+  fs::copy(*dir_, copy, fs::copy_options::recursive);
+  calib::CalibrationDataset dataset = calib::readCalibrationDataset(copy);
+  // The laser image of the first laser view becomes its clear twin: no stripe in the difference.
+  std::size_t k = 0;
+  while (k < dataset.captures.size() && dataset.captures[k].laser_image.empty()) ++k;
+  ASSERT_LT(k, dataset.captures.size());
+  fs::copy_file(copy / dataset.captures[k].board_image, copy / dataset.captures[k].laser_image,
+                fs::copy_options::overwrite_existing);
+  const CalibrationImages images = loadCalibrationImages(dataset, GrayConversion::kRed);
+  const CalibrationStageResult r = runCalibrationStage(dataset, images);
+  EXPECT_TRUE(r.plane_status.ok) << r.plane_status.reason;  // five laser views remain
+  bool reported = false;
+  for (const LaserViewReport& lv : r.laser_views) {
+    if (lv.view == dataset.captures[k].view) {
+      reported = true;
+      EXPECT_EQ(lv.on_board, 0);
+      EXPECT_FALSE(lv.skipped.empty());
+    }
+  }
+  EXPECT_TRUE(reported);
+  bool warned = false;
+  for (const auto& w : r.warnings) {
+    warned |= w.find(dataset.captures[k].laser_image.string()) != std::string::npos;
+  }
+  EXPECT_TRUE(warned);
+  fs::remove_all(copy);
+}
+
+TEST_F(CalibrationStageTest, NaNInTheDatasetFileNamesFileLineAndField) {
+  const fs::path copy = freshDir("nanyaml");
+  fs::copy(*dir_, copy, fs::copy_options::recursive);
+  std::ifstream in(copy / "dataset.yaml");
+  std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  in.close();
+  const std::size_t at = text.find("square_mm:");
+  ASSERT_NE(at, std::string::npos) << text;
+  const std::size_t end = text.find('\n', at);
+  text.replace(at, end - at, "square_mm: .nan");
+  std::ofstream(copy / "dataset.yaml") << text;
+  try {
+    calib::readCalibrationDataset(copy);
+    FAIL() << "expected InputError";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("dataset.yaml"), std::string::npos) << e.what();
+    EXPECT_GT(e.line(), 0) << e.what();
+    EXPECT_NE(std::string(e.what()).find("square_mm"), std::string::npos) << e.what();
+  }
+  fs::remove_all(copy);
+}
+
 }  // namespace
 }  // namespace lscan::pipeline

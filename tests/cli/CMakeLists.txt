@@ -3,3 +3,7 @@
 add_test(NAME cli.calibrate_and_bad_inputs
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/calibrate_cli_test.sh $<TARGET_FILE:lscan>)
 set_tests_properties(cli.calibrate_and_bad_inputs PROPERTIES TIMEOUT 600 LABELS cli)
+# lscan scan / lscan config on a short twin recording and every bad input of the scan recording.
+add_test(NAME cli.scan_and_bad_inputs
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/scan_cli_test.sh $<TARGET_FILE:lscan> ${PROJECT_SOURCE_DIR})
+set_tests_properties(cli.scan_and_bad_inputs PROPERTIES TIMEOUT 600 LABELS cli)

@@ -43,9 +43,29 @@ PY
 }
 
 "$lscan" simulate calibration --out "$tmp/ds" --seed 3 -q >/dev/null || fail "simulate"
-"$lscan" calibrate "$tmp/ds" --out "$tmp/out/calib.yaml" --json -q >"$tmp/calib.json" 2>"$tmp/calib.err" ||
-  fail "calibrate: $(cat "$tmp/calib.err")"
+"$lscan" calibrate "$tmp/ds" --out "$tmp/out/calib.yaml" --report "$tmp/out/report" --json -q \
+  >"$tmp/calib.json" 2>"$tmp/calib.err" || fail "calibrate: $(cat "$tmp/calib.err")"
 grep -q '"converged": true' "$tmp/calib.json" || fail "joint refinement did not converge"
+# The report folder: both pages, every figure a PNG of the stated size, no temporary folder left.
+for f in index.html report.md reprojection_per_view.png corner_residuals.png plane_residuals.png \
+  plane_residual_vs_depth.png hand_eye_pairs.png; do
+  [ -s "$tmp/out/report/$f" ] || fail "report lacks $f"
+done
+python3 - "$tmp/out/report" <<'PY' || fail "report PNGs"
+import struct, sys, pathlib
+for p in pathlib.Path(sys.argv[1]).glob("*.png"):
+    head = p.read_bytes()[:24]
+    assert head[:8] == b"\x89PNG\r\n\x1a\n", p
+    assert struct.unpack(">II", head[16:24]) == (900, 520), p
+PY
+grep -q '<img src="hand_eye_pairs.png"' "$tmp/out/report/index.html" || fail "index.html lacks a figure"
+grep -q "Pose-set check" "$tmp/out/report/report.md" || fail "report.md lacks the pose-set check"
+grep -q "closed form" "$tmp/out/report/report.md" || fail "report.md lacks the comparison"
+grep -q '"pose_set_check": {"posed_views": 10, "placements": 1' "$tmp/calib.json" || fail "JSON lacks the pose-set check"
+grep -q '"hand_eye_weak": false' "$tmp/calib.json" || fail "the twin's paper poses flagged as weak"
+ls -a "$tmp/out" | grep -q 'report\.\(tmp\|old\)' && fail "temporary report folder left"
+checks=$((checks + 1))
+echo "ok: calibrate --report writes the report folder"
 "$lscan" info "$tmp/out/calib.yaml" >/dev/null || fail "info on the written model"
 "$lscan" compare "$tmp/out/calib.yaml" "$tmp/ds/truth.yaml" >"$tmp/compare.txt" || fail "compare"
 grep -q "T_end_cam_translation_error_mm" "$tmp/compare.txt" || fail "compare output"
@@ -79,12 +99,21 @@ copy few_poses
 awk -F, 'BEGIN { OFS = "," } NR > 1 && $4 == 4 { n++; if (n > 2) for (i = 5; i <= 10; i++) $i = "" } { print }' \
   "$tmp/ds/captures.csv" >"$tmp/few_poses/captures.csv"
 expect_error "fewer than 3 robot poses" "hand-eye calibration failed" "$tmp/o_few_poses/c.yaml" -- \
-  "$lscan" calibrate "$tmp/few_poses" --out "$tmp/o_few_poses/c.yaml" -q
+  "$lscan" calibrate "$tmp/few_poses" --out "$tmp/o_few_poses/c.yaml" --report "$tmp/o_few_poses/rep" -q
+[ ! -e "$tmp/o_few_poses/rep" ] || fail "a failed calibration left a report folder"
+ls -a "$tmp/o_few_poses" | grep -q 'rep\.' && fail "a failed calibration left a temporary report folder"
+
+# --report naming an existing file: refused before any work, nothing written.
+mkdir -p "$tmp/o_report_file" && echo x >"$tmp/o_report_file/rep"
+expect_error "--report names a file" "rep: --report: exists and is not a directory" \
+  "$tmp/o_report_file/c.yaml" -- \
+  "$lscan" calibrate "$tmp/ds" --out "$tmp/o_report_file/c.yaml" --report "$tmp/o_report_file/rep" -q
 
 copy no_board
 for f in "$tmp"/no_board/images/*_board.png; do blank_png "$f" 1280 1024; done
 expect_error "board found in no image" "camera calibration failed" "$tmp/o_no_board/c.yaml" -- \
-  "$lscan" calibrate "$tmp/no_board" --out "$tmp/o_no_board/c.yaml" -q
+  "$lscan" calibrate "$tmp/no_board" --out "$tmp/o_no_board/c.yaml" --report "$tmp/o_no_board/r" -q
+[ ! -e "$tmp/o_no_board/r" ] || fail "a failed calibration left a report folder"
 
 copy bad_png
 echo "not a png" >"$tmp/bad_png/images/view02_board.png"
@@ -98,8 +127,11 @@ expect_error "no dataset" "dataset.yaml" "$tmp/o_none/c.yaml" -- \
 copy camera_only
 awk -F, 'BEGIN { OFS = "," } NR > 1 { $3 = ""; for (i = 5; i <= 10; i++) $i = "" } { print }' \
   "$tmp/ds/captures.csv" >"$tmp/camera_only/captures.csv"
-"$lscan" calibrate "$tmp/camera_only" --out "$tmp/o_camera_only/c.yaml" -q >/dev/null ||
-  fail "camera-only calibration"
+"$lscan" calibrate "$tmp/camera_only" --out "$tmp/o_camera_only/c.yaml" -q \
+  --report "$tmp/o_camera_only/rep" >/dev/null || fail "camera-only calibration"
+[ -s "$tmp/o_camera_only/rep/index.html" ] && [ -s "$tmp/o_camera_only/rep/reprojection_per_view.png" ] ||
+  fail "camera-only report"
+[ ! -e "$tmp/o_camera_only/rep/hand_eye_pairs.png" ] || fail "camera-only report has hand-eye pairs"
 grep -q "T_end_cam" "$tmp/o_camera_only/c.yaml" && fail "camera-only model has a T_end_cam"
 "$lscan" info "$tmp/o_camera_only/c.yaml" | grep -q "laser_plane: not calibrated" ||
   fail "info does not say the plane is missing"

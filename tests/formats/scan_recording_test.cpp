@@ -316,5 +316,83 @@ TEST(ScanRecordingUnfinished, WriterWithoutFinishLeavesNoSequenceYaml) {
   expectNames(expectInputError([&] { readScanRecording(dir.path()); }), "sequence.yaml", 0, "");
 }
 
+// The optional scan_id column of robot.csv (the cell's scan signal): written when asked for, read
+// back per sample, absent from today's files (which read as before, every sample kNoScan).
+TEST(ScanRecordingScanId, RoundTripAndAbsentColumn) {
+  TempDir dir;
+  SequenceInfo info;
+  info.width = 4;
+  info.height = 3;
+  info.robot_scan_id = true;
+  const std::vector<std::int32_t> ids{0, 0, 7, 7, 7, 0, 8, 8, 2147483647};
+  {
+    ScanRecordingWriter writer(dir.path(), info);
+    for (std::size_t i = 0; i < ids.size(); ++i) {
+      writer.addRobotSample({static_cast<std::int64_t>(10 + 8 * i),
+                             isometryFromAxisAngle({1.0 * i, 2.0, 3.0}, {0.0, 0.1, 0.0}), ids[i]});
+    }
+    writer.finish();
+  }
+  const std::string csv = test::readText(dir / "robot.csv");
+  EXPECT_EQ(csv.substr(0, csv.find('\n')), "t_ns,x,y,z,rx,ry,rz,scan_id");
+  const ScanRecording rec = readScanRecording(dir.path());
+  EXPECT_TRUE(rec.info.robot_scan_id);
+  ASSERT_EQ(rec.robot.size(), ids.size());
+  for (std::size_t i = 0; i < ids.size(); ++i) {
+    EXPECT_EQ(rec.robot[i].scan_id, ids[i]);
+    EXPECT_EQ(rec.robot[i].t_ns, static_cast<std::int64_t>(10 + 8 * i));
+    EXPECT_NEAR(rec.robot[i].T_base_end.translation().x(), 1.0 * i, 1e-12);
+  }
+
+  TempDir old;
+  writeRecording(old.path(), FrameStorage::kRaw, PoseFormat::kQuaternionWxyz,
+                 LengthUnit::kMillimetre);
+  const ScanRecording without = readScanRecording(old.path());
+  EXPECT_FALSE(without.info.robot_scan_id);
+  for (const RobotSample& s : without.robot) EXPECT_EQ(s.scan_id, kNoScan);
+  const std::string old_csv = test::readText(old / "robot.csv");
+  EXPECT_EQ(old_csv.substr(0, old_csv.find('\n')), "t_ns,x,y,z,qw,qx,qy,qz");
+}
+
+TEST(ScanRecordingScanId, WriterRejectsANegativeId) {
+  TempDir dir;
+  SequenceInfo info;
+  info.width = 2;
+  info.height = 2;
+  info.robot_scan_id = true;
+  ScanRecordingWriter writer(dir.path(), info);
+  EXPECT_THROW(writer.addRobotSample({5, Eigen::Isometry3d::Identity(), -1}),
+               std::invalid_argument);
+}
+
+TEST_F(RecordingErrors, BadScanIdsNameLineAndColumn) {
+  std::string text = test::readText(dir_ / "robot.csv");
+  std::string with_id;
+  int line = 0;
+  for (std::size_t pos = 0; pos < text.size(); ++line) {
+    const std::size_t end = text.find('\n', pos);
+    with_id += text.substr(pos, end - pos) + (line == 0 ? ",scan_id" : ",3") + "\n";
+    pos = end + 1;
+  }
+  writeText(dir_ / "robot.csv", with_id);
+  EXPECT_TRUE(readScanRecording(dir_.path()).info.robot_scan_id);
+  EXPECT_EQ(readScanRecording(dir_.path()).robot[4].scan_id, 3);
+  for (const char* bad : {"-1", "1.5", "", "x", "4294967296"}) {
+    std::string edited = with_id;
+    const std::size_t line4 = [&] {
+      std::size_t p = 0;
+      for (int k = 0; k < 3; ++k) p = edited.find('\n', p) + 1;
+      return p;
+    }();
+    const std::size_t end = edited.find('\n', line4);
+    edited.replace(end - 1, 1, bad);  // the last field of line 4 was "3"
+    writeText(dir_ / "robot.csv", edited);
+    expectNames(readError(), "robot.csv", 4, "column scan_id");
+  }
+  // A column of another name after the pose is a header error, not a scan id.
+  edit("robot.csv", "rz,scan_id", "rz,scan");
+  expectNames(readError(), "robot.csv", 1, "header column 8");
+}
+
 }  // namespace
 }  // namespace lscan::calib

@@ -5,6 +5,7 @@
 
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
@@ -198,6 +199,76 @@ TEST(FramePipeline, EmptySourceGivesEmptyCloud) {
     EXPECT_TRUE(r.cloud.empty());
     EXPECT_EQ(r.stats.latency_p99_ns, 0);
   }
+}
+
+// runFrames, the loop under FramePipeline, with caller work: every frame once, `done` in frame
+// order, a slot never shared by two frames in flight, the same results serial and parallel, and
+// a reader shared by several sources.
+TEST(FrameLoop, RunFramesVisitsEveryFrameOnceInOrder) {
+  const Fixture& f = fixture();
+  calib::FrameReader reader(f.recording);
+  std::vector<std::uint64_t> expected;
+  for (int i = 0; i < reader.frameCount(); ++i) {
+    expected.push_back(sumBytes(reader.frame(i), SimdLevel::kScalar));
+  }
+  struct Case {
+    Execution execution;
+    int threads, tokens;
+  };
+  for (const Case c : {Case{Execution::kSerial, 0, 0}, Case{Execution::kTbb, 2, 0},
+                       Case{Execution::kTbb, 4, 2}}) {
+    SCOPED_TRACE(c.threads);
+    const FrameLoopOptions options{c.execution, c.threads, c.tokens};
+    const FrameLoopPlan plan = planFrameLoop(options);
+    std::vector<std::atomic<int>> in_use(static_cast<std::size_t>(plan.tokens));
+    std::vector<std::uint64_t> sums(expected.size(), 0);
+    std::vector<std::uint64_t> slot_sum(static_cast<std::size_t>(plan.tokens), 0);
+    std::vector<std::uint32_t> order;
+    std::atomic<int> overlaps{0};
+    RecordingSource source(f.recording, reader);
+    const FrameLoopStats stats = runFrames(
+        source, options,
+        [&](const Frame& frame, int slot) {
+          if (in_use[static_cast<std::size_t>(slot)].fetch_add(1) != 0) ++overlaps;
+          slot_sum[static_cast<std::size_t>(slot)] = sumBytes(frame.image, detectSimdLevel());
+        },
+        [&](const Frame& frame, int slot) {
+          sums[frame.index] = slot_sum[static_cast<std::size_t>(slot)];
+          order.push_back(frame.index);
+          in_use[static_cast<std::size_t>(slot)].fetch_sub(1);
+        });
+    EXPECT_EQ(stats.frames, f.spec.frame_count);
+    EXPECT_EQ(stats.threads, plan.threads);
+    EXPECT_EQ(stats.tokens, plan.tokens);
+    EXPECT_EQ(overlaps.load(), 0);
+    EXPECT_EQ(sums, expected);
+    ASSERT_EQ(order.size(), expected.size());
+    for (std::size_t i = 0; i < order.size(); ++i) EXPECT_EQ(order[i], i);
+    EXPECT_LE(stats.latency_p50_ns, stats.latency_p99_ns);
+  }
+}
+
+// Latency starts at Frame::available_ns when the source sets it: frames that became available
+// 5 ms before next() returned them have latencies of at least 5 ms.
+TEST(FrameLoop, LatencyStartsWhenTheFrameBecameAvailable) {
+  class Late : public FrameSource {
+   public:
+    explicit Late(const calib::ScanRecording& r) : inner_(r) {}
+    bool next(Frame& frame) override {
+      if (!inner_.next(frame)) return false;
+      frame.available_ns = steadyNowNs() - 5'000'000;
+      return true;
+    }
+    bool stableViews() const override { return inner_.stableViews(); }
+
+   private:
+    RecordingSource inner_;
+  } source(fixture().recording);
+  const FrameLoopStats stats = runFrames(source, {}, [](const Frame&, int) {});
+  EXPECT_EQ(stats.frames, fixture().spec.frame_count);
+  const auto five_ms = std::int64_t{5'000'000};
+  EXPECT_GE(stats.latency_p50_ns, five_ms);
+  EXPECT_GE(stats.latency_max_ns, stats.latency_p99_ns);
 }
 
 TEST(ScanRecording, TruncatedFramesRawIsAnInputError) {

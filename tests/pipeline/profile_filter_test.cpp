@@ -152,3 +152,70 @@ TEST(ProfileFilter, ContinuityRemovesOrRescuesAPickedReflection) {
 
 }  // namespace
 }  // namespace lscan::pipeline
+
+namespace lscan::pipeline {
+namespace {
+
+TEST(ProfileFilter, TrustsLongSegmentsOnBothSidesOfADepthJump) {
+  // Two faces at different depths: a 12 px jump at line 400. The median of a point next to the
+  // jump lies between the faces; the segments are long, so no true point is lost.
+  StripeProfile p = cleanProfile(800);
+  for (int l = 400; l < 800; ++l) p.position_px[l] += 12.0;
+  ProfileFilterOptions options;
+  options.smoothing_radius = 0;
+  const StripeProfile before = p;
+  const ProfileFilterStats stats = filterProfile(p, options);
+  EXPECT_EQ(stats.kept, 800);
+  EXPECT_EQ(stats.discontinuous, 0);
+  for (int l = 0; l < 800; ++l) EXPECT_EQ(p.position_px[l], before.position_px[l]);
+}
+
+TEST(ProfileFilter, RemovesAReflectionRunShorterThanTheRadiusBesideTheStripe) {
+  // A run of radius - 1 wrong points 9 px off, inside a long stripe: all removed, nothing else.
+  StripeProfile p = cleanProfile(400);
+  for (int l = 200; l < 209; ++l) p.position_px[l] += 9.0;
+  ProfileFilterOptions options;
+  options.smoothing_radius = 0;
+  const ProfileFilterStats stats = filterProfile(p, options);
+  EXPECT_EQ(stats.discontinuous, 9);
+  EXPECT_EQ(stats.kept, 391);
+  for (int l = 200; l < 209; ++l) EXPECT_EQ(p.status[l], PointStatus::kDiscontinuous);
+}
+
+TEST(ProfileFilter, SmoothingKeepsAStraightStripeAndReducesNoise) {
+  const int lines = 1000;
+  StripeProfile straight;
+  straight.reset(ScanAxis::kPerColumn, lines, 1);
+  std::mt19937 rng(5);
+  std::normal_distribution<double> noise(0.0, 0.1);
+  for (int l = 0; l < lines; ++l) {
+    straight.position_px[l] = 100.0 + 0.37 * l;
+    straight.width_px[l] = 4.0f;
+    straight.peak_intensity[l] = 200;
+    straight.saturated_count[l] = 0;
+    straight.status[l] = PointStatus::kValid;
+    straight.candidate_count[l] = 1;
+  }
+  StripeProfile noisy = straight;
+  for (int l = 0; l < lines; ++l) noisy.position_px[l] += noise(rng);
+  const StripeProfile truth = straight;
+  for (int radius : {1, 2, 4}) {
+    ProfileFilterOptions options;
+    options.smoothing_radius = radius;
+    StripeProfile s = straight;
+    filterProfile(s, options);
+    for (int l = 0; l < lines; ++l) EXPECT_NEAR(s.position_px[l], truth.position_px[l], 1e-9);
+    StripeProfile n = noisy;
+    filterProfile(n, options);
+    double before = 0, after = 0;
+    for (int l = 20; l < lines - 20; ++l) {
+      before += std::pow(noisy.position_px[l] - truth.position_px[l], 2);
+      after += std::pow(n.position_px[l] - truth.position_px[l], 2);
+    }
+    // Independent noise: the RMS drops by about sqrt(2 r + 1), at least 85 % of that.
+    EXPECT_GE(std::sqrt(before / after), 0.85 * std::sqrt(2.0 * radius + 1.0)) << "radius " << radius;
+  }
+}
+
+}  // namespace
+}  // namespace lscan::pipeline

@@ -203,6 +203,71 @@ TEST(StripeExtractor, ExtractReusesItsBuffers) {
   EXPECT_LT(compare(profile, g.centre).max_abs, 0.2);
 }
 
+// The eight-lines-at-a-time float path of kStrongest against the scalar double path (which
+// kKeepAll uses for every candidate): same statuses, intensities and saturation counts, positions
+// within 1e-4 px and widths within 1e-4 px, for both methods, with noise, saturation and stripes
+// at the border. Measured: positions 1.6e-7 px, widths 4.8e-7 px apart at worst.
+TEST(StripeExtractor, VectorPathAgreesWithScalarPath) {
+  std::vector<double> centre = test::randomCentres(1000, 12.0, 188.0, 90);
+  for (int u = 0; u < 40; ++u) centre[u] = 2.0 + 0.2 * u;  // windows crossing the top border
+  for (int u = 40; u < 50; ++u) centre[u] = NAN;           // no stripe
+  for (int amplitude : {200, 600}) {                       // 600: saturated plateaus
+    test::Canvas canvas(1000, 200, 10.0);
+    test::addStripeAcrossColumns(canvas, centre, 1.6, amplitude);
+    const GrayImage image = test::quantize(canvas, 2.0, 91 + amplitude);
+    for (SubpixelMethod method : {SubpixelMethod::kGrayCentroid, SubpixelMethod::kSteger}) {
+      StripeExtractorOptions options;
+      options.method = method;
+      StripeProfile vector_path, scalar_path;
+      StripeExtractor(1000, 200, options).extract(image.view(), vector_path);
+      options.policy = PeakPolicy::kKeepAll;
+      options.max_candidates = 1;
+      StripeExtractor(1000, 200, options).extract(image.view(), scalar_path);
+      double worst_position = 0.0, worst_width = 0.0;
+      int valid = 0;
+      for (int u = 0; u < 1000; ++u) {
+        SCOPED_TRACE(::testing::Message() << name(method) << " " << amplitude << " column " << u);
+        ASSERT_EQ(vector_path.status[u], scalar_path.status[u]);
+        if (!vector_path.valid(u)) continue;
+        ++valid;
+        EXPECT_EQ(vector_path.peak_intensity[u], scalar_path.peak_intensity[u]);
+        EXPECT_EQ(vector_path.saturated_count[u], scalar_path.saturated_count[u]);
+        worst_position = std::max(
+            worst_position, std::abs(vector_path.position_px[u] - scalar_path.position_px[u]));
+        worst_width =
+            std::max(worst_width, std::abs(double(vector_path.width_px[u] - scalar_path.width_px[u])));
+      }
+      std::cout << name(method) << " amplitude " << amplitude << ": vector vs scalar path, "
+                << valid << " points, positions " << worst_position << " px, widths "
+                << worst_width << " px apart at worst\n";
+      EXPECT_GT(valid, 950);
+      EXPECT_LT(worst_position, 1e-4);
+      EXPECT_LT(worst_width, 1e-4);
+    }
+  }
+}
+
+TEST(StripeExtractor, InstructionSetsGiveIdenticalProfiles) {
+  const Frame f = renderFrame(1283, 150, 1.7, 230.0, 3.0, 95);
+  for (SubpixelMethod method : {SubpixelMethod::kGrayCentroid, SubpixelMethod::kSteger}) {
+    StripeExtractorOptions options;
+    options.method = method;
+    options.simd = SimdLevel::kScalar;
+    StripeProfile reference;
+    StripeExtractor(f.image.width, f.image.height, options).extract(f.image.view(), reference);
+    for (SimdLevel level : {SimdLevel::kSse2, SimdLevel::kAvx2}) {
+      if (!simdLevelSupported(level)) continue;
+      options.simd = level;
+      StripeProfile profile;
+      StripeExtractor(f.image.width, f.image.height, options).extract(f.image.view(), profile);
+      EXPECT_EQ(profile.status, reference.status) << toString(level);
+      EXPECT_EQ(profile.position_px, reference.position_px) << toString(level);  // bitwise
+      EXPECT_EQ(profile.width_px, reference.width_px) << toString(level);
+      EXPECT_EQ(profile.saturated_count, reference.saturated_count) << toString(level);
+    }
+  }
+}
+
 // A weaker secondary stripe (a reflection) 40 rows below the true one in columns 100..399, and a
 // stronger one in columns 600..607.
 struct ReflectionFrame {

@@ -4,6 +4,7 @@
 #include <unistd.h>
 
 #include <Eigen/Core>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <opencv2/core.hpp>
@@ -147,6 +148,48 @@ TEST_F(Datasets, TruthComposesAndMatchesTheCsvPoses) {
     EXPECT_LT((fk.matrix() - T_base_end.matrix()).norm(), 1e-9);
     ++k;
   }
+}
+
+TEST_F(Datasets, ReportedPosesPutTheFixedBoardInOnePlaceUpToTheRobotNoise) {
+  // Step 2: the board stays put while the robot moves. T_base_end (as captures.csv reports it) *
+  // T_end_cam * T_cam_target (truth) gives the board pose of each view: the same pose, scattered
+  // only by the reported pose's error (0.05 mm per axis, plus 0.005 deg per axis acting on the
+  // ~400 mm lever from the flange to the board).
+  cv::FileStorage fs((*dir_a_ / "truth.yaml").string(), cv::FileStorage::READ);
+  ASSERT_TRUE(fs.isOpened());
+  Eigen::Isometry3d T_end_cam;
+  T_end_cam.matrix() = readMatrix(fs["T_end_cam"]);
+  const calib::CalibrationDataset d = calib::readCalibrationDataset(*dir_a_);
+  const Scenario s = defaultScenario();
+  std::vector<Eigen::Isometry3d> boards;
+  Eigen::Isometry3d T_base_target_true;
+  int k = 0;
+  double max_lever_mm = 0.0;
+  for (const cv::FileNode& v : fs["views"]) {
+    Eigen::Isometry3d T_cam_target;
+    T_cam_target.matrix() = readMatrix(v["T_cam_target"]);
+    if (static_cast<int>(v["target"]) == 4) {
+      T_base_target_true.matrix() = readMatrix(v["T_base_target"]);
+      boards.push_back(*d.captures[k].T_base_end * T_end_cam * T_cam_target);
+      max_lever_mm = std::max(max_lever_mm, (T_end_cam * T_cam_target).translation().norm());
+    }
+    ++k;
+  }
+  ASSERT_EQ(boards.size(), 6u);
+  // Per axis sigma of the board origin: translation noise plus rotation noise times the lever.
+  const double sigma_axis_mm =
+      std::hypot(s.robot.pose_sigma_mm, s.robot.pose_sigma_rad * max_lever_mm);
+  double sum2 = 0.0;
+  for (const Eigen::Isometry3d& T : boards) {
+    const PoseDifference e = poseDifference(T_base_target_true, T);
+    EXPECT_LT(e.translation_mm, 5.0 * std::sqrt(3.0) * sigma_axis_mm);
+    EXPECT_LT(e.rotation_rad, 5.0 * std::sqrt(3.0) * s.robot.pose_sigma_rad);
+    sum2 += e.translation_mm * e.translation_mm;
+  }
+  // The scatter is the stated noise, not zero and not more: rms of 3-D errors ~ sqrt(3) sigma.
+  const double rms = std::sqrt(sum2 / boards.size());
+  EXPECT_GT(rms, 0.3 * std::sqrt(3.0) * s.robot.pose_sigma_mm);
+  EXPECT_LT(rms, 2.5 * std::sqrt(3.0) * sigma_axis_mm);
 }
 
 TEST_F(Datasets, SameSeedSameBytes) {

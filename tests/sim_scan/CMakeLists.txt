@@ -1,3 +1,3 @@
 lscan_add_test(test_sim_scan
-  SOURCES prism_model_test.cpp scan_generator_test.cpp
+  SOURCES prism_model_test.cpp scan_generator_test.cpp scan_stripe_test.cpp
   LIBS lscan::sim lscan::calib lscan::registration)

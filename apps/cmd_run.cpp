@@ -1,0 +1,245 @@
+// `lscan run --config config/line.yaml`: the production line. Calibration first (read, or on
+// site), then parts are scanned one after another from the live twin cell or a recording, one
+// JSON line per finished part (apps/line/line_runner.hpp).
+#include <CLI/CLI.hpp>
+
+#include <atomic>
+#include <csignal>
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+#include <memory>
+#include <stdexcept>
+#include <string>
+
+#include "apps/cli_common.hpp"
+#include "apps/config/registration_config.hpp"
+#include "apps/line/cell_source.hpp"
+#include "apps/line/line_calibration.hpp"
+#include "apps/line/line_config.hpp"
+#include "apps/line/line_runner.hpp"
+#include "apps/pose_measurement.hpp"
+#include "calib/input_error.hpp"
+#include "calib/pose.hpp"
+#include "calib/scan_recording.hpp"
+#include "registration/mesh_io.hpp"
+#include "sim/live_cell.hpp"
+#include "sim/scenario.hpp"
+
+namespace lscan::apps {
+namespace {
+
+std::atomic<bool> g_stop{false};
+static_assert(std::atomic<bool>::is_always_lock_free);
+
+extern "C" void onStopSignal(int) { g_stop.store(true); }
+
+struct RunOptions {
+  std::string config;
+  std::string source;
+  std::string out;
+  std::string truth_out;
+  std::string record;
+  double duration_s = 0.0;
+  bool as_fast_as_possible = false;
+  bool quiet = false;
+};
+
+/// An output stream of JSON lines: stdout or a file, flushed after every line.
+class LineOutput {
+ public:
+  explicit LineOutput(const std::string& path) {
+    if (path.empty()) return;
+    file_ = std::fopen(path.c_str(), "w");
+    if (file_ == nullptr) throw InputError(path, 0, "", "cannot create the output file");
+  }
+  ~LineOutput() {
+    if (file_ != nullptr) std::fclose(file_);
+  }
+  LineOutput(const LineOutput&) = delete;
+  LineOutput& operator=(const LineOutput&) = delete;
+  void write(const std::string& line) {
+    std::FILE* f = file_ != nullptr ? file_ : stdout;
+    std::fputs(line.c_str(), f);
+    std::fputc('\n', f);
+    std::fflush(f);
+  }
+
+ private:
+  std::FILE* file_ = nullptr;
+};
+
+std::string truthJson(const sim::LivePart& p) {
+  std::string s = "{\"part\": " + std::to_string(p.id) + ", \"T_base_object\": [";
+  const Eigen::Matrix4d M = p.T_base_object.matrix();
+  char buf[64];
+  for (int i = 0; i < 4; ++i) {
+    s += i ? ", [" : "[";
+    for (int j = 0; j < 4; ++j) {
+      std::snprintf(buf, sizeof buf, "%s%.12g", j ? ", " : "", M(i, j));
+      s += buf;
+    }
+    s += "]";
+  }
+  std::snprintf(buf, sizeof buf, "], \"platform_angle_deg\": %.9g", radToDeg(p.platform_angle_rad));
+  s += buf;
+  std::snprintf(buf, sizeof buf, ", \"offset_mm\": [%.9g, %.9g]}", p.offset_platform_mm.x(),
+                p.offset_platform_mm.y());
+  return s + buf;
+}
+
+void checkCameraSize(const calib::CameraModel& camera, int width, int height,
+                     const std::filesystem::path& calib_file, const std::string& what) {
+  if (camera.width == width && camera.height == height) return;
+  throw InputError(calib_file.string(), 0, "image_width",
+                   "the model's camera is " + std::to_string(camera.width) + "x" +
+                       std::to_string(camera.height) + " but " + what + " gives " +
+                       std::to_string(width) + "x" + std::to_string(height) + " frames");
+}
+
+void runLineCommand(const RunOptions& o) {
+  const LineConfig config = readLineConfig(o.config);
+  sim::Scenario scenario = config.twin.scenario.empty() ? sim::defaultScenario()
+                                                        : sim::readScenario(config.twin.scenario);
+  if (config.twin.noise_free) scenario.imaging.noise_free = true;
+  if (!o.truth_out.empty() && !o.source.empty()) {
+    throw CLI::ValidationError("--truth-out", "only for the live twin (no --source)");
+  }
+  // The pieces that need no calibration are checked first, so that a bad input fails fast.
+  const registration::TriangleMesh mesh = registration::loadMesh(config.model);
+  PoseMeasurementOptions measure_options;
+  if (!config.registration.empty()) {
+    const RegistrationConfig r = readRegistrationConfig(config.registration);
+    measure_options.sampling = r.sampling;
+    measure_options.model = r.model;
+    measure_options.global = r.global_alignment;
+  }
+  std::unique_ptr<calib::ScanRecording> recording;
+  if (!o.source.empty()) {
+    recording = std::make_unique<calib::ScanRecording>(calib::readScanRecording(o.source));
+    if (!recording->info.robot_scan_id) {
+      throw InputError((recording->directory / "robot.csv").string(), 1, "scan_id",
+                       "no scan_id column: lscan run cuts frames into parts by the robot's scan "
+                       "signal (docs/formats.md, \"The scan signal\")");
+    }
+  }
+  std::unique_ptr<sim::LiveCell> cell;
+  if (!recording) {
+    cell = std::make_unique<sim::LiveCell>(scenario, config.twin.cell, config.twin.seed);
+    if (!cell->valid()) throw std::runtime_error("the twin cell cannot run: " + cell->reason());
+  }
+
+  // Calibration: the line's first stage.
+  const LineCalibration calibration =
+      prepareLineCalibration(config.calibration, scenario, config.twin.seed, o.quiet);
+  if (!o.quiet) std::cerr << "lscan run: " << calibration.summary << "\n";
+  const calib::SensorModel& model = calibration.model;
+  if (!model.has_laser_plane || !model.has_hand_eye) {
+    throw InputError(config.calibration.file.string(), 0,
+                     model.has_laser_plane ? "T_end_cam" : "laser_plane",
+                     "a partial sensor model cannot scan");
+  }
+  if (recording) {
+    checkCameraSize(model.camera, recording->info.width, recording->info.height,
+                    config.calibration.file, "the recording");
+  } else {
+    const calib::CameraModel& twin_camera = scenario.camera.model;
+    checkCameraSize(model.camera, twin_camera.width, twin_camera.height, config.calibration.file,
+                    "the twin");
+  }
+
+  const PoseMeasurer measurer(mesh, config.model.string(), measure_options);
+  if (!o.quiet) {
+    std::cerr << "lscan run: model " << config.model.string() << " prepared in "
+              << measurer.preparation_ns() * 1e-6 << " ms\n";
+  }
+
+  LineOutput out(o.out);
+  std::unique_ptr<LineOutput> truth;
+  if (!o.truth_out.empty()) truth = std::make_unique<LineOutput>(o.truth_out);
+
+  CellPacing pacing;
+  pacing.as_fast_as_possible = o.as_fast_as_possible;
+  pacing.buffer_frames = config.line.buffer_frames;
+  pacing.overflow = config.line.overflow;
+  LineRunOptions run;
+  run.line = config.line;
+  run.pipeline.threads = config.line.threads;
+  run.duration_s = o.duration_s;
+  run.stop_requested = &g_stop;
+  run.quiet = o.quiet;
+  run.on_part = [&](const PartReport& report) {
+    out.write(partReportJson(report));
+    if (truth && cell) truth->write(truthJson(cell->part(report.part)));
+  };
+
+  g_stop.store(false);
+  struct sigaction action {};
+  action.sa_handler = onStopSignal;
+  sigemptyset(&action.sa_mask);
+  sigaction(SIGINT, &action, nullptr);
+  sigaction(SIGTERM, &action, nullptr);
+
+  std::unique_ptr<calib::ScanRecordingWriter> recorder;
+  if (!o.record.empty()) {
+    calib::SequenceInfo info;
+    info.width = model.camera.width;
+    info.height = model.camera.height;
+    info.frame_rate_hz = recording ? recording->info.frame_rate_hz : scenario.scan.frame_rate_hz;
+    info.robot_clock_offset_ns =
+        recording ? recording->info.robot_clock_offset_ns : cell->robotClockOffsetNs();
+    info.robot_scan_id = true;
+    recorder = std::make_unique<calib::ScanRecordingWriter>(o.record, info);
+    run.recorder = recorder.get();
+  }
+  std::unique_ptr<CellSource> source = recording ? makeRecordingCellSource(*recording, pacing)
+                                                 : makeTwinCellSource(*cell, pacing);
+  const LineRunSummary s = runLine(*source, model, measurer, run);
+  source.reset();
+  if (recorder) recorder->finish();
+  if (!o.quiet) {
+    std::fprintf(stderr,
+                 "lscan run: stopped by %s after %.1f s: %ld frames (%ld dropped), %ld parts "
+                 "(%ld ok), latency end of sweep -> pose p50 %.1f ms, p99 %.1f ms, max %.1f ms\n",
+                 s.stopped_by.c_str(), s.seconds, s.frames, s.frames_dropped, s.parts, s.parts_ok,
+                 s.latency_p50_ms, s.latency_p99_ms, s.latency_max_ms);
+  }
+}
+
+}  // namespace
+
+void registerRunCommand(CLI::App& app) {
+  auto opts = std::make_shared<RunOptions>();
+  CLI::App* cmd = app.add_subcommand(
+      "run",
+      "Run a production line: calibrate first (line.yaml names a sensor model, or asks for the "
+      "paper's capture procedure on site, checked against limits), then scan part after part "
+      "from the live twin cell (frames at 93 fps and the robot stream at 125 Hz, each on its own "
+      "clock, in real time) or from a recording (--source). Frames are cut into one scan per part "
+      "by the robot's scan signal; each part's cloud is registered to the CAD model. One JSON "
+      "line per finished part on stdout (or --out): part, time span, T_base_object (4x4, mm), "
+      "Z-Y-X Euler angles (deg), fitness, RMSE, status (ok / not_registered with the reason) and "
+      "the latency from the end of the sweep to the pose. Statistics every stats_interval_s on "
+      "stderr. SIGINT / SIGTERM finish the current part, flush and exit 0.\n"
+      "Example: lscan run --config config/line.yaml --duration-s 60");
+  cmd->add_option("--config", opts->config, "line.yaml (see config/line.yaml)")->required();
+  cmd->add_option("--source", opts->source,
+                  "a scan recording with the scan_id column, instead of the live twin");
+  cmd->add_flag("--as-fast-as-possible", opts->as_fast_as_possible,
+                "do not pace the streams in real time (the camera then waits instead of "
+                "dropping frames)");
+  cmd->add_option("--out", opts->out, "JSON lines file (default: stdout), flushed per line");
+  cmd->add_option("--duration-s", opts->duration_s,
+                  "stop after this many seconds, finishing the current part (0: run on)")
+      ->check(CLI::NonNegativeNumber);
+  cmd->add_option("--truth-out", opts->truth_out,
+                  "live twin only: write the true pose of every finished part here (JSON lines, "
+                  "for tests)");
+  cmd->add_option("--record", opts->record,
+                  "write the frames of every sweep and the robot stream with its scan signal to "
+                  "this new directory, as a scan recording that --source replays");
+  cmd->add_flag("-q,--quiet", opts->quiet, "no progress or statistics on stderr");
+  cmd->callback([opts]() { runLineCommand(*opts); });
+}
+
+}  // namespace lscan::apps

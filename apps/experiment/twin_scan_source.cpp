@@ -1,0 +1,43 @@
+#include "apps/experiment/twin_scan_source.hpp"
+
+#include "sim/prism_model.hpp"
+#include "sim/random.hpp"
+
+namespace lscan::experiment {
+namespace {
+
+// Random stream of the in-memory frames (sim/random.hpp: deriveSeed(seed, stream, index)).
+constexpr std::uint64_t kStreamTwinFrame = 101;
+
+}  // namespace
+
+TwinSweep planTwinSweep(const sim::Scenario& scenario, const sim::ScanSpec& spec,
+                        std::uint64_t seed) {
+  TwinSweep sweep{scenario, spec, sim::planScan(scenario, spec, seed), {}, seed};
+  if (!sweep.plan.valid) return sweep;
+  sweep.robot.reserve(sweep.plan.robot_t_ns.size());
+  for (const std::int64_t t : sweep.plan.robot_t_ns) {
+    sweep.robot.push_back({t, sweep.plan.trueTBaseEnd(t + spec.robot_clock_offset_ns, scenario)});
+  }
+  return sweep;
+}
+
+TwinScanSource::TwinScanSource(const TwinSweep& sweep)
+    : sweep_(&sweep),
+      renderer_(sweep.scenario, sweep.spec, sim::prismTargetMesh(), sweep.plan.T_base_object,
+                sweep.plan.T_base_platform) {}
+
+bool TwinScanSource::next(pipeline::Frame& frame) {
+  const sim::ScanPlan& plan = sweep_->plan;
+  if (next_ >= plan.frame_t_ns.size()) return false;
+  const std::int64_t t_ns = plan.frame_t_ns[next_];
+  const Eigen::Isometry3d T_base_cam =
+      plan.trueTBaseEnd(t_ns, sweep_->scenario) * sweep_->scenario.T_end_cam;
+  renderer_.render(T_base_cam, sim::deriveSeed(sweep_->seed, kStreamTwinFrame, next_), image_);
+  frame.image = image_.view();
+  frame.t_ns = t_ns;
+  frame.index = next_++;
+  return true;
+}
+
+}  // namespace lscan::experiment

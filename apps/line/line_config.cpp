@@ -1,0 +1,205 @@
+// config/line.yaml: strict keys (calib/detail/yaml_fields.hpp), ranges checked here.
+#include "apps/line/line_config.hpp"
+
+#include <yaml-cpp/yaml.h>
+
+#include <array>
+#include <limits>
+#include <span>
+#include <sstream>
+#include <string_view>
+
+#include "calib/detail/yaml_fields.hpp"
+#include "calib/input_error.hpp"
+#include "calib/pose.hpp"
+
+namespace lscan::apps {
+namespace {
+
+namespace yf = calib::detail;
+
+constexpr std::array<std::string_view, 6> kTopKeys{"format_version", "calibration", "model",
+                                                   "registration",   "twin",        "line"};
+constexpr std::array<std::string_view, 4> kCalibrationKeys{"mode", "file", "dataset", "limits"};
+constexpr std::array<std::string_view, 4> kLimitKeys{
+    "max_reprojection_rms_px", "max_plane_rms_mm", "max_hand_eye_sigma_mm",
+    "max_hand_eye_sigma_deg"};
+constexpr std::array<std::string_view, 8> kTwinKeys{
+    "scenario",      "seed",          "noise_free", "parts", "exchange_s", "angle_min_deg",
+    "angle_max_deg", "placement_offset_mm"};
+constexpr std::array<std::string_view, 5> kLineKeys{"chunk_frames", "buffer_frames", "overflow",
+                                                    "threads", "stats_interval_s"};
+
+std::string text(double x) {
+  std::ostringstream s;
+  s << x;
+  return s.str();
+}
+
+/// The keys of one map section, each read at most once, in range.
+class Section {
+ public:
+  Section(const YAML::Node& map, std::string file, std::string prefix,
+          std::span<const std::string_view> allowed)
+      : map_(map), file_(std::move(file)), prefix_(std::move(prefix)) {
+    if (!map_.IsDefined() || map_.IsNull()) return;  // an absent or empty section: defaults
+    if (!map_.IsMap()) {
+      throw InputError(file_, yf::yamlLine(map_), prefix_.substr(0, prefix_.size() - 1),
+                       "expected a map of keys");
+    }
+    yf::checkKeys(map_, allowed, file_, prefix_);
+  }
+
+  bool has(const char* key) const {
+    return map_.IsDefined() && map_.IsMap() && map_[key].IsDefined();
+  }
+  /// The key's node, or an undefined one (a valid node without a value) when absent.
+  YAML::Node node(const char* key) const {
+    return has(key) ? map_[key] : YAML::Node(YAML::NodeType::Undefined);
+  }
+
+  void real(const char* key, double& value, double lo, double hi, bool lo_exclusive = false) {
+    if (!has(key)) return;
+    const YAML::Node n = node(key);
+    const std::string allowed = std::string("a number in ") + (lo_exclusive ? "(" : "[") +
+                                text(lo) + ", " + text(hi) + "]";
+    const double x = yf::scalarAs<double>(n, name(key), file_, allowed.c_str());
+    if (!(x <= hi) || !(lo_exclusive ? x > lo : x >= lo)) outOfRange(n, key, allowed);
+    value = x;
+  }
+  template <class I>
+  void integer(const char* key, I& value, long long lo, long long hi) {
+    if (!has(key)) return;
+    const YAML::Node n = node(key);
+    const std::string allowed = "an integer in [" + std::to_string(lo) + ", " +
+                                std::to_string(hi) + "]";
+    const auto x = yf::scalarAs<long long>(n, name(key), file_, allowed.c_str());
+    if (x < lo || x > hi) outOfRange(n, key, allowed);
+    value = static_cast<I>(x);
+  }
+  void flag(const char* key, bool& value) {
+    if (has(key)) value = yf::scalarAs<bool>(node(key), name(key), file_, "true or false");
+  }
+  /// A path relative to `base` (absolute paths as they are); empty text = no path.
+  void path(const char* key, std::filesystem::path& value, const std::filesystem::path& base) {
+    if (!has(key)) return;
+    const auto s = yf::scalarAs<std::string>(node(key), name(key), file_, "a path");
+    value = s.empty() ? std::filesystem::path() : base / s;
+  }
+  /// One of `names`; returns its index.
+  template <std::size_t N>
+  int choice(const char* key, const std::array<std::string_view, N>& names, int current) {
+    if (!has(key)) return current;
+    std::string allowed = "one of:";
+    for (std::string_view c : names) allowed += " " + std::string(c);
+    const auto s = yf::scalarAs<std::string>(node(key), name(key), file_, allowed.c_str());
+    for (std::size_t i = 0; i < N; ++i) {
+      if (s == names[i]) return static_cast<int>(i);
+    }
+    throw InputError(file_, yf::yamlLine(node(key)), name(key),
+                     "unknown value '" + s + "' (allowed: " + allowed.substr(8) + ")");
+  }
+  [[noreturn]] void fail(const char* key, const std::string& what) const {
+    throw InputError(file_, has(key) ? yf::yamlLine(node(key)) : yf::yamlLine(map_), name(key),
+                     what);
+  }
+
+ private:
+  std::string name(const char* key) const { return prefix_ + key; }
+  [[noreturn]] void outOfRange(const YAML::Node& n, const char* key,
+                               const std::string& allowed) const {
+    throw InputError(file_, yf::yamlLine(n), name(key),
+                     "out of range: " + n.Scalar() + " (allowed: " + allowed + ")");
+  }
+
+  YAML::Node map_;
+  std::string file_;
+  std::string prefix_;
+};
+
+LineConfig parseLineNode(const YAML::Node& root, const std::filesystem::path& file_path,
+                         const std::filesystem::path& base) {
+  const std::string file = file_path.string();
+  if (!root.IsMap()) throw InputError(file, 1, "", "expected a map of keys");
+  LineConfig c;
+  c.file = file_path;
+  Section top(root, file, "", kTopKeys);
+  int version = 0;
+  if (!top.has("format_version")) top.fail("format_version", "missing key (this lscan reads 1)");
+  top.integer("format_version", version, 1, 1);
+  top.path("model", c.model, base);
+  if (c.model.empty()) top.fail("model", "missing key: the CAD model to register against");
+  top.path("registration", c.registration, base);
+
+  Section cal(top.node("calibration"), file, "calibration.", kCalibrationKeys);
+  constexpr std::array<std::string_view, 2> kModes{"file", "on_site"};
+  c.calibration.mode = static_cast<CalibrationMode>(
+      cal.choice("mode", kModes, static_cast<int>(c.calibration.mode)));
+  cal.path("file", c.calibration.file, base);
+  cal.path("dataset", c.calibration.dataset, base);
+  if (c.calibration.file.empty()) {
+    cal.fail("file", c.calibration.mode == CalibrationMode::kFile
+                         ? "missing key: the sensor model to read"
+                         : "missing key: where the on-site calibration is written");
+  }
+  if (c.calibration.mode == CalibrationMode::kFile && !c.calibration.dataset.empty()) {
+    cal.fail("dataset", "only with mode: on_site");
+  }
+  Section lim(cal.node("limits"), file, "calibration.limits.", kLimitKeys);
+  CalibrationLimits& l = c.calibration.limits;
+  lim.real("max_reprojection_rms_px", l.max_reprojection_rms_px, 0.0, 100.0, true);
+  lim.real("max_plane_rms_mm", l.max_plane_rms_mm, 0.0, 100.0, true);
+  lim.real("max_hand_eye_sigma_mm", l.max_hand_eye_sigma_mm, 0.0, 100.0, true);
+  double sigma_deg = radToDeg(l.max_hand_eye_sigma_rad);
+  lim.real("max_hand_eye_sigma_deg", sigma_deg, 0.0, 10.0, true);
+  l.max_hand_eye_sigma_rad = degToRad(sigma_deg);
+
+  Section twin(top.node("twin"), file, "twin.", kTwinKeys);
+  TwinCellConfig& t = c.twin;
+  twin.path("scenario", t.scenario, base);
+  twin.integer("seed", t.seed, 0, std::numeric_limits<long long>::max());
+  twin.flag("noise_free", t.noise_free);
+  twin.integer("parts", t.cell.part_count, 0, 1'000'000'000);
+  twin.real("exchange_s", t.cell.exchange_s, 0.0, 3600.0, true);
+  double angle_min_deg = radToDeg(t.cell.angle_min_rad);
+  double angle_max_deg = radToDeg(t.cell.angle_max_rad);
+  twin.real("angle_min_deg", angle_min_deg, -360.0, 360.0);
+  twin.real("angle_max_deg", angle_max_deg, -360.0, 360.0);
+  if (angle_max_deg < angle_min_deg) {
+    twin.fail("angle_max_deg", "must not be below angle_min_deg (" + text(angle_min_deg) + ")");
+  }
+  t.cell.angle_min_rad = degToRad(angle_min_deg);
+  t.cell.angle_max_rad = degToRad(angle_max_deg);
+  twin.real("placement_offset_mm", t.cell.placement_offset_mm, 0.0, 10.0);
+
+  Section line(top.node("line"), file, "line.", kLineKeys);
+  LineRunConfig& r = c.line;
+  line.integer("chunk_frames", r.chunk_frames, 1, 256);
+  line.integer("buffer_frames", r.buffer_frames, 1, 4096);
+  constexpr std::array<std::string_view, 2> kOverflow{"block", "drop_oldest"};
+  r.overflow = static_cast<pipeline::OverflowPolicy>(
+      line.choice("overflow", kOverflow, static_cast<int>(r.overflow)));
+  line.integer("threads", r.threads, 0, 256);
+  line.real("stats_interval_s", r.stats_interval_s, 0.0, 86400.0, true);
+  return c;
+}
+
+}  // namespace
+
+LineConfig parseLineConfig(const std::string& yaml_text, const std::filesystem::path& file,
+                           const std::filesystem::path& base_directory) {
+  YAML::Node root;
+  try {
+    root = YAML::Load(yaml_text);
+  } catch (const YAML::ParserException& e) {
+    throw InputError(file.string(), e.mark.line >= 0 ? e.mark.line + 1 : 0, "",
+                     "YAML syntax error: " + e.msg);
+  }
+  return parseLineNode(root, file, base_directory);
+}
+
+LineConfig readLineConfig(const std::filesystem::path& path) {
+  return parseLineNode(yf::loadYamlMap(path, ""), path, path.parent_path());
+}
+
+}  // namespace lscan::apps

@@ -1,0 +1,317 @@
+#include "apps/line/line_runner.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstring>
+#include <vector>
+
+#include "apps/cli_common.hpp"
+#include "apps/line/scan_signal.hpp"
+#include "calib/pose.hpp"
+#include "pipeline/point_cloud.hpp"
+#include "pipeline/pose_interpolation.hpp"
+
+namespace lscan::apps {
+namespace {
+
+std::int64_t steadyNs() {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(
+             std::chrono::steady_clock::now().time_since_epoch())
+      .count();
+}
+
+void appendNumber(std::string& out, double x, const char* format = "%.6f") {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, format, x);
+  out += buf;
+}
+
+/// The frames of one chunk, held in images owned by the line (stable views).
+class ChunkSource : public pipeline::FrameSource {
+ public:
+  ChunkSource(const std::vector<GrayImage>& images, const std::vector<std::int64_t>& t_ns,
+              const std::vector<std::uint32_t>& index, int count)
+      : images_(images), t_ns_(t_ns), index_(index), count_(count) {}
+  bool next(pipeline::Frame& frame) override {
+    if (next_ >= count_) return false;
+    const auto i = static_cast<std::size_t>(next_++);
+    frame.image = images_[i].view();
+    frame.t_ns = t_ns_[i];
+    frame.index = index_[i];
+    return true;
+  }
+  bool stableViews() const override { return true; }
+  // No size hint: the part's cloud then grows geometrically (and keeps its capacity across
+  // parts) instead of being re-reserved for every chunk.
+
+ private:
+  const std::vector<GrayImage>& images_;
+  const std::vector<std::int64_t>& t_ns_;
+  const std::vector<std::uint32_t>& index_;
+  int count_;
+  int next_ = 0;
+};
+
+/// Nearest-rank percentile of a copy of the values.
+double percentileMs(std::vector<double> values, double p) {
+  if (values.empty()) return 0.0;
+  std::sort(values.begin(), values.end());
+  const auto rank = static_cast<std::size_t>(std::ceil(p * static_cast<double>(values.size())));
+  return values[std::clamp<std::size_t>(rank, 1, values.size()) - 1];
+}
+
+/// Latencies of the most recent parts (a ring, bounded memory).
+class LatencyWindow {
+ public:
+  explicit LatencyWindow(std::size_t capacity) : capacity_(capacity) { values_.reserve(capacity); }
+  void add(double ms) {
+    if (values_.size() < capacity_) {
+      values_.push_back(ms);
+    } else {
+      values_[next_] = ms;
+    }
+    next_ = (next_ + 1) % capacity_;
+    max_ = std::max(max_, ms);
+  }
+  double percentile(double p) const { return percentileMs(values_, p); }
+  double max() const { return max_; }
+
+ private:
+  std::size_t capacity_;
+  std::vector<double> values_;
+  std::size_t next_ = 0;
+  double max_ = 0.0;
+};
+
+/// The part being swept.
+struct PartInProgress {
+  bool active = false;
+  PartReport report;
+  std::int64_t last_frame_arrival_ns = 0;  ///< steady clock
+};
+
+}  // namespace
+
+std::string partReportJson(const PartReport& r) {
+  std::string s = "{\"part\": " + std::to_string(r.part);
+  s += ", \"t_first_ns\": " + std::to_string(r.t_first_ns);
+  s += ", \"t_last_ns\": " + std::to_string(r.t_last_ns);
+  s += ", \"frames\": " + std::to_string(r.frames);
+  s += ", \"frames_without_pose\": " + std::to_string(r.frames_without_pose);
+  s += ", \"points\": " + std::to_string(r.points);
+  s += ", \"object_points\": " + std::to_string(r.pose.points_used);
+  s += std::string(", \"sweep_complete\": ") + (r.sweep_complete ? "true" : "false");
+  s += std::string(", \"status\": \"") + (r.pose.registered ? "ok" : "not_registered") + "\"";
+  s += ", \"reason\": \"" + jsonEscape(r.pose.reason) + "\"";
+  if (r.pose.registered) {
+    const Eigen::Matrix4d M = r.pose.T_base_object.matrix();
+    s += ", \"T_base_object\": [";
+    for (int i = 0; i < 4; ++i) {
+      s += i ? ", [" : "[";
+      for (int j = 0; j < 4; ++j) {
+        if (j) s += ", ";
+        appendNumber(s, M(i, j), "%.9g");
+      }
+      s += "]";
+    }
+    s += "]";
+    const Eigen::Vector3d t = r.pose.T_base_object.translation();
+    s += ", \"translation_mm\": [";
+    for (int i = 0; i < 3; ++i) {
+      if (i) s += ", ";
+      appendNumber(s, t[i], "%.4f");
+    }
+    const Eigen::Vector3d e = eulerZyxFromRotation(r.pose.T_base_object.linear());
+    s += "], \"euler_zyx_deg\": {\"rx\": ";
+    appendNumber(s, radToDeg(e.x()), "%.5f");
+    s += ", \"ry\": ";
+    appendNumber(s, radToDeg(e.y()), "%.5f");
+    s += ", \"rz\": ";
+    appendNumber(s, radToDeg(e.z()), "%.5f");
+    s += "}";
+  } else {
+    s += ", \"T_base_object\": null, \"translation_mm\": null, \"euler_zyx_deg\": null";
+  }
+  s += ", \"fitness\": ";
+  appendNumber(s, r.pose.icp.fitness, "%.4f");
+  s += ", \"rmse_mm\": ";
+  appendNumber(s, r.pose.icp.inlier_rmse_mm, "%.4f");
+  s += ", \"latency_ms\": ";
+  appendNumber(s, r.latency_ms, "%.2f");
+  s += "}";
+  return s;
+}
+
+LineRunSummary runLine(CellSource& source, const calib::SensorModel& model,
+                       const PoseMeasurer& measurer, const LineRunOptions& options) {
+  const int chunk = options.line.chunk_frames;
+  const calib::CameraModel& camera = model.camera;
+  const pipeline::FramePipeline frame_pipeline(model, options.pipeline);
+  ScanSignal signal(source.robotClockOffsetNs());
+  // Buffers allocated once.
+  std::vector<GrayImage> chunk_images(static_cast<std::size_t>(chunk),
+                                      GrayImage(camera.width, camera.height));
+  std::vector<std::int64_t> chunk_t(static_cast<std::size_t>(chunk));
+  std::vector<std::uint32_t> chunk_index(static_cast<std::size_t>(chunk));
+  int chunk_count = 0;
+  std::vector<calib::RobotSample> part_samples;
+  part_samples.reserve(4096);
+  pipeline::PointCloud cloud;
+  LatencyWindow latencies(1000);
+  PartInProgress part;
+  LineRunSummary summary;
+
+  const std::int64_t start_ns = steadyNs();
+  const auto interval_ns = static_cast<std::int64_t>(options.line.stats_interval_s * 1e9);
+  std::int64_t next_stats_ns = start_ns + interval_ns;
+  long frames_at_last_stats = 0;
+  std::int64_t last_stats_ns = start_ns;
+
+  auto runChunk = [&] {
+    if (chunk_count == 0) return;
+    signal.samplesOf(part.report.part, part_samples);
+    const pipeline::RobotTrajectory trajectory(part_samples, signal.robotClockOffsetNs(),
+                                               options.pipeline.pose);
+    ChunkSource chunk_source(chunk_images, chunk_t, chunk_index, chunk_count);
+    const pipeline::FramePipelineStats stats = frame_pipeline.run(chunk_source, trajectory, cloud);
+    part.report.frames_without_pose += stats.framesRejected();
+    chunk_count = 0;
+  };
+
+  auto finishPart = [&] {
+    runChunk();
+    PartReport& r = part.report;
+    r.points = static_cast<long>(cloud.size());
+    // The sweep's data is complete when both the robot's end signal and its last frame are in.
+    const std::int64_t signal_ns = signal.endArrivalNs(r.part);
+    r.sweep_complete = signal_ns >= 0;
+    const std::int64_t end_ns = std::max(signal_ns, part.last_frame_arrival_ns);
+    if (cloud.empty()) {
+      r.pose = PoseMeasurement{};
+      r.pose.reason = "the sweep gave no points";
+    } else {
+      r.pose = measurer.measure(cloud.points_base_mm);
+    }
+    const std::int64_t done_ns = steadyNs();
+    r.latency_ms = static_cast<double>(done_ns - end_ns) * 1e-6;
+    ++summary.parts;
+    if (r.pose.registered) ++summary.parts_ok;
+    latencies.add(r.latency_ms);
+    if (options.on_part) options.on_part(r);
+    part.active = false;
+    cloud.clear();
+  };
+
+  auto printStats = [&](std::int64_t now) {
+    if (options.quiet) return;
+    const double dt = static_cast<double>(now - last_stats_ns) * 1e-9;
+    std::fprintf(stderr,
+                 "lscan run: %.0f s: %.1f frames/s, %ld dropped, %ld parts (%ld ok, %ld not "
+                 "registered), latency p50 %.1f ms, p99 %.1f ms\n",
+                 static_cast<double>(now - start_ns) * 1e-9,
+                 dt > 0 ? static_cast<double>(summary.frames - frames_at_last_stats) / dt : 0.0,
+                 source.framesDropped(), summary.parts, summary.parts_ok,
+                 summary.parts - summary.parts_ok, latencies.percentile(0.5),
+                 latencies.percentile(0.99));
+    frames_at_last_stats = summary.frames;
+    last_stats_ns = now;
+  };
+
+  summary.stopped_by = "end of stream";
+  pipeline::FrameSource& frames = source.frames();
+  pipeline::Frame frame;
+  bool stopping = false;
+  bool stop_noted = false;
+  while (frames.next(frame)) {
+    const std::int64_t arrival_ns = steadyNs();
+    ++summary.frames;
+    // The robot stream up to this frame decides which scan it belongs to.
+    while (!signal.covers(frame.t_ns)) {
+      ArrivedRobotSample s;
+      if (!source.nextRobotSample(s)) {
+        signal.end();
+        break;
+      }
+      signal.add(s.sample, s.arrival_ns);
+      if (options.recorder) options.recorder->addRobotSample(s.sample);
+    }
+    const std::int32_t id = signal.scanAt(frame.t_ns);
+    if (part.active && id != part.report.part) finishPart();  // the sweep has ended
+
+    const std::int64_t now = steadyNs();
+    if (!stopping && options.stop_requested && options.stop_requested->load()) {
+      stopping = true;
+      summary.stopped_by = "signal";
+    }
+    if (!stopping && options.duration_s > 0 &&
+        static_cast<double>(now - start_ns) * 1e-9 >= options.duration_s) {
+      stopping = true;
+      summary.stopped_by = "duration";
+    }
+    if (stopping && !stop_noted && !options.quiet) {
+      if (part.active) {
+        std::fprintf(stderr, "lscan run: stop requested (%s): finishing part %d\n",
+                     summary.stopped_by.c_str(), part.report.part);
+      } else {
+        std::fprintf(stderr, "lscan run: stop requested (%s): no part in progress\n",
+                     summary.stopped_by.c_str());
+      }
+      stop_noted = true;
+    }
+    if (stopping && !part.active) break;
+
+    if (id != calib::kNoScan && !part.active && !stopping) {
+      part.active = true;
+      part.report = PartReport{};
+      part.report.part = id;
+      part.report.t_first_ns = frame.t_ns;
+    }
+    if (part.active) {
+      const auto slot = static_cast<std::size_t>(chunk_count);
+      GrayImage& image = chunk_images[slot];
+      for (int v = 0; v < frame.image.height; ++v) {
+        std::memcpy(image.row(v), frame.image.row(v), static_cast<std::size_t>(image.width));
+      }
+      chunk_t[slot] = frame.t_ns;
+      chunk_index[slot] = frame.index;
+      ++chunk_count;
+      ++part.report.frames;
+      part.report.t_last_ns = frame.t_ns;
+      part.last_frame_arrival_ns = arrival_ns;
+      if (options.recorder) options.recorder->addFrame(frame.image, frame.t_ns);
+      if (chunk_count == chunk) runChunk();
+    } else {
+      signal.forgetBefore(frame.t_ns - 500'000'000);  // keep half a second of robot stream
+    }
+    if (interval_ns > 0 && now >= next_stats_ns) {
+      printStats(now);
+      next_stats_ns = now + interval_ns;
+    }
+  }
+  if (part.active) {
+    // The camera stream ended during a sweep (a finite recording): the robot stream may still say
+    // whether the sweep had ended.
+    while (signal.endArrivalNs(part.report.part) < 0 && !signal.ended()) {
+      ArrivedRobotSample s;
+      if (!source.nextRobotSample(s)) {
+        signal.end();
+        break;
+      }
+      signal.add(s.sample, s.arrival_ns);
+      if (options.recorder) options.recorder->addRobotSample(s.sample);
+    }
+    finishPart();
+  }
+  source.stop();
+  source.rethrowProducerError();
+  summary.frames_dropped = source.framesDropped();
+  summary.seconds = static_cast<double>(steadyNs() - start_ns) * 1e-9;
+  summary.latency_p50_ms = latencies.percentile(0.5);
+  summary.latency_p99_ms = latencies.percentile(0.99);
+  summary.latency_max_ms = latencies.max();
+  printStats(steadyNs());
+  return summary;
+}
+
+}  // namespace lscan::apps

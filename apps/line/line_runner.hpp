@@ -1,0 +1,74 @@
+#pragma once
+/// The production line's loop (`lscan run`): frames from a CellSource are cut into one scan per
+/// part by the robot's scan signal (apps/line/scan_signal.hpp), run through the frame pipeline in
+/// chunks while the sweep goes on (each chunk once the robot stream covers it: poses are never
+/// extrapolated), and when the signal says the sweep has ended the part's cloud is registered to
+/// the model and reported. A part that fails is reported with its reason and the line goes on.
+/// Buffers (chunk images, the part's cloud, the robot log) are allocated once and reused, so the
+/// memory stays flat over hours.
+
+#include <Eigen/Geometry>
+#include <atomic>
+#include <cstdint>
+#include <cstdio>
+#include <functional>
+#include <string>
+
+#include "apps/line/cell_source.hpp"
+#include "apps/line/line_config.hpp"
+#include "apps/pose_measurement.hpp"
+#include "calib/scan_recording.hpp"
+#include "calib/sensor_model.hpp"
+#include "pipeline/frame_pipeline.hpp"
+
+namespace lscan::apps {
+
+/// One finished part, as reported on the JSON line.
+struct PartReport {
+  std::int32_t part = 0;             ///< the scan id of the robot signal
+  std::int64_t t_first_ns = 0;       ///< first and last frame of the sweep, camera clock
+  std::int64_t t_last_ns = 0;
+  long frames = 0;                   ///< frames of the sweep received
+  long frames_without_pose = 0;      ///< of those, rejected by the pose lookup
+  long points = 0;                   ///< cloud points of the sweep
+  bool sweep_complete = true;        ///< false: the stream ended before the signal did
+  PoseMeasurement pose;
+  /// End of sweep -> pose ready: from the moment the sweep's data was complete (the robot's end
+  /// signal and the sweep's last frame both received) to the pose.
+  double latency_ms = 0.0;
+};
+
+/// The report as one JSON object on one line (no newline): part, t_first_ns, t_last_ns, frames,
+/// points, status ("ok" / "not_registered"), reason, T_base_object (4x4 rows, mm),
+/// euler_zyx_deg {rx, ry, rz} (R = Rz Ry Rx), translation_mm, fitness, rmse_mm, latency_ms.
+std::string partReportJson(const PartReport& report);
+
+struct LineRunOptions {
+  LineRunConfig line;
+  pipeline::FramePipelineOptions pipeline;
+  double duration_s = 0.0;  ///< > 0: stop after this long (finishing the current part)
+  /// Set (e.g. by SIGINT/SIGTERM): finish the current part, then stop.
+  const std::atomic<bool>* stop_requested = nullptr;
+  std::function<void(const PartReport&)> on_part;  ///< called for every finished part
+  bool quiet = false;  ///< no statistics on stderr
+  /// When set, the frames of every sweep and the whole robot stream (with its scan signal) are
+  /// written to it as they arrive: a recording `lscan run --source` replays. finish() is the
+  /// caller's.
+  calib::ScanRecordingWriter* recorder = nullptr;
+};
+
+struct LineRunSummary {
+  long frames = 0;
+  long frames_dropped = 0;
+  long parts = 0;
+  long parts_ok = 0;
+  double seconds = 0.0;
+  double latency_p50_ms = 0.0, latency_p99_ms = 0.0, latency_max_ms = 0.0;
+  std::string stopped_by;  ///< "end of stream", "signal" or "duration"
+};
+
+/// Runs the line until the source ends, a stop is requested or the duration is over.
+LineRunSummary runLine(CellSource& source, const calib::SensorModel& model,
+                       const PoseMeasurer& measurer, const LineRunOptions& options);
+
+}  // namespace lscan::apps

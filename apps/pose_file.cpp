@@ -1,0 +1,145 @@
+#include "apps/pose_file.hpp"
+
+#include <unistd.h>
+
+#include <array>
+#include <opencv2/core.hpp>
+#include <opencv2/core/persistence.hpp>
+#include <system_error>
+#include <vector>
+
+#include "calib/input_error.hpp"
+#include "calib/pose.hpp"
+#include "calib/robot_pose_format.hpp"
+
+namespace lscan::apps {
+
+namespace {
+
+namespace fs = std::filesystem;
+
+constexpr const char* kFormat = "lscan-pose";
+
+cv::Mat matFromIsometry(const Eigen::Isometry3d& T) {
+  cv::Mat m(4, 4, CV_64F);
+  for (int r = 0; r < 4; ++r)
+    for (int c = 0; c < 4; ++c) m.at<double>(r, c) = T.matrix()(r, c);
+  return m;
+}
+
+cv::Mat matFromVector(const Eigen::Vector3d& v) {
+  return (cv::Mat_<double>(1, 3) << v.x(), v.y(), v.z());
+}
+
+cv::FileStorage openForReading(const fs::path& path) {
+  std::error_code ec;
+  if (!fs::is_regular_file(path, ec)) throw InputError(path.string(), 0, "", "file not found");
+  try {
+    cv::FileStorage storage(path.string(), cv::FileStorage::READ);
+    if (!storage.isOpened()) throw InputError(path.string(), 0, "", "cannot open as YAML");
+    return storage;
+  } catch (const cv::Exception& e) {
+    throw InputError(path.string(), 0, "", "not a readable FileStorage YAML file: " + e.msg);
+  }
+}
+
+/// A rigid 4x4 (mm) under `key`, validated by the pose-format adapter.
+Eigen::Isometry3d readIsometry(const cv::FileNode& node, const std::string& file,
+                               const std::string& key) {
+  if (node.empty() || node.isNone()) throw InputError(file, 0, key, "missing key");
+  cv::Mat m;
+  try {
+    node >> m;
+  } catch (const cv::Exception& e) {
+    throw InputError(file, 0, key, "not a matrix: " + e.msg);
+  }
+  if (m.rows != 4 || m.cols != 4 || m.channels() != 1) {
+    throw InputError(file, 0, key, "expected a 4x4 matrix");
+  }
+  m.convertTo(m, CV_64F);
+  std::array<double, 16> fields{};
+  for (int r = 0; r < 4; ++r)
+    for (int c = 0; c < 4; ++c) fields[static_cast<std::size_t>(4 * r + c)] = m.at<double>(r, c);
+  const PoseParseResult parsed = poseFromFields(fields, PoseFormat::kMatrix, LengthUnit::kMillimetre);
+  if (!parsed.pose) throw InputError(file, 0, key, parsed.error.reason);
+  return *parsed.pose;
+}
+
+}  // namespace
+
+void writePoseFile(const fs::path& path, const PoseRecord& record) {
+  const fs::path tmp = path.string() + ".tmp" + std::to_string(::getpid()) + ".yaml";
+  {
+    cv::FileStorage out;
+    try {
+      out.open(tmp.string(), cv::FileStorage::WRITE);
+    } catch (const cv::Exception& e) {
+      throw InputError(path.string(), 0, "", "cannot open for writing: " + e.msg);
+    }
+    if (!out.isOpened()) throw InputError(path.string(), 0, "", "cannot open for writing");
+    out << "format" << kFormat;
+    out << "format_version" << 1;
+    out << "input" << record.input;
+    out << "model" << record.model;
+    out << "T_base_object" << matFromIsometry(record.T_base_object);
+    out << "translation_mm" << matFromVector(record.T_base_object.translation());
+    const Eigen::Vector3d euler = eulerZyxFromRotation(record.T_base_object.linear());
+    out << "euler_zyx_deg" << matFromVector(euler * radToDeg(1.0));
+    out << "rotation_vector_rad" << matFromVector(rotationVector(record.T_base_object.linear()));
+    out << "fitness" << record.fitness;
+    out << "inlier_rmse_mm" << record.inlier_rmse_mm;
+    out << "inlier_count" << record.inlier_count;
+    out << "points" << static_cast<double>(record.points);
+    out << "iterations" << record.iterations;
+    out << "condition_ratio" << record.condition_ratio;
+    cv::Mat info(6, 6, CV_64F);
+    for (int r = 0; r < 6; ++r)
+      for (int c = 0; c < 6; ++c) info.at<double>(r, c) = record.information(r, c);
+    out << "information" << info;
+    if (record.truth_T_base_object) {
+      out << "truth_file" << record.truth_file;
+      out << "truth_T_base_object" << matFromIsometry(*record.truth_T_base_object);
+    }
+    out.release();
+  }
+  std::error_code ec;
+  fs::rename(tmp, path, ec);
+  if (ec) {
+    std::error_code ignored;
+    fs::remove(tmp, ignored);
+    throw InputError(path.string(), 0, "", "cannot rename the temporary file: " + ec.message());
+  }
+}
+
+PoseRecord readPoseFile(const fs::path& path) {
+  const std::string file = path.string();
+  cv::FileStorage in = openForReading(path);
+  const cv::FileNode root = in.root();
+  if (root["format"].empty() || root["format"].string() != kFormat) {
+    throw InputError(file, 0, "format", std::string("expected 'format: ") + kFormat +
+                                            "' (a pose.yaml written by lscan pose --out)");
+  }
+  PoseRecord record;
+  record.input = root["input"].empty() ? "" : root["input"].string();
+  record.model = root["model"].empty() ? "" : root["model"].string();
+  record.T_base_object = readIsometry(root["T_base_object"], file, "T_base_object");
+  if (!root["fitness"].empty()) record.fitness = root["fitness"].real();
+  if (!root["inlier_rmse_mm"].empty()) record.inlier_rmse_mm = root["inlier_rmse_mm"].real();
+  if (!root["inlier_count"].empty()) record.inlier_count = static_cast<int>(root["inlier_count"]);
+  if (!root["points"].empty()) record.points = static_cast<long>(root["points"].real());
+  if (!root["iterations"].empty()) record.iterations = static_cast<int>(root["iterations"]);
+  if (!root["condition_ratio"].empty()) record.condition_ratio = root["condition_ratio"].real();
+  if (!root["truth_T_base_object"].empty()) {
+    record.truth_T_base_object =
+        readIsometry(root["truth_T_base_object"], file, "truth_T_base_object");
+    record.truth_file = root["truth_file"].empty() ? "" : root["truth_file"].string();
+  }
+  return record;
+}
+
+Eigen::Isometry3d readTruthObjectPose(const fs::path& truth_yaml) {
+  cv::FileStorage in = openForReading(truth_yaml);
+  return readIsometry(in.root()["T_base_object"], truth_yaml.string(), "T_base_object");
+}
+
+}  // namespace lscan::apps

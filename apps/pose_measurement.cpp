@@ -1,0 +1,218 @@
+#include "apps/pose_measurement.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <sstream>
+#include <utility>
+
+#include "calib/input_error.hpp"
+#include "calib/plane_fit.hpp"
+#include "registration/icp.hpp"
+
+namespace lscan::apps {
+
+namespace {
+
+std::int64_t nsSince(std::chrono::steady_clock::time_point t) {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now() - t)
+      .count();
+}
+
+/// The q-quantile (0..1) of `values` (reordered).
+double quantile(std::vector<double>& values, double q) {
+  const auto k = static_cast<std::ptrdiff_t>(q * static_cast<double>(values.size() - 1));
+  std::nth_element(values.begin(), values.begin() + k, values.end());
+  return values[static_cast<std::size_t>(k)];
+}
+
+/// Extent between the 1 % and 99 % quantiles along `axis` of the points selected by `keep`.
+template <typename Keep>
+std::pair<double, double> robustRange(const std::vector<Eigen::Vector3d>& points,
+                                      const Eigen::Vector3d& axis, Keep keep, double lo_q) {
+  std::vector<double> values;
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    if (keep(i)) values.push_back(axis.dot(points[i]));
+  }
+  if (values.empty()) return {0.0, 0.0};
+  const double lo = quantile(values, lo_q);
+  const double hi = quantile(values, 1.0 - lo_q);
+  return {lo, hi};
+}
+
+}  // namespace
+
+SupportPlaneCrop cropSupportPlane(std::vector<Eigen::Vector3d>& points_base_mm,
+                                  const Eigen::Vector3d& viewpoint_base_mm,
+                                  const SupportPlaneOptions& options) {
+  SupportPlaneCrop crop;
+  const std::size_t n = points_base_mm.size();
+  if (n < 100) {
+    crop.note = "too few points to look for a support plane";
+    return crop;
+  }
+  std::vector<Eigen::Vector3d> subset;
+  const std::size_t stride =
+      std::max<std::size_t>(1, n / static_cast<std::size_t>(std::max(100, options.sample_points)));
+  for (std::size_t i = 0; i < n; i += stride) subset.push_back(points_base_mm[i]);
+  calib::PlaneFitOptions fit_options;
+  fit_options.inlier_threshold_mm = options.inlier_mm;
+  fit_options.ransac_iterations = 300;
+  fit_options.min_inlier_fraction = options.min_share;
+  std::string why;
+  const std::optional<calib::PlaneFit> fit = calib::fitLaserPlane(subset, fit_options, &why);
+  if (!fit) {
+    crop.note = "no dominant plane (" + why + ")";
+    return crop;
+  }
+  Eigen::Vector3d normal = fit->plane.normal_cam;
+  double offset = fit->plane.distance_mm;
+  if (normal.dot(viewpoint_base_mm) - offset < 0.0) {
+    normal = -normal;
+    offset = -offset;
+  }
+  std::vector<double> signed_mm(n);
+  std::size_t on_plane = 0, above = 0, off_plane = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    signed_mm[i] = normal.dot(points_base_mm[i]) - offset;
+    if (std::abs(signed_mm[i]) <= options.inlier_mm) {
+      ++on_plane;
+    } else {
+      ++off_plane;
+      if (signed_mm[i] > options.keep_above_mm) ++above;
+    }
+  }
+  std::ostringstream note;
+  note.precision(3);
+  const double share = static_cast<double>(on_plane) / static_cast<double>(n);
+  if (share < options.min_share) {
+    note << "the largest plane holds only " << 100 * share << " % of the points";
+    crop.note = note.str();
+    return crop;
+  }
+  if (above < 100 || static_cast<double>(above) <
+                         options.min_above_share * static_cast<double>(off_plane)) {
+    note << "the largest plane is not below the other points (" << above << " of " << off_plane
+         << " on the sensor's side)";
+    crop.note = note.str();
+    return crop;
+  }
+  // In-plane axes; the plane must reach past the other points' footprint on all four sides.
+  const Eigen::Vector3d u = normal.unitOrthogonal();
+  const Eigen::Vector3d v = normal.cross(u);
+  double margin = std::numeric_limits<double>::infinity();
+  for (const Eigen::Vector3d& axis : {u, v}) {
+    const auto plane = robustRange(
+        points_base_mm, axis,
+        [&](std::size_t i) { return std::abs(signed_mm[i]) <= options.inlier_mm; }, 0.002);
+    const auto object = robustRange(
+        points_base_mm, axis, [&](std::size_t i) { return signed_mm[i] > options.keep_above_mm; },
+        0.01);
+    margin = std::min({margin, object.first - plane.first, plane.second - object.second});
+  }
+  if (margin < options.min_margin_mm) {
+    note << "the largest plane does not extend past the other points (margin " << margin
+         << " mm < " << options.min_margin_mm << " mm): not a support";
+    crop.note = note.str();
+    return crop;
+  }
+  std::size_t kept = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    if (signed_mm[i] > options.keep_above_mm) points_base_mm[kept++] = points_base_mm[i];
+  }
+  crop.found = true;
+  crop.normal_base = normal;
+  crop.offset_mm = offset;
+  crop.removed = n - kept;
+  points_base_mm.resize(kept);
+  return crop;
+}
+
+PoseMeasurer::PoseMeasurer(const registration::TriangleMesh& mesh, std::string model_file,
+                           const PoseMeasurementOptions& options)
+    : model_file_(std::move(model_file)), options_(options) {
+  const auto start = std::chrono::steady_clock::now();
+  model_diagonal_mm_ = registration::boundingBox(mesh).diagonal_mm();
+  model_ = std::make_unique<registration::RegistrationModel>(
+      registration::sampleSurface(mesh, options_.sampling), options_.model);
+  aligner_ = std::make_unique<registration::GlobalAligner>(*model_, options_.global);
+  preparation_ns_ = nsSince(start);
+}
+
+PoseMeasurer::~PoseMeasurer() = default;
+
+PoseMeasurement PoseMeasurer::measure(
+    std::span<const Eigen::Vector3d> points_base_mm,
+    const std::optional<Eigen::Vector3d>& viewpoint_base_mm,
+    const std::optional<Eigen::Isometry3d>& T_base_object_guess) const {
+  PoseMeasurement m;
+  std::vector<Eigen::Vector3d> points;
+  points.reserve(points_base_mm.size());
+  for (const Eigen::Vector3d& p : points_base_mm) {
+    if (p.allFinite()) points.push_back(p);
+  }
+  m.points_in = points.size();
+  if (points.size() < 100) {
+    m.reason = "the cloud has " + std::to_string(points.size()) + " finite points (< 100)";
+    return m;
+  }
+  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
+  for (const Eigen::Vector3d& p : points) centroid += p;
+  centroid /= static_cast<double>(points.size());
+  const Eigen::Vector3d viewpoint = viewpoint_base_mm.value_or(centroid + 1000.0 * Eigen::Vector3d::UnitZ());
+
+  const auto crop_start = std::chrono::steady_clock::now();
+  if (options_.support.enabled) m.support = cropSupportPlane(points, viewpoint, options_.support);
+  m.crop_ns = nsSince(crop_start);
+  m.points_used = points.size();
+  if (points.size() < 100) {
+    m.reason = "only " + std::to_string(points.size()) + " points left above the support plane";
+    return m;
+  }
+
+  // Unit check: the cloud's robust extent (2 % .. 98 % per axis) against the model's size.
+  double extent2 = 0.0;
+  for (int a = 0; a < 3; ++a) {
+    const auto range = robustRange(points, Eigen::Vector3d::Unit(a), [](std::size_t) { return true; },
+                                   0.02);
+    extent2 += (range.second - range.first) * (range.second - range.first);
+  }
+  const double extent = std::sqrt(extent2);
+  const double ratio = extent / std::max(model_diagonal_mm_, 1e-300);
+  std::ostringstream size;
+  size.precision(4);
+  size << "the cloud spans " << extent << " mm but the model " << model_diagonal_mm_ << " mm";
+  if (ratio > options_.max_extent_ratio) {
+    throw InputError(model_file_, 0, "",
+                     "unit mismatch: " + size.str() +
+                         " (is the model in metres? models are read in millimetres)");
+  }
+  if (ratio < 1.0 / options_.max_extent_ratio) {
+    throw InputError(model_file_, 0, "",
+                     "unit mismatch: " + size.str() +
+                         " (is the cloud in metres? clouds are read in millimetres)");
+  }
+
+  if (T_base_object_guess) {
+    const auto icp_start = std::chrono::steady_clock::now();
+    m.icp = registration::alignScanToModel(*model_, points, T_base_object_guess->inverse(),
+                                           options_.global.icp);
+    m.icp_ns = nsSince(icp_start);
+  } else {
+    const registration::GlobalAlignmentResult g = aligner_->align(points, viewpoint);
+    m.global = true;
+    m.icp = g.icp;
+    m.hypotheses_scored = g.hypotheses_scored;
+    m.hypotheses_refined = g.hypotheses_refined;
+    m.runner_up_fitness = g.runner_up_fitness;
+    m.global_ns = g.search_ns;
+    m.icp_ns = g.refine_ns;
+  }
+  m.registered = m.icp.registered;
+  m.reason = m.icp.reason;
+  m.T_base_object = m.icp.T_model_scan.inverse();
+  return m;
+}
+
+}  // namespace lscan::apps

@@ -1,0 +1,108 @@
+#pragma once
+/// Measuring an object's pose in a scanned cloud (paper IV-D): the CAD model is sampled and
+/// prepared once; each cloud is cropped of its support plane (the platform the object stands on),
+/// checked for a unit mismatch against the model, aligned globally (no initial guess) or from a
+/// given guess, and refined by ICP. Shared by `lscan pose` and `lscan experiment pose`.
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "registration/global_alignment.hpp"
+#include "registration/mesh.hpp"
+#include "registration/model_sampling.hpp"
+#include "registration/registration_model.hpp"
+
+namespace lscan::apps {
+
+/// The support (platform, table) is the largest plane of the cloud whose points extend past the
+/// footprint of all other points by min_margin_mm on every side, with those points on the
+/// sensor's side of it. Its points, and everything below it, are removed.
+struct SupportPlaneOptions {
+  bool enabled = true;
+  double inlier_mm = 0.5;        ///< RANSAC inlier distance
+  double keep_above_mm = 1.5;    ///< points closer to the plane than this (or below) are removed
+  double min_share = 0.1;        ///< plane points / all points
+  double min_margin_mm = 5.0;    ///< the plane's extent past the other points' footprint
+  double min_above_share = 0.9;  ///< share of the other points on the sensor's side
+  int sample_points = 4000;      ///< RANSAC on a stride subset of this size
+};
+
+struct PoseMeasurementOptions {
+  registration::SurfaceSamplingOptions sampling;  ///< model cloud (50,000 points by default)
+  registration::RegistrationModelOptions model;
+  registration::GlobalAlignmentOptions global;  ///< its `icp` is the final ICP's settings
+  SupportPlaneOptions support;
+  /// Robust extent of the cloud / the model's bounding-box diagonal above this (or below its
+  /// inverse) is a unit mismatch (metres vs millimetres), an error.
+  double max_extent_ratio = 30.0;
+};
+
+struct SupportPlaneCrop {
+  bool found = false;
+  Eigen::Vector3d normal_base = Eigen::Vector3d::UnitZ();  ///< towards the sensor
+  double offset_mm = 0.0;                                  ///< n . p = offset on the plane
+  std::size_t removed = 0;
+  std::string note;  ///< why no plane was removed (empty when found or disabled)
+};
+
+struct PoseMeasurement {
+  /// The pose is a measurement only if registered; otherwise `reason` says why not.
+  bool registered = false;
+  std::string reason;
+  Eigen::Isometry3d T_base_object = Eigen::Isometry3d::Identity();
+  registration::IcpResult icp;  ///< final ICP (fitness, RMSE, information, iterations)
+  bool global = false;          ///< global alignment ran (no guess given)
+  int hypotheses_scored = 0;
+  int hypotheses_refined = 0;
+  double runner_up_fitness = 0.0;
+  SupportPlaneCrop support;
+  std::size_t points_in = 0;    ///< finite input points
+  std::size_t points_used = 0;  ///< after the crop
+  std::int64_t crop_ns = 0;
+  std::int64_t global_ns = 0;  ///< voting and screening (0 with a guess)
+  std::int64_t icp_ns = 0;     ///< final ICP on every point
+};
+
+class PoseMeasurer {
+ public:
+  /// Samples and prepares `mesh` (object frame, mm). `model_file` names it in errors.
+  PoseMeasurer(const registration::TriangleMesh& mesh, std::string model_file,
+               const PoseMeasurementOptions& options = {});
+  ~PoseMeasurer();
+  PoseMeasurer(const PoseMeasurer&) = delete;
+  PoseMeasurer& operator=(const PoseMeasurer&) = delete;
+
+  /// Pose of the model in the cloud's frame (the robot base). `viewpoint_base_mm`: where the
+  /// sensor looked from (default: 1 m above the cloud's centroid along +z). With
+  /// `T_base_object_guess` only ICP runs from it. Throws InputError naming the model file on a
+  /// unit mismatch; non-finite points are skipped.
+  PoseMeasurement measure(std::span<const Eigen::Vector3d> points_base_mm,
+                          const std::optional<Eigen::Vector3d>& viewpoint_base_mm = {},
+                          const std::optional<Eigen::Isometry3d>& T_base_object_guess = {}) const;
+
+  /// Time to sample the mesh and build the closest-point grids and the pair table (ns).
+  std::int64_t preparation_ns() const { return preparation_ns_; }
+  const registration::RegistrationModel& model() const { return *model_; }
+  double model_diagonal_mm() const { return model_diagonal_mm_; }
+
+ private:
+  std::string model_file_;
+  PoseMeasurementOptions options_;
+  std::unique_ptr<registration::RegistrationModel> model_;
+  std::unique_ptr<registration::GlobalAligner> aligner_;
+  double model_diagonal_mm_ = 0.0;
+  std::int64_t preparation_ns_ = 0;
+};
+
+/// Removes the support plane (see SupportPlaneOptions) from `points_base_mm` in place.
+SupportPlaneCrop cropSupportPlane(std::vector<Eigen::Vector3d>& points_base_mm,
+                                  const Eigen::Vector3d& viewpoint_base_mm,
+                                  const SupportPlaneOptions& options = {});
+
+}  // namespace lscan::apps

@@ -1,0 +1,527 @@
+// Accuracy, honesty and speed of lscan's calibration (issue 4) on the digital twin, against a
+// plain OpenCV implementation of the paper's method on the same datasets.
+//
+// Per seed: the twin renders the paper's calibration dataset (16 images, section III-E) into a
+// temporary directory; lscan calibrates it (closed form and joint refinement, timed from decoding
+// the images to the refined model); the baseline takes the same detected corners and the same
+// stripe pixels and does what the paper does with plain OpenCV:
+//   camera:    cv::calibrateCamera (5-term distortion, default flags) on the detected corners;
+//   plane:     stripe pixels undistorted (cv::undistortPoints), put on each board plane by the
+//              baseline's own extrinsics (eqs. 8-10), then eq. (14): z = l1 x + l2 y + l3 by
+//              ordinary least squares (cv::solve, normal equations);
+//   hand-eye:  cv::calibrateHandEye, CALIB_HAND_EYE_TSAI, on every view of the placement seen
+//              from several robot poses.
+// Then it prints per parameter the median error against truth.yaml, the 2-sigma coverage of the
+// joint refinement's stated uncertainties, and the median compute time.
+//
+//   calibration_accuracy [--seeds N] [--first-seed S] [--threads T] [--fix-k3 0|1]
+//                        [--robot-prior 0|1] [--json] [--keep DIR]
+#include <tbb/global_control.h>
+#include <sys/resource.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <array>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <map>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <Eigen/Eigenvalues>
+#include <opencv2/calib3d.hpp>
+#include <opencv2/core.hpp>
+
+#include "calib/calibration_dataset.hpp"
+#include "calib/camera_calibration.hpp"
+#include "calib/laser_plane.hpp"
+#include "calib/pose.hpp"
+#include "calib/sensor_model_io.hpp"
+#include "pipeline/calibration_stage.hpp"
+#include "sim/dataset_generator.hpp"
+#include "sim/scenario.hpp"
+
+namespace {
+
+namespace fs = std::filesystem;
+using namespace lscan;
+using Clock = std::chrono::steady_clock;
+
+double secondsSince(Clock::time_point t0) {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+/// CPU time of the process, all threads (user + system).
+double processCpuSeconds() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  return static_cast<double>(u.ru_utime.tv_sec + u.ru_stime.tv_sec) +
+         1e-6 * static_cast<double>(u.ru_utime.tv_usec + u.ru_stime.tv_usec);
+}
+
+double median(std::vector<double> v) {
+  if (v.empty()) return std::nan("");
+  std::sort(v.begin(), v.end());
+  const std::size_t n = v.size();
+  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+
+// ---------------------------------------------------------------------------------------------
+// The plain OpenCV baseline (the paper's method).
+
+struct BaselineResult {
+  bool valid = false;
+  std::string reason;
+  calib::SensorModel model;
+};
+
+cv::Matx33d toCv(const Eigen::Matrix3d& R) {
+  cv::Matx33d m;
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 3; ++c) m(r, c) = R(r, c);
+  return m;
+}
+
+Eigen::Isometry3d fromRvecTvec(const cv::Mat& rvec, const cv::Mat& tvec) {
+  cv::Matx33d R;
+  cv::Rodrigues(rvec, R);
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  for (int r = 0; r < 3; ++r) {
+    for (int c = 0; c < 3; ++c) T.linear()(r, c) = R(r, c);
+    T.translation()[r] = tvec.at<double>(r);
+  }
+  return T;
+}
+
+BaselineResult runBaseline(const calib::CalibrationDataset& dataset,
+                           const pipeline::CalibrationImages& images,
+                           const pipeline::CalibrationStageResult& stage) {
+  BaselineResult out;
+  // Camera: plain cv::findChessboardCornersSB (default flags, full resolution) on every view lscan
+  // calibrated; its corners are put into lscan's canonical numbering by matching each to the
+  // nearest lscan corner (a renumbering only: the positions are OpenCV's), so that the target
+  // frame is the same in both. Then Zhang's method with OpenCV's default flags.
+  const std::vector<Eigen::Vector3d> board = calib::boardPointsTargetMm(dataset.board);
+  std::map<int, int> capture_of_view;
+  for (std::size_t i = 0; i < dataset.captures.size(); ++i) {
+    capture_of_view[dataset.captures[i].view] = static_cast<int>(i);
+  }
+  std::vector<std::vector<cv::Point3f>> object_points;
+  std::vector<std::vector<cv::Point2f>> image_points;
+  for (const calib::CalibratedView& v : stage.camera.views) {
+    const ImageView iv = images.board[capture_of_view.at(v.view)].view();
+    const cv::Mat img(iv.height, iv.width, CV_8UC1, const_cast<std::uint8_t*>(iv.data),
+                      static_cast<std::size_t>(iv.stride_bytes));
+    std::vector<cv::Point2f> raw;
+    if (!cv::findChessboardCornersSB(img, cv::Size(dataset.board.cols, dataset.board.rows), raw,
+                                     0) ||
+        raw.size() != board.size()) {
+      out.reason = "camera: findChessboardCornersSB failed on view " + std::to_string(v.view);
+      return out;
+    }
+    std::vector<cv::Point3f> op;
+    std::vector<cv::Point2f> ip;
+    for (std::size_t k = 0; k < v.features_px.size() && k < board.size(); ++k) {
+      const cv::Point2f ref(static_cast<float>(v.features_px[k].x()),
+                            static_cast<float>(v.features_px[k].y()));
+      const auto nearest = std::min_element(raw.begin(), raw.end(), [&](const auto& a, const auto& b) {
+        return cv::norm(a - ref) < cv::norm(b - ref);
+      });
+      op.emplace_back(static_cast<float>(board[k].x()), static_cast<float>(board[k].y()), 0.f);
+      ip.push_back(*nearest);
+    }
+    object_points.push_back(std::move(op));
+    image_points.push_back(std::move(ip));
+  }
+  cv::Mat K, dist;
+  std::vector<cv::Mat> rvecs, tvecs;
+  cv::calibrateCamera(object_points, image_points,
+                      cv::Size(dataset.image_width, dataset.image_height), K, dist, rvecs, tvecs);
+  calib::CameraModel& cam = out.model.camera;
+  cam.width = dataset.image_width;
+  cam.height = dataset.image_height;
+  cam.fx = K.at<double>(0, 0);
+  cam.fy = K.at<double>(1, 1);
+  cam.cx = K.at<double>(0, 2);
+  cam.cy = K.at<double>(1, 2);
+  cam.skew = 0.0;
+  cam.distortion = {};
+  for (int i = 0; i < 5; ++i) cam.distortion[i] = dist.at<double>(i);
+  std::map<int, Eigen::Isometry3d> T_cam_target;  // by view id
+  std::map<int, int> target_of;
+  for (std::size_t k = 0; k < stage.camera.views.size(); ++k) {
+    T_cam_target[stage.camera.views[k].view] = fromRvecTvec(rvecs[k], tvecs[k]);
+    target_of[stage.camera.views[k].view] = stage.camera.views[k].target;
+  }
+
+  // Plane: the same stripe pixels, on each board plane by eq. (10), then eq. (14).
+  cv::Mat A(0, 3, CV_64F), b(0, 1, CV_64F);
+  for (std::size_t vi = 0; vi < stage.laser_views.size() && vi < stage.plane_point_pixels.size();
+       ++vi) {
+    const auto& pixels = stage.plane_point_pixels[vi];
+    const auto it = T_cam_target.find(stage.laser_views[vi].view);
+    if (pixels.empty() || it == T_cam_target.end()) continue;
+    std::vector<cv::Point2d> uv, xy;
+    for (const auto& p : pixels) uv.emplace_back(p.x(), p.y());
+    cv::undistortPoints(uv, xy, K, dist);
+    const Eigen::Vector3d a = it->second.linear().col(2);
+    const double at = a.dot(it->second.translation());
+    for (const auto& q : xy) {
+      const Eigen::Vector3d ray(q.x, q.y, 1.0);
+      const Eigen::Vector3d p = ray * (at / a.dot(ray));
+      const cv::Mat row = (cv::Mat_<double>(1, 3) << p.x(), p.y(), 1.0);
+      A.push_back(row);
+      b.push_back(p.z());
+    }
+  }
+  cv::Mat l;
+  if (A.rows < 3 || !cv::solve(A, b, l, cv::DECOMP_NORMAL | cv::DECOMP_CHOLESKY)) {
+    out.reason = "plane: too few or degenerate stripe points";
+    return out;
+  }
+  out.model.laser_plane =
+      calib::planeFromPaperForm({l.at<double>(0), l.at<double>(1), l.at<double>(2)});
+
+  // Hand-eye: Tsai on every view of the placement(s) seen from several robot poses.
+  std::map<int, int> posed_count;
+  for (const calib::Capture& c : dataset.captures) {
+    if (c.T_base_end && T_cam_target.count(c.view)) ++posed_count[c.target];
+  }
+  std::vector<cv::Mat> R_g2b, t_g2b, R_t2c, t_t2c;
+  for (const calib::Capture& c : dataset.captures) {
+    if (!c.T_base_end || !T_cam_target.count(c.view) || posed_count[c.target] < 3) continue;
+    const Eigen::Isometry3d& Tbe = *c.T_base_end;
+    const Eigen::Isometry3d& Tct = T_cam_target.at(c.view);
+    R_g2b.push_back(cv::Mat(toCv(Tbe.linear())));
+    t_g2b.push_back((cv::Mat_<double>(3, 1) << Tbe.translation().x(), Tbe.translation().y(),
+                     Tbe.translation().z()));
+    R_t2c.push_back(cv::Mat(toCv(Tct.linear())));
+    t_t2c.push_back((cv::Mat_<double>(3, 1) << Tct.translation().x(), Tct.translation().y(),
+                     Tct.translation().z()));
+  }
+  if (R_g2b.size() < 3) {
+    out.reason = "hand-eye: fewer than 3 posed views";
+    return out;
+  }
+  cv::Mat R_c2g, t_c2g;
+  cv::calibrateHandEye(R_g2b, t_g2b, R_t2c, t_t2c, R_c2g, t_c2g, cv::CALIB_HAND_EYE_TSAI);
+  out.model.T_end_cam = Eigen::Isometry3d::Identity();
+  for (int r = 0; r < 3; ++r) {
+    for (int c = 0; c < 3; ++c) out.model.T_end_cam.linear()(r, c) = R_c2g.at<double>(r, c);
+    out.model.T_end_cam.translation()[r] = t_c2g.at<double>(r);
+  }
+  out.valid = true;
+  return out;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Errors against truth.
+
+enum Param { kFx, kFy, kCx, kCy, kNormal, kDistance, kRotation, kTranslation, kParamCount };
+const char* kParamName[kParamCount] = {"fx",           "fy",           "cx",
+                                       "cy",           "plane_normal", "plane_distance",
+                                       "handeye_rot",  "handeye_trans"};
+const char* kParamUnit[kParamCount] = {"%", "%", "px", "px", "deg", "mm", "deg", "mm"};
+const double kTarget[kParamCount] = {0.05, 0.05, 0.5, 0.5, 0.02, 0.03, 0.02, 0.15};
+
+using Errors = std::array<double, kParamCount>;
+
+Errors errorsOf(const calib::SensorModel& m, const calib::SensorModel& truth) {
+  Errors e{};
+  e[kFx] = 100.0 * std::abs(m.camera.fx - truth.camera.fx) / truth.camera.fx;
+  e[kFy] = 100.0 * std::abs(m.camera.fy - truth.camera.fy) / truth.camera.fy;
+  e[kCx] = std::abs(m.camera.cx - truth.camera.cx);
+  e[kCy] = std::abs(m.camera.cy - truth.camera.cy);
+  e[kNormal] = radToDeg(calib::angleBetweenRad(m.laser_plane, truth.laser_plane));
+  e[kDistance] = std::abs(m.laser_plane.distance_mm - truth.laser_plane.distance_mm);
+  const PoseDifference he = poseDifference(m.T_end_cam, truth.T_end_cam);
+  e[kRotation] = radToDeg(he.rotation_rad);
+  e[kTranslation] = he.translation_mm;
+  return e;
+}
+
+/// Per-component 2-sigma checks of the refined model against truth: (name, |error| / sigma).
+std::vector<std::pair<std::string, double>> normalisedErrors(const calib::SensorModel& m,
+                                                             const calib::SensorModel& truth,
+                                                             const calib::JointSigmas& s) {
+  std::vector<std::pair<std::string, double>> z;
+  z.emplace_back("fx", std::abs(m.camera.fx - truth.camera.fx) / s.fx_px);
+  z.emplace_back("fy", std::abs(m.camera.fy - truth.camera.fy) / s.fy_px);
+  z.emplace_back("cx", std::abs(m.camera.cx - truth.camera.cx) / s.cx_px);
+  z.emplace_back("cy", std::abs(m.camera.cy - truth.camera.cy) / s.cy_px);
+  // Normal: the error along the two principal directions of its (rank-2) covariance.
+  Eigen::Vector3d n_true = truth.laser_plane.normal_cam.normalized();
+  const Eigen::Vector3d dn = m.laser_plane.normal_cam.normalized() - n_true;
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(s.plane_normal_covariance_cam);
+  for (int k = 1; k < 3; ++k) {  // eigenvalue 0 (along n) first
+    const double sigma = std::sqrt(std::max(eig.eigenvalues()[k], 0.0));
+    z.emplace_back(k == 1 ? "normal_a" : "normal_b",
+                   std::abs(dn.dot(eig.eigenvectors().col(k))) / sigma);
+  }
+  z.emplace_back("d", std::abs(m.laser_plane.distance_mm - truth.laser_plane.distance_mm) /
+                          s.plane_distance_mm);
+  // Rotation error as a small rotation in the end frame: R = exp(e) R_true.
+  const Eigen::Vector3d er =
+      rotationVector(m.T_end_cam.linear() * truth.T_end_cam.linear().transpose());
+  const Eigen::Vector3d et = m.T_end_cam.translation() - truth.T_end_cam.translation();
+  const char* ax[3] = {"x", "y", "z"};
+  for (int a = 0; a < 3; ++a) {
+    z.emplace_back(std::string("r") + ax[a], std::abs(er[a]) / s.T_end_cam_rotation_rad[a]);
+  }
+  for (int a = 0; a < 3; ++a) {
+    z.emplace_back(std::string("t") + ax[a], std::abs(et[a]) / s.T_end_cam_translation_mm[a]);
+  }
+  return z;
+}
+
+struct SeedResult {
+  std::uint64_t seed = 0;
+  bool ok = false;
+  std::string reason;
+  Errors baseline{}, closed{}, refined{};
+  std::vector<std::pair<std::string, double>> z;  // refined |error| / sigma
+  double k3_refined = 0.0;
+  double total_s = 0.0;                        // decode + calibration stage, wall
+  double cpu_s = 0.0;                          // the same, CPU time of all threads
+  std::map<std::string, double> step_s;        // time per stage step
+};
+
+struct Args {
+  int seeds = 20;
+  std::uint64_t first_seed = 1;
+  int threads = 2;
+  int fix_k3 = -1;       // -1: lscan's default
+  int robot_prior = -1;  // -1: lscan's default
+  bool json = false;
+  std::string keep;
+};
+
+SeedResult runSeed(std::uint64_t seed, const Args& args) {
+  SeedResult r;
+  r.seed = seed;
+  const fs::path dir = args.keep.empty()
+                           ? fs::temp_directory_path() / ("lscan_calacc_" +
+                                                          std::to_string(::getpid()) + "_" +
+                                                          std::to_string(seed))
+                           : fs::path(args.keep) / ("seed" + std::to_string(seed));
+  // With --keep, a dataset rendered by an earlier run for the same seed is reused.
+  if (args.keep.empty() || !fs::exists(dir / "truth.yaml")) {
+    fs::remove_all(dir);
+    sim::GenerateOptions g;
+    g.directory = dir;
+    g.seed = seed;
+    const sim::GenerateSummary summary =
+        sim::generateCalibrationDataset(sim::defaultScenario(), g);
+    if (!summary.valid) {
+      r.reason = "twin: " + summary.reason;
+      return r;
+    }
+  }
+  const calib::CalibrationDataset dataset = calib::readCalibrationDataset(dir);
+  const calib::SensorModel truth = calib::readSensorModel(dir / "truth.yaml").model;
+
+  pipeline::CalibrationStageOptions options;
+  if (args.fix_k3 >= 0) {
+    options.camera.fix_k3 = args.fix_k3 == 1;
+    options.refinement.fix_k3 = args.fix_k3 == 1;
+  }
+  if (args.robot_prior == 0) {
+    options.refinement.robot_translation_sigma_mm = 0.0;
+    options.refinement.robot_rotation_sigma_rad = 0.0;
+  }
+  // Time per step, from the stage's own progress reports.
+  std::string step = "decoding images";
+  auto t_step = Clock::now();
+  const auto progress = [&](const std::string& s, int, int) {
+    if (s == step) return;
+    r.step_s[step] += secondsSince(t_step);
+    step = s;
+    t_step = Clock::now();
+  };
+  const auto t0 = Clock::now();
+  const double cpu0 = processCpuSeconds();
+  const pipeline::CalibrationImages images =
+      pipeline::loadCalibrationImages(dataset, options.laser_channel);
+  const pipeline::CalibrationStageResult stage =
+      pipeline::runCalibrationStage(dataset, images, options, progress);
+  r.total_s = secondsSince(t0);
+  r.cpu_s = processCpuSeconds() - cpu0;
+  r.step_s[step] += secondsSince(t_step);
+  if (args.keep.empty()) fs::remove_all(dir);
+  if (!stage.complete()) {
+    r.reason = "lscan: " + stage.camera_status.reason + stage.hand_eye_status.reason +
+               stage.plane_status.reason;
+    return r;
+  }
+  if (!stage.refined || !stage.refined->converged || !stage.refined->has_covariance) {
+    r.reason = "lscan: joint refinement: " + (stage.refined ? stage.refined->reason : "not run");
+    return r;
+  }
+  const BaselineResult base = runBaseline(dataset, images, stage);
+  if (!base.valid) {
+    r.reason = "baseline: " + base.reason;
+    return r;
+  }
+  r.baseline = errorsOf(base.model, truth);
+  r.closed = errorsOf(stage.closed_form, truth);
+  r.refined = errorsOf(stage.model, truth);
+  r.z = normalisedErrors(stage.model, truth, stage.refined->sigmas);
+  r.k3_refined = stage.model.camera.distortion[4];
+  r.ok = true;
+  return r;
+}
+
+Args parseArgs(int argc, char** argv) {
+  Args a;
+  for (int i = 1; i < argc; ++i) {
+    const std::string s = argv[i];
+    auto next = [&]() -> std::string {
+      if (i + 1 >= argc) {
+        std::fprintf(stderr, "calibration_accuracy: %s needs a value\n", s.c_str());
+        std::exit(2);
+      }
+      return argv[++i];
+    };
+    if (s == "--seeds") a.seeds = std::stoi(next());
+    else if (s == "--first-seed") a.first_seed = std::stoull(next());
+    else if (s == "--threads") a.threads = std::stoi(next());
+    else if (s == "--fix-k3") a.fix_k3 = std::stoi(next());
+    else if (s == "--robot-prior") a.robot_prior = std::stoi(next());
+    else if (s == "--keep") a.keep = next();
+    else if (s == "--json") a.json = true;
+    else {
+      std::fprintf(stderr,
+                   "usage: calibration_accuracy [--seeds N] [--first-seed S] [--threads T] "
+                   "[--fix-k3 0|1] [--robot-prior 0|1] [--json] [--keep DIR]\n");
+      std::exit(s == "--help" || s == "-h" ? 0 : 2);
+    }
+  }
+  return a;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  const Args args = parseArgs(argc, argv);
+  tbb::global_control threads(tbb::global_control::max_allowed_parallelism,
+                              static_cast<std::size_t>(std::max(1, args.threads)));
+  FILE* text = args.json ? stderr : stdout;
+
+  std::vector<SeedResult> results;
+  for (int k = 0; k < args.seeds; ++k) {
+    const std::uint64_t seed = args.first_seed + static_cast<std::uint64_t>(k);
+    SeedResult r = runSeed(seed, args);
+    if (r.ok) {
+      std::fprintf(stderr,
+                   "seed %3llu  %.2f s (cpu %.2f s)  trans mm: base %.3f closed %.3f refined %.3f  k3 %.3f\n",
+                   static_cast<unsigned long long>(seed), r.total_s, r.cpu_s, r.baseline[kTranslation],
+                   r.closed[kTranslation], r.refined[kTranslation], r.k3_refined);
+    } else {
+      std::fprintf(stderr, "seed %3llu  FAILED: %s\n", static_cast<unsigned long long>(seed),
+                   r.reason.c_str());
+    }
+    results.push_back(std::move(r));
+  }
+
+  int ok_count = 0;
+  std::array<std::vector<double>, kParamCount> eb, ec, er;
+  std::vector<double> times, cpu_times;
+  std::map<std::string, std::vector<double>> step_times;
+  std::map<std::string, std::pair<int, int>> coverage_by;  // name -> (inside, total)
+  int inside = 0, total = 0;
+  for (const SeedResult& r : results) {
+    if (!r.ok) continue;
+    ++ok_count;
+    for (int p = 0; p < kParamCount; ++p) {
+      eb[p].push_back(r.baseline[p]);
+      ec[p].push_back(r.closed[p]);
+      er[p].push_back(r.refined[p]);
+    }
+    times.push_back(r.total_s);
+    cpu_times.push_back(r.cpu_s);
+    for (const auto& [s, t] : r.step_s) step_times[s].push_back(t);
+    for (const auto& [name, z] : r.z) {
+      const bool in = std::isfinite(z) && z <= 2.0;
+      inside += in;
+      ++total;
+      coverage_by[name].first += in;
+      ++coverage_by[name].second;
+    }
+  }
+
+  std::fprintf(text, "calibration accuracy over %d of %d seeds (from %llu), %d threads\n",
+               ok_count, args.seeds, static_cast<unsigned long long>(args.first_seed),
+               args.threads);
+  std::fprintf(text, "median |error| vs truth; ratio = lscan refined / baseline\n");
+  std::fprintf(text, "%-15s %-4s %10s %10s %10s %7s %8s  %s\n", "parameter", "unit", "baseline",
+               "closed", "refined", "ratio", "target", "verdict");
+  bool all_pass = ok_count == args.seeds;
+  struct Row {
+    double base, closed, refined, ratio;
+    bool pass;
+  };
+  std::array<Row, kParamCount> rows{};
+  for (int p = 0; p < kParamCount; ++p) {
+    Row& row = rows[p];
+    row.base = median(eb[p]);
+    row.closed = median(ec[p]);
+    row.refined = median(er[p]);
+    row.ratio = row.refined / row.base;
+    const double max_ratio = p == kTranslation ? 0.7 : 1.0;
+    row.pass = row.refined <= kTarget[p] && row.refined <= max_ratio * row.base;
+    all_pass &= row.pass;
+    std::fprintf(text, "%-15s %-4s %10.4f %10.4f %10.4f %7.3f %8.3f  %s%s\n", kParamName[p],
+                 kParamUnit[p], row.base, row.closed, row.refined, row.ratio, kTarget[p],
+                 row.pass ? "PASS" : "FAIL",
+                 p == kTranslation ? " (needs ratio <= 0.70)" : "");
+  }
+  const double coverage = total ? 100.0 * inside / total : 0.0;
+  const bool coverage_pass = coverage >= 90.0;
+  all_pass &= coverage_pass;
+  std::fprintf(text, "2-sigma coverage (refined): %d / %d = %.1f %% (target >= 90 %%)  %s\n",
+               inside, total, coverage, coverage_pass ? "PASS" : "FAIL");
+  std::fprintf(text, "  per component:");
+  for (const auto& [name, c] : coverage_by) {
+    std::fprintf(text, " %s %d/%d", name.c_str(), c.first, c.second);
+  }
+  std::fprintf(text, "\n");
+  const double t_med = median(times);
+  const bool time_pass = t_med < 2.0;
+  all_pass &= time_pass;
+  std::fprintf(text,
+               "compute time per dataset (decode + detect + calibrate + refine): median %.3f s "
+               "(target < 2 s)  %s\n",
+               t_med, time_pass ? "PASS" : "FAIL");
+  std::fprintf(text, "  median CPU time (all threads) %.3f s; median wall per step:",
+               median(cpu_times));
+  for (const auto& [s, t] : step_times) std::fprintf(text, " [%s] %.3f s", s.c_str(), median(t));
+  std::fprintf(text, "\n");
+
+  if (args.json) {
+    std::printf("{\"seeds\": %d, \"ok_seeds\": %d, \"first_seed\": %llu, \"threads\": %d, "
+                "\"parameters\": {",
+                args.seeds, ok_count, static_cast<unsigned long long>(args.first_seed),
+                args.threads);
+    for (int p = 0; p < kParamCount; ++p) {
+      std::printf("%s\"%s\": {\"unit\": \"%s\", \"baseline\": %.6g, \"closed_form\": %.6g, "
+                  "\"refined\": %.6g, \"ratio\": %.6g, \"target\": %g, \"pass\": %s}",
+                  p ? ", " : "", kParamName[p], kParamUnit[p], rows[p].base, rows[p].closed,
+                  rows[p].refined, rows[p].ratio, kTarget[p], rows[p].pass ? "true" : "false");
+    }
+    std::printf("}, \"coverage_2sigma\": {\"inside\": %d, \"total\": %d, \"percent\": %.3f, "
+                "\"pass\": %s}, \"time_s\": {\"median\": %.4f, \"cpu_median\": %.4f, \"pass\": %s, \"steps\": {",
+                inside, total, coverage, coverage_pass ? "true" : "false", t_med, median(cpu_times),
+                time_pass ? "true" : "false");
+    bool first = true;
+    for (const auto& [s, t] : step_times) {
+      std::printf("%s\"%s\": %.4f", first ? "" : ", ", s.c_str(), median(t));
+      first = false;
+    }
+    std::printf("}}, \"pass\": %s}\n", all_pass ? "true" : "false");
+  }
+  return all_pass ? 0 : 1;
+}

@@ -1,0 +1,14 @@
+# lscan run, the production line: the scan signal, line.yaml, the calibration limits, the live twin
+# cell, and the command end to end (on-site calibration, poses against the twin's truth, SIGTERM,
+# bad inputs).
+lscan_add_test(test_line
+  SOURCES scan_signal_test.cpp line_config_test.cpp line_calibration_test.cpp live_cell_test.cpp
+          run_cli_test.cpp
+          ${PROJECT_SOURCE_DIR}/apps/line/scan_signal.cpp
+          ${PROJECT_SOURCE_DIR}/apps/line/line_config.cpp
+          ${PROJECT_SOURCE_DIR}/apps/line/line_calibration.cpp
+          ${PROJECT_SOURCE_DIR}/apps/cli_common.cpp
+  LIBS lscan::sim lscan::pipeline lscan::calib lscan::version yaml-cpp
+  LABELS line)
+target_compile_definitions(test_line PRIVATE LSCAN_BIN="$<TARGET_FILE:lscan>")
+add_dependencies(test_line lscan)
