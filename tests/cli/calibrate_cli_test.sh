@@ -43,6 +43,17 @@ PY
 }
 
 "$lscan" simulate calibration --out "$tmp/ds" --seed 3 -q >/dev/null || fail "simulate"
+# The twin refuses to write into a non-empty directory unless --force, and leaves it untouched.
+before=$(cd "$tmp/ds" && find . -type f | sort | xargs sha1sum | sha1sum)
+if out=$("$lscan" simulate calibration --out "$tmp/ds" --seed 4 -q 2>&1); then
+  fail "simulate into a non-empty directory succeeded"
+fi
+grep -q "not empty" <<<"$out" || fail "simulate into a non-empty directory: $out"
+after=$(cd "$tmp/ds" && find . -type f | sort | xargs sha1sum | sha1sum)
+[ "$before" = "$after" ] || fail "a refused simulate changed the directory"
+"$lscan" simulate calibration --out "$tmp/ds" --seed 3 --force -q >/dev/null || fail "simulate --force"
+[ "$before" = "$(cd "$tmp/ds" && find . -type f | sort | xargs sha1sum | sha1sum)" ] ||
+  fail "simulate --force with the same seed wrote different files"
 "$lscan" calibrate "$tmp/ds" --out "$tmp/out/calib.yaml" --report "$tmp/out/report" --json -q \
   >"$tmp/calib.json" 2>"$tmp/calib.err" || fail "calibrate: $(cat "$tmp/calib.err")"
 grep -q '"converged": true' "$tmp/calib.json" || fail "joint refinement did not converge"
