@@ -1,7 +1,14 @@
 # The one binary, build/bin/lscan, with one source file per subcommand.
+# lscan::cli_common — what every command shares (ProgressBar, jsonEscape, number formatting,
+# atomic output files): one library for the executable, lscan::experiment and the tests.
+add_library(lscan_cli_common STATIC cli_common.cpp)
+add_library(lscan::cli_common ALIAS lscan_cli_common)
+target_include_directories(lscan_cli_common PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(lscan_cli_common PUBLIC lscan::errors)
+lscan_set_warnings(lscan_cli_common)
+
 add_executable(lscan
   main.cpp
-  cli_common.cpp
   cmd_info.cpp
   cmd_poses.cpp
   cmd_simulate.cpp
@@ -11,7 +18,7 @@ add_executable(lscan
   cmd_verify.cpp
 )
 target_link_libraries(lscan PRIVATE lscan::calib lscan::pipeline lscan::registration lscan::sim
-                                    lscan::version CLI11::CLI11)
+                                    lscan::version lscan::cli_common CLI11::CLI11)
 lscan_set_warnings(lscan)
 
 # lscan::report — PNG plots (OpenCV drawing, private) and a tiny HTML page builder for reports.
@@ -34,8 +41,17 @@ target_link_libraries(lscan PRIVATE lscan::app_config)
 add_subdirectory(experiment)  # lscan::experiment and `lscan experiment` (apps/experiment/CMakeLists.txt)
 # lscan pose (apps/cloud_input.cmake: its sources and their PCL io / OpenCV dependencies).
 include(${CMAKE_CURRENT_SOURCE_DIR}/cloud_input.cmake)
-target_sources(lscan PRIVATE cmd_run.cpp line/line_config.cpp line/cell_source.cpp line/scan_signal.cpp line/line_calibration.cpp line/line_runner.cpp)  # lscan run (apps/line/)
-target_link_libraries(lscan PRIVATE yaml-cpp)  # lscan run: apps/line/line_config.cpp
+# lscan::line — the production line behind `lscan run` (apps/line/): line.yaml, the scan signal,
+# on-site calibration, the live cell source and the line's loop; also linked by tests/line.
+add_library(lscan_line STATIC line/line_config.cpp line/cell_source.cpp line/scan_signal.cpp
+                              line/line_calibration.cpp line/line_runner.cpp)
+add_library(lscan::line ALIAS lscan_line)
+target_include_directories(lscan_line PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(lscan_line PUBLIC lscan::calib lscan::pipeline lscan::sim lscan::pose
+                                        lscan::cli_common lscan::version PRIVATE yaml-cpp TBB::tbb)
+lscan_set_warnings(lscan_line)
+target_sources(lscan PRIVATE cmd_run.cpp)  # lscan run
+target_link_libraries(lscan PRIVATE lscan::line)
 target_sources(lscan PRIVATE cmd_bench.cpp bench_baseline.cpp)  # lscan bench; the naive OpenCV baseline:
 target_link_libraries(lscan PRIVATE opencv_core opencv_imgproc opencv_calib3d)  # bench_baseline.cpp
 target_sources(lscan PRIVATE calibration_report.cpp)  # lscan calibrate --report

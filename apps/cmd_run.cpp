@@ -164,6 +164,7 @@ void runLineCommand(const RunOptions& o) {
   pacing.overflow = config.line.overflow;
   LineRunOptions run;
   run.line = config.line;
+  run.support = measure_options.support;
   run.pipeline.threads = config.line.threads;
   run.duration_s = o.duration_s;
   run.stop_requested = &g_stop;

@@ -39,3 +39,8 @@ line:
                                    # (--as-fast-as-possible always blocks)
   threads: 0                       # [0, 256] frame pipeline threads; 0: all cores
   stats_interval_s: 10             # (0, 86400] statistics on stderr
+  early_registration_share: 0.7    # [0, 1] once a sweep has this share of the previous sweeps'
+                                   # frames (median), its cloud so far is registered in the
+                                   # background; at the end ICP refines that pose on the whole
+                                   # cloud (global again only if that fails). 0: global alignment
+                                   # at the end of every sweep

@@ -13,6 +13,7 @@ add_library(lscan::experiment ALIAS lscan_experiment)
 target_include_directories(lscan_experiment PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(lscan_experiment
   PUBLIC lscan::calib lscan::pipeline lscan::registration lscan::sim lscan::report lscan::pose
+         lscan::cli_common
   PRIVATE TBB::tbb opencv_core opencv_imgproc opencv_imgcodecs)
 target_include_directories(lscan_experiment SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
 lscan_set_warnings(lscan_experiment)

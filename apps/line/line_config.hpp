@@ -8,7 +8,8 @@
 ///   model:        the CAD model to register against (STL, PLY, OBJ; mm)
 ///   registration: a registration.yaml (optional; apps/config/registration_config.hpp)
 ///   twin:         the live cell on the twin (scenario, seed, parts, exchange, placement)
-///   line:         chunk_frames, buffer_frames, overflow, threads, stats_interval_s
+///   line:         chunk_frames, buffer_frames, overflow, threads, stats_interval_s,
+///                 early_registration_share
 
 #include <cstdint>
 #include <filesystem>
@@ -52,6 +53,13 @@ struct LineRunConfig {
   pipeline::OverflowPolicy overflow = pipeline::OverflowPolicy::kDropOldest;
   int threads = 0;                    ///< frame pipeline threads (0: all cores)
   double stats_interval_s = 10.0;     ///< statistics on stderr
+  /// Early registration: once a sweep has this share of the frames the line's previous sweeps had
+  /// (their median), the cloud so far is registered globally in the background while the sweep
+  /// goes on; at the sweep's end ICP refines that pose on the whole cloud, and only if it does not
+  /// register does the global alignment run again on the whole cloud. 0: off (global alignment at
+  /// the end of every sweep). The result never depends on timing: the share fixes the frame at
+  /// which the snapshot is taken, and the end of the sweep waits for the background task.
+  double early_registration_share = 0.7;
 };
 
 struct LineConfig {

@@ -4,6 +4,10 @@
 #include <chrono>
 #include <cmath>
 #include <cstring>
+#include <future>
+#include <optional>
+
+#include <tbb/task_arena.h>
 #include <vector>
 
 #include "apps/cli_common.hpp"
@@ -84,6 +88,9 @@ class LatencyWindow {
   double max_ = 0.0;
 };
 
+/// Sweeps whose frame counts decide when the early registration of the next sweep starts.
+constexpr std::size_t kRecentSweeps = 9;
+
 /// The part being swept.
 struct PartInProgress {
   bool active = false;
@@ -137,8 +144,19 @@ std::string partReportJson(const PartReport& r) {
   appendNumber(s, r.pose.icp.fitness, "%.4f");
   s += ", \"rmse_mm\": ";
   appendNumber(s, r.pose.icp.inlier_rmse_mm, "%.4f");
+  s += ", \"registration\": \"" + r.registration + "\"";
   s += ", \"latency_ms\": ";
   appendNumber(s, r.latency_ms, "%.2f");
+  s += ", \"timing_ms\": {\"early_wait\": ";
+  appendNumber(s, r.early_wait_ms, "%.2f");
+  s += ", \"crop\": ";
+  appendNumber(s, static_cast<double>(r.pose.crop_ns) * 1e-6, "%.2f");
+  s += ", \"global\": ";
+  appendNumber(s, static_cast<double>(r.pose.global_ns) * 1e-6, "%.2f");
+  s += ", \"icp\": ";
+  appendNumber(s, static_cast<double>(r.pose.icp_ns) * 1e-6, "%.2f");
+  s += "}, \"early_global_ms\": ";
+  appendNumber(s, r.early_global_ms, "%.2f");
   s += "}";
   return s;
 }
@@ -159,6 +177,15 @@ LineRunSummary runLine(CellSource& source, const calib::SensorModel& model,
   part_samples.reserve(4096);
   pipeline::PointCloud cloud;
   LatencyWindow latencies(1000);
+  // Early registration: the frame counts of recent sweeps fix when the snapshot is taken.
+  const double early_share = options.line.early_registration_share;
+  std::vector<long> recent_sweep_frames;
+  recent_sweep_frames.reserve(kRecentSweeps);
+  std::size_t next_recent = 0;
+  long early_at_frames = 0;  // 0: no early registration for this part
+  std::vector<Eigen::Vector3d> early_points;
+  std::future<PoseMeasurement> early;
+  std::optional<SupportPlaneCrop> line_support;  // the platform, as the last full sweep found it
   PartInProgress part;
   LineRunSummary summary;
 
@@ -177,6 +204,22 @@ LineRunSummary runLine(CellSource& source, const calib::SensorModel& model,
     const pipeline::FramePipelineStats stats = frame_pipeline.run(chunk_source, trajectory, cloud);
     part.report.frames_without_pose += stats.framesRejected();
     chunk_count = 0;
+    if (early_at_frames > 0 && line_support && !early.valid() &&
+        part.report.frames >= early_at_frames && !cloud.empty()) {
+      // The cloud so far, above the line's platform.
+      early_points.clear();
+      for (const Eigen::Vector3d& p : cloud.points_base_mm) {
+        if (line_support->normal_base.dot(p) - line_support->offset_mm >=
+            options.support.keep_above_mm) {
+          early_points.push_back(p);
+        }
+      }
+      // One thread of its own: the sweep's frames keep the other cores.
+      early = std::async(std::launch::async, [&measurer, &early_points] {
+        tbb::task_arena one_thread(1);
+        return one_thread.execute([&] { return measurer.measure(early_points); });
+      });
+    }
   };
 
   auto finishPart = [&] {
@@ -187,12 +230,33 @@ LineRunSummary runLine(CellSource& source, const calib::SensorModel& model,
     const std::int64_t signal_ns = signal.endArrivalNs(r.part);
     r.sweep_complete = signal_ns >= 0;
     const std::int64_t end_ns = std::max(signal_ns, part.last_frame_arrival_ns);
+    std::optional<PoseMeasurement> early_pose;
+    if (early.valid()) {
+      const std::int64_t wait_ns = steadyNs();
+      early_pose = early.get();  // rethrows what the background measurement threw
+      r.early_wait_ms = static_cast<double>(steadyNs() - wait_ns) * 1e-6;
+      r.early_global_ms = static_cast<double>(early_pose->global_ns) * 1e-6;
+    }
     if (cloud.empty()) {
       r.pose = PoseMeasurement{};
       r.pose.reason = "the sweep gave no points";
+    } else if (early_pose && early_pose->registered) {
+      r.pose = measurer.measure(cloud.points_base_mm, {}, early_pose->T_base_object);
+      r.registration = "early";
+      if (!r.pose.registered) {
+        r.pose = measurer.measure(cloud.points_base_mm);
+        r.registration = "global_after_early";
+      }
     } else {
       r.pose = measurer.measure(cloud.points_base_mm);
     }
+    if (r.pose.support.found && r.sweep_complete) line_support = r.pose.support;
+    if (recent_sweep_frames.size() < kRecentSweeps) {
+      recent_sweep_frames.push_back(r.frames);
+    } else {
+      recent_sweep_frames[next_recent] = r.frames;
+    }
+    next_recent = (next_recent + 1) % kRecentSweeps;
     const std::int64_t done_ns = steadyNs();
     r.latency_ms = static_cast<double>(done_ns - end_ns) * 1e-6;
     ++summary.parts;
@@ -266,6 +330,14 @@ LineRunSummary runLine(CellSource& source, const calib::SensorModel& model,
       part.report = PartReport{};
       part.report.part = id;
       part.report.t_first_ns = frame.t_ns;
+      early_at_frames = 0;
+      if (early_share > 0.0 && !recent_sweep_frames.empty()) {
+        std::vector<long> sorted = recent_sweep_frames;  // once per part, a few entries
+        std::nth_element(sorted.begin(), sorted.begin() + static_cast<long>(sorted.size() / 2),
+                         sorted.end());
+        const long typical = sorted[sorted.size() / 2];
+        early_at_frames = std::max(1L, static_cast<long>(std::ceil(early_share * typical)));
+      }
     }
     if (part.active) {
       const auto slot = static_cast<std::size_t>(chunk_count);

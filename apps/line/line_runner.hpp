@@ -3,7 +3,8 @@
 /// part by the robot's scan signal (apps/line/scan_signal.hpp), run through the frame pipeline in
 /// chunks while the sweep goes on (each chunk once the robot stream covers it: poses are never
 /// extrapolated), and when the signal says the sweep has ended the part's cloud is registered to
-/// the model and reported. A part that fails is reported with its reason and the line goes on.
+/// the model and reported. With early registration (LineRunConfig) the global alignment runs in
+/// the background on the cloud so far while the sweep goes on, so that only ICP remains at its end. A part that fails is reported with its reason and the line goes on.
 /// Buffers (chunk images, the part's cloud, the robot log) are allocated once and reused, so the
 /// memory stays flat over hours.
 
@@ -33,6 +34,12 @@ struct PartReport {
   long points = 0;                   ///< cloud points of the sweep
   bool sweep_complete = true;        ///< false: the stream ended before the signal did
   PoseMeasurement pose;
+  /// How the pose was found: "global" (global alignment on the whole cloud at the sweep's end),
+  /// "early" (ICP on the whole cloud from the early registration of the cloud so far) or
+  /// "global_after_early" (the early pose did not register on the whole cloud; global again).
+  std::string registration = "global";
+  double early_wait_ms = 0.0;    ///< at the sweep's end, waiting for the early registration
+  double early_global_ms = 0.0;  ///< the early global alignment (in the background)
   /// End of sweep -> pose ready: from the moment the sweep's data was complete (the robot's end
   /// signal and the sweep's last frame both received) to the pose.
   double latency_ms = 0.0;
@@ -40,7 +47,9 @@ struct PartReport {
 
 /// The report as one JSON object on one line (no newline): part, t_first_ns, t_last_ns, frames,
 /// points, status ("ok" / "not_registered"), reason, T_base_object (4x4 rows, mm),
-/// euler_zyx_deg {rx, ry, rz} (R = Rz Ry Rx), translation_mm, fitness, rmse_mm, latency_ms.
+/// euler_zyx_deg {rx, ry, rz} (R = Rz Ry Rx), translation_mm, fitness, rmse_mm, registration,
+/// latency_ms and its parts timing_ms {early_wait, crop, global, icp}, with early_global_ms (spent
+/// during the sweep, not part of the latency).
 std::string partReportJson(const PartReport& report);
 
 struct LineRunOptions {
@@ -55,6 +64,10 @@ struct LineRunOptions {
   /// written to it as they arrive: a recording `lscan run --source` replays. finish() is the
   /// caller's.
   calib::ScanRecordingWriter* recorder = nullptr;
+  /// The measurer's support-plane settings. The platform of a line stays where it is, so the
+  /// early registration removes it with the plane the last full sweep found: a partial sweep does
+  /// not show the platform around the whole part, which the crop's own test needs.
+  SupportPlaneOptions support;
 };
 
 struct LineRunSummary {

@@ -4,11 +4,7 @@
 lscan_add_test(test_line
   SOURCES scan_signal_test.cpp line_config_test.cpp line_calibration_test.cpp live_cell_test.cpp
           run_cli_test.cpp
-          ${PROJECT_SOURCE_DIR}/apps/line/scan_signal.cpp
-          ${PROJECT_SOURCE_DIR}/apps/line/line_config.cpp
-          ${PROJECT_SOURCE_DIR}/apps/line/line_calibration.cpp
-          ${PROJECT_SOURCE_DIR}/apps/cli_common.cpp
-  LIBS lscan::sim lscan::pipeline lscan::calib lscan::version yaml-cpp
+  LIBS lscan::line
   LABELS line)
 target_compile_definitions(test_line PRIVATE LSCAN_BIN="$<TARGET_FILE:lscan>")
 add_dependencies(test_line lscan)

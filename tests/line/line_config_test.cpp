@@ -45,6 +45,7 @@ TEST(LineConfig, TheShippedFileParses) {
   EXPECT_EQ(c.registration.filename(), "registration.yaml");
   EXPECT_EQ(c.line.chunk_frames, 8);
   EXPECT_EQ(c.line.overflow, pipeline::OverflowPolicy::kDropOldest);
+  EXPECT_EQ(c.line.early_registration_share, LineRunConfig{}.early_registration_share);
   EXPECT_EQ(c.twin.cell.part_count, 0);
   EXPECT_NEAR(c.twin.cell.angle_max_rad, 2 * 3.141592653589793, 1e-12);
 }
@@ -58,7 +59,8 @@ TEST(LineConfig, ValuesReachTheirStructsAndPathsAreRelativeToTheFile) {
                                            "twin: {seed: 9, parts: 4, exchange_s: 0.5, "
                                            "angle_min_deg: 10, angle_max_deg: 20, "
                                            "placement_offset_mm: 2, noise_free: true}\n"
-                                           "line: {chunk_frames: 4, overflow: block, threads: 2}\n",
+                                           "line: {chunk_frames: 4, overflow: block, threads: 2, "
+                                           "early_registration_share: 0.5}\n",
                                        "line.yaml", "/base");
   EXPECT_EQ(c.model, "/base/m.stl");
   EXPECT_EQ(c.calibration.file, "/base/c.yaml");
@@ -77,6 +79,7 @@ TEST(LineConfig, ValuesReachTheirStructsAndPathsAreRelativeToTheFile) {
   EXPECT_EQ(c.line.chunk_frames, 4);
   EXPECT_EQ(c.line.overflow, pipeline::OverflowPolicy::kBlock);
   EXPECT_EQ(c.line.threads, 2);
+  EXPECT_EQ(c.line.early_registration_share, 0.5);
   EXPECT_EQ(c.line.buffer_frames, 32);
 }
 
@@ -99,6 +102,8 @@ TEST(LineConfig, ValuesOutOfRangeOrOfTheWrongKind) {
   expectError(kMinimal + "line:\n  overflow: drop\n", 6, "line.overflow",
               "allowed: block drop_oldest");
   expectError(kMinimal + "  mode: onsite\n", 5, "calibration.mode", "file on_site");
+  expectError(kMinimal + "line:\n  early_registration_share: 1.5\n", 6,
+              "line.early_registration_share", "[0, 1]");
   expectError(kMinimal + "twin: {angle_min_deg: 50, angle_max_deg: 40}\n", 5,
               "twin.angle_max_deg", "below angle_min_deg");
   expectError(kMinimal + "  dataset: d\n", 5, "calibration.dataset", "on_site");

@@ -256,7 +256,9 @@ std::vector<Json> parsedParts(const fs::path& file) {
     Json j;
     EXPECT_TRUE(j.parse(l)) << "not JSON: " << l;
     for (const char* key : {"part", "t_first_ns", "t_last_ns", "frames", "points", "fitness",
-                            "rmse_mm", "latency_ms", "status", "reason", "sweep_complete"}) {
+                            "rmse_mm", "latency_ms", "status", "reason", "sweep_complete",
+                            "registration", "timing_ms.crop", "timing_ms.icp",
+                            "early_global_ms"}) {
       EXPECT_TRUE(j.has(key)) << key << " missing in " << l;
     }
     EXPECT_GE(j.number("t_last_ns"), j.number("t_first_ns"));
@@ -304,6 +306,14 @@ TEST(LineRun, OnSiteCalibrationThenPartsMeasuredAgainstTheTwinsTruth) {
                 p.number("fitness"), p.number("rmse_mm"), p.number("latency_ms"));
     EXPECT_LT(d.translation_mm, 1.0);
     EXPECT_LT(radToDeg(d.rotation_rad), 0.5);
+    // The first part is registered globally at the end of its sweep; the second from the early
+    // registration of its first 70 % (the share of config/line.yaml's default), done while the
+    // sweep went on: only ICP remained at its end.
+    EXPECT_EQ(p.string("registration"), k == 0 ? "global" : "early");
+    if (k == 1) {
+      EXPECT_GT(p.number("early_global_ms"), 0.0);
+      EXPECT_EQ(p.number("timing_ms.global"), 0.0);
+    }
     // The reported Euler angles are those of the matrix (R = Rz Ry Rx).
     const Eigen::Vector3d e = eulerZyxFromRotation(measured.linear());
     EXPECT_NEAR(p.number("euler_zyx_deg.rz"), radToDeg(e.z()), 1e-3);
