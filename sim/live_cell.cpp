@@ -12,8 +12,7 @@ namespace {
 // Random streams of the cell (distinct from the scan generator's 11..14).
 constexpr std::uint64_t kStreamPart = 31;
 constexpr std::uint64_t kStreamFrameTime = 32;
-constexpr std::uint64_t kStreamRobotDrift = 33;
-constexpr std::uint64_t kStreamRobotJitter = 34;
+constexpr std::uint64_t kStreamRobot = 33;
 constexpr std::uint64_t kStreamFrame = 35;
 
 /// Robot samples start this long before the first frame (camera clock), and a finite cell's
@@ -26,7 +25,11 @@ constexpr double kTwoPi = 6.283185307179586;
 }  // namespace
 
 LiveCell::LiveCell(const Scenario& scenario, const LiveCellSpec& spec, std::uint64_t seed)
-    : scenario_(scenario), spec_(spec), seed_(seed), object_(prismTargetMesh()) {
+    : scenario_(scenario),
+      spec_(spec),
+      seed_(seed),
+      object_(prismTargetMesh()),
+      robot_error_(scenario.scan, deriveSeed(seed, kStreamRobot, 0), !scenario.imaging.noise_free) {
   const ScanSpec& scan = scenario_.scan;
   if (!(spec.exchange_s > 0.0) || !(spec.placement_offset_mm >= 0.0) ||
       !(spec.angle_max_rad >= spec.angle_min_rad) || spec.part_count < 0) {
@@ -46,11 +49,6 @@ LiveCell::LiveCell(const Scenario& scenario, const LiveCellSpec& spec, std::uint
   cycle_ns_ = exchange_ns_ + sweep_ns_;
   robot_start_ns_ = kStartNs - kRobotLeadNs - scan.robot_clock_offset_ns;
   end_ns_ = kStartNs + spec.part_count * cycle_ns_ + kTailNs;
-  Rng rng(deriveSeed(seed, kStreamRobotDrift, 0));
-  for (int a = 0; a < 6; ++a) {
-    drift_phase_[a] = kTwoPi * rng.uniform();
-    drift_omega_[a] = kTwoPi / (scan.robot_drift_period_s * (0.7 + 0.6 * rng.uniform()));
-  }
   valid_ = true;
 }
 
@@ -123,22 +121,8 @@ calib::RobotSample LiveCell::robotSample(std::int64_t j) const {
   const std::int64_t t_cam = sample.t_ns + robotClockOffsetNs();
   sample.scan_id = scanIdAt(t_cam);
   sample.T_base_end = trueTBaseEnd(t_cam);
-  if (scenario_.imaging.noise_free) return sample;
-  // The reported pose: a slowly drifting error plus a sample-to-sample jitter, in the base frame
-  // (the rotation about the flange origin), as in the scan recording (docs/twin.md, "Scan").
-  const ScanSpec& scan = scenario_.scan;
-  const double ts = static_cast<double>(sample.t_ns) * 1e-9;
-  Rng jitter(deriveSeed(seed_, kStreamRobotJitter, static_cast<std::uint64_t>(j)));
-  Eigen::Vector3d error_mm, error_rad;
-  for (int a = 0; a < 3; ++a) {
-    error_mm[a] = scan.robot_drift_mm * std::sin(drift_omega_[a] * ts + drift_phase_[a]) +
-                  scan.robot_jitter_mm * jitter.normal();
-    error_rad[a] =
-        degToRad(scan.robot_drift_deg) * std::sin(drift_omega_[a + 3] * ts + drift_phase_[a + 3]) +
-        degToRad(scan.robot_jitter_deg) * jitter.normal();
-  }
-  sample.T_base_end.linear() = rotationFromVector(error_rad) * sample.T_base_end.linear();
-  sample.T_base_end.translation() += error_mm;
+  // The reported pose, as in the scan recording (docs/twin.md, "Scan").
+  sample.T_base_end = robot_error_.reported(sample.T_base_end, sample.t_ns, static_cast<std::uint64_t>(j));
   return sample;
 }
 

@@ -22,6 +22,7 @@
 #include "calib/image.hpp"
 #include "calib/scan_recording.hpp"
 #include "sim/prism_model.hpp"
+#include "sim/robot_stream_error.hpp"
 #include "sim/scan_generator.hpp"
 #include "sim/scenario.hpp"
 
@@ -101,7 +102,7 @@ class LiveCell {
   double frame_period_ns_ = 0.0, robot_period_ns_ = 0.0;
   std::int64_t robot_start_ns_ = 0;  ///< robot clock of sample 0
   std::int64_t end_ns_ = 0;          ///< camera clock after which the streams end (finite cells)
-  double drift_phase_[6] = {}, drift_omega_[6] = {};
+  RobotStreamError robot_error_;
   int renderer_part_ = 0;
   std::unique_ptr<ScanRenderer> renderer_;
 };

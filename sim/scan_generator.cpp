@@ -20,14 +20,14 @@
 #include "sim/laser_sheet.hpp"
 #include "sim/procedure.hpp"
 #include "sim/random.hpp"
+#include "sim/robot_stream_error.hpp"
 #include "sim/ur5_kinematics.hpp"
 
 namespace lscan::sim {
 namespace {
 
 constexpr std::uint64_t kStreamFrameTime = 11;
-constexpr std::uint64_t kStreamRobotDrift = 12;
-constexpr std::uint64_t kStreamRobotJitter = 13;
+constexpr std::uint64_t kStreamRobot = 12;
 constexpr std::uint64_t kStreamFrame = 14;
 
 /// A face in the camera frame, ready for ray tests (Moller & Trumbore 1997).
@@ -108,17 +108,6 @@ cv::Mat toMat(const Eigen::Isometry3d& T) {
   const Eigen::Matrix4d M = T.matrix();
   cv::eigen2cv(M, m);
   return m;
-}
-
-/// Perturbs a pose in the base frame: translation by d_mm, rotation by the vector d_rad about
-/// the flange origin.
-Eigen::Isometry3d perturb(const Eigen::Isometry3d& T, const Eigen::Vector3d& d_mm,
-                          const Eigen::Vector3d& d_rad) {
-  Eigen::Isometry3d out = T;
-  const double angle = d_rad.norm();
-  if (angle > 0) out.linear() = Eigen::AngleAxisd(angle, d_rad / angle) * T.linear();
-  out.translation() += d_mm;
-  return out;
 }
 
 }  // namespace
@@ -442,32 +431,15 @@ ScanSummary generateScanRecording(const Scenario& s, const ScanSpec& spec,
   info.robot_clock_offset_ns = spec.robot_clock_offset_ns;
   calib::ScanRecordingWriter writer(dir, info);
 
-  // Reported robot stream: true pose, a slowly drifting error (a sinusoid per axis with random
-  // phase and period) and a sample-to-sample jitter.
+  // Reported robot stream: the true pose with the controller's error (sim/robot_stream_error).
   const bool noisy = !s.imaging.noise_free;
-  Rng drift_rng(deriveSeed(options.seed, kStreamRobotDrift, 0));
-  double phase[6], omega[6];
-  for (int j = 0; j < 6; ++j) {
-    phase[j] = 6.283185307179586 * drift_rng.uniform();
-    omega[j] = 6.283185307179586 / (spec.robot_drift_period_s * (0.7 + 0.6 * drift_rng.uniform()));
-  }
-  Rng jitter_rng(deriveSeed(options.seed, kStreamRobotJitter, 0));
+  const RobotStreamError robot_error(spec, deriveSeed(options.seed, kStreamRobot, 0), noisy);
   std::vector<Eigen::Isometry3d> robot_true;
-  for (std::int64_t t : plan.robot_t_ns) {
+  for (std::size_t j = 0; j < plan.robot_t_ns.size(); ++j) {
+    const std::int64_t t = plan.robot_t_ns[j];
     const Eigen::Isometry3d T = plan.trueTBaseEnd(t + spec.robot_clock_offset_ns, s);
     robot_true.push_back(T);
-    calib::RobotSample sample{t, T};
-    if (noisy) {
-      const double ts = static_cast<double>(t) * 1e-9;
-      Eigen::Vector3d d_mm, d_rad;
-      for (int j = 0; j < 3; ++j) {
-        d_mm[j] = spec.robot_drift_mm * std::sin(omega[j] * ts + phase[j]) +
-                  spec.robot_jitter_mm * jitter_rng.normal();
-        d_rad[j] = degToRad(spec.robot_drift_deg) * std::sin(omega[j + 3] * ts + phase[j + 3]) +
-                   degToRad(spec.robot_jitter_deg) * jitter_rng.normal();
-      }
-      sample.T_base_end = perturb(T, d_mm, d_rad);
-    }
+    const calib::RobotSample sample{t, robot_error.reported(T, t, j)};
     writer.addRobotSample(sample);
   }
 

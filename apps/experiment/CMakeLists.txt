@@ -1,7 +1,6 @@
 # lscan::experiment — the paper's experiments on the twin (`lscan experiment pose|paper`): the
 # in-memory glue from the twin's sweep to the frame pipeline, the pose experiment (IV-D), the
-# whole study with its report folder. Uses apps::jsonEscape (apps/cli_common.cpp), which the final
-# executable provides (lscan, or a test that compiles cli_common.cpp).
+# whole study with its report folder. apps::jsonEscape comes from lscan::cli_common.
 add_library(lscan_experiment STATIC
   twin_scan_source.cpp
   pose_experiment.cpp

@@ -2,12 +2,14 @@
 
 #include "sim/prism_model.hpp"
 #include "sim/random.hpp"
+#include "sim/robot_stream_error.hpp"
 
 namespace lscan::experiment {
 namespace {
 
 // Random stream of the in-memory frames (sim/random.hpp: deriveSeed(seed, stream, index)).
 constexpr std::uint64_t kStreamTwinFrame = 101;
+constexpr std::uint64_t kStreamTwinRobot = 102;
 
 }  // namespace
 
@@ -15,9 +17,14 @@ TwinSweep planTwinSweep(const sim::Scenario& scenario, const sim::ScanSpec& spec
                         std::uint64_t seed) {
   TwinSweep sweep{scenario, spec, sim::planScan(scenario, spec, seed), {}, seed};
   if (!sweep.plan.valid) return sweep;
+  // The robot reports its pose with the controller's error, as in a recording.
+  const sim::RobotStreamError robot_error(spec, sim::deriveSeed(seed, kStreamTwinRobot, 0),
+                                          !scenario.imaging.noise_free);
   sweep.robot.reserve(sweep.plan.robot_t_ns.size());
-  for (const std::int64_t t : sweep.plan.robot_t_ns) {
-    sweep.robot.push_back({t, sweep.plan.trueTBaseEnd(t + spec.robot_clock_offset_ns, scenario)});
+  for (std::size_t j = 0; j < sweep.plan.robot_t_ns.size(); ++j) {
+    const std::int64_t t = sweep.plan.robot_t_ns[j];
+    const Eigen::Isometry3d T = sweep.plan.trueTBaseEnd(t + spec.robot_clock_offset_ns, scenario);
+    sweep.robot.push_back({t, robot_error.reported(T, t, j)});
   }
   return sweep;
 }

@@ -4,9 +4,9 @@
 /// code, the pipeline never sees truth). Frames are rendered on demand by sim::ScanRenderer, one
 /// at a time into one buffer, so a sweep costs one image of memory.
 ///
-/// The robot stream is the plan's true flange pose at every robot sample: sim models the
-/// encoder-like drift and jitter of the reported stream only inside generateScanRecording
-/// (written to robot.csv), so the in-memory sweep has no robot error.
+/// The robot stream is the plan's flange pose at every robot sample as the controller reports it:
+/// with the drift and jitter of sim/robot_stream_error (none on a noise-free twin), as in the
+/// recordings `lscan simulate scan` writes.
 
 #include <cstdint>
 #include <vector>
@@ -24,7 +24,7 @@ struct TwinSweep {
   sim::Scenario scenario;
   sim::ScanSpec spec;
   sim::ScanPlan plan;
-  std::vector<calib::RobotSample> robot;  ///< robot clock, T_base_end (true poses)
+  std::vector<calib::RobotSample> robot;  ///< robot clock, T_base_end (reported poses)
   std::uint64_t seed = 1;
 };
 

@@ -5,10 +5,12 @@
 #include <cmath>
 #include <cstdio>
 #include <limits>
+#include <sstream>
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <string_view>
+#include <vector>
 
 #include "apps/report/html.hpp"
 #include "calib/input_error.hpp"
@@ -105,6 +107,7 @@ class Figure {
     label_font_ = 0.5 * scale_;
     title_font_ = 0.62 * scale_;
     thickness_ = std::max(1, static_cast<int>(std::lround(scale_)));
+    title_lines_ = wrapWords(spec.title, title_font_, spec.width_px - 2 * pad());
   }
 
   double scale() const { return scale_; }
@@ -119,6 +122,29 @@ class Figure {
     return cv::getTextSize(text, kFont, font, thickness_, &baseline);
   }
 
+  int pad() const { return static_cast<int>(10 * scale_); }
+
+  /// Greedy word wrap of `s` into lines no wider than `width_px` (a single word wider than that
+  /// gets a line of its own).
+  std::vector<std::string> wrapWords(const std::string& s, double font, int width_px) const {
+    std::vector<std::string> lines;
+    std::istringstream words(s);
+    std::string word, line;
+    while (words >> word) {
+      const std::string longer = line.empty() ? word : line + " " + word;
+      if (!line.empty() && textSize(longer, font).width > width_px) {
+        lines.push_back(line);
+        line = word;
+      } else {
+        line = longer;
+      }
+    }
+    if (!line.empty()) lines.push_back(line);
+    return lines;
+  }
+
+  int titleLineHeight() const { return textSize("Ag", title_font_).height * 3 / 2; }
+
   void text(const std::string& s, cv::Point origin, double font, cv::Scalar colour,
             int extra_thickness = 0) {
     cv::putText(image_, s, origin, kFont, font, colour, thickness_ + extra_thickness, cv::LINE_AA);
@@ -127,7 +153,11 @@ class Figure {
   /// Lays out the margins; `y_tick_width_px` is the widest y tick label.
   void layout(int y_tick_width_px, bool rotated_x_labels, int x_label_height_px) {
     const int pad = static_cast<int>(10 * scale_);
-    const int title_h = spec_.title.empty() ? pad : textSize("Ag", title_font_).height + 2 * pad;
+    const int title_h =
+        title_lines_.empty()
+            ? pad
+            : textSize("Ag", title_font_).height +
+                  titleLineHeight() * (static_cast<int>(title_lines_.size()) - 1) + 2 * pad;
     const int label_h = textSize("Ag", label_font_).height;
     const int tick_h = textSize("0", tick_font_).height;
     const int left = pad + (spec_.y_label.empty() ? 0 : label_h + pad) + y_tick_width_px + pad;
@@ -148,9 +178,11 @@ class Figure {
   /// Title, axis labels (y rotated), frame.
   void drawFrameAndLabels() {
     const int pad = static_cast<int>(10 * scale_);
-    if (!spec_.title.empty()) {
-      const cv::Size ts = textSize(spec_.title, title_font_);
-      text(spec_.title, {std::max(pad, (spec_.width_px - ts.width) / 2), pad + ts.height},
+    for (std::size_t i = 0; i < title_lines_.size(); ++i) {
+      const cv::Size ts = textSize(title_lines_[i], title_font_);
+      text(title_lines_[i],
+           {std::max(pad, (spec_.width_px - ts.width) / 2),
+            pad + ts.height + titleLineHeight() * static_cast<int>(i)},
            title_font_, kAxisColour, 1);
     }
     if (!spec_.x_label.empty()) {
@@ -364,6 +396,7 @@ class Figure {
   Axis x_, y_;
   double scale_ = 1.0;
   double tick_font_ = 0.4, label_font_ = 0.5, title_font_ = 0.6;
+  std::vector<std::string> title_lines_;
   int thickness_ = 1;
   std::vector<LegendEntry> legend_;
 };

@@ -5,6 +5,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
@@ -108,6 +109,51 @@ TEST_F(PlotTest, LinePlotHasStatedSizeAndDrawsTheSeries) {
   int files = 0;
   for (const auto& e : fs::directory_iterator(dir_)) files += e.is_regular_file() ? 1 : 0;
   EXPECT_EQ(files, 1);
+}
+
+// The first row of the plot frame: the first row with an unbroken run of non-white pixels over
+// half the image's width (text is broken by the gaps between letters).
+int frameTop(const cv::Mat& img) {
+  for (int r = 0; r < img.rows; ++r) {
+    int run = 0, longest = 0;
+    for (int c = 0; c < img.cols; ++c) {
+      const cv::Vec3b p = img.at<cv::Vec3b>(r, c);
+      run = (p[0] < 200 || p[1] < 200 || p[2] < 200) ? run + 1 : 0;
+      longest = std::max(longest, run);
+    }
+    if (2 * longest > img.cols) return r;
+  }
+  return img.rows;
+}
+
+// Whether a dark (text) pixel above row `rows` touches the image's left or right edge.
+bool inkAtTheSides(const cv::Mat& img, int rows) {
+  for (int r = 0; r < rows; ++r) {
+    for (int c : {0, 1, img.cols - 2, img.cols - 1}) {
+      const cv::Vec3b p = img.at<cv::Vec3b>(r, c);
+      if (p[0] < 128 && p[1] < 128 && p[2] < 128) return true;
+    }
+  }
+  return false;
+}
+
+TEST_F(PlotTest, ALongTitleWrapsInsteadOfBeingCutOff) {
+  const Series s{"a", {0, 1, 2}, {0, 1, 0}};
+  PlotSpec spec = makeSpec("Short", "x", "y");
+  spec.width_px = 400;
+  spec.height_px = 300;
+  writeLinePlot(path("short.png"), spec, {s});
+  spec.title =
+      "Fig. 13: translation error of the relative pose over ten trials of the platform turned "
+      "in steps of ten degrees";
+  writeLinePlot(path("long.png"), spec, {s});
+  const cv::Mat short_img = readPng(path("short.png")), long_img = readPng(path("long.png"));
+  ASSERT_FALSE(long_img.empty());
+  const int top_short = frameTop(short_img), top_long = frameTop(long_img);
+  EXPECT_FALSE(inkAtTheSides(long_img, top_long));
+  // At 400 px the title needs two lines: the plot frame starts at least one text line lower.
+  EXPECT_GT(top_long, top_short + 10) << top_short << " " << top_long;
+  EXPECT_LT(top_long, top_short + 60) << top_short << " " << top_long;
 }
 
 TEST_F(PlotTest, ScatterPointsLandWhereTheAxesSay) {
