@@ -6,26 +6,7 @@ tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
 checks=0
 
-fail() {
-  echo "FAIL: $*"
-  exit 1
-}
-
-# expect_error NAME EXPECTED_TEXT OUTPUT_FILE -- COMMAND...: non-zero exit, the text in the
-# message, and no output file left behind.
-expect_error() {
-  local name=$1 want=$2 output=$3
-  shift 4
-  local out rc
-  out=$("$@" 2>&1)
-  rc=$?
-  [ "$rc" -ne 0 ] || fail "$name: exit code 0 ($out)"
-  grep -qF -- "$want" <<<"$out" || fail "$name: message lacks '$want': $out"
-  [ ! -e "$output" ] || fail "$name: output file $output was written"
-  ls "$(dirname "$output")" 2>/dev/null | grep -q '\.tmp' && fail "$name: temporary file left"
-  echo "ok: $name: $(tail -n 1 <<<"$out")"
-  checks=$((checks + 1))
-}
+source "$(dirname "$0")/lib.sh"
 
 # A blank 8-bit gray PNG of the given size (python's zlib; no image library needed).
 blank_png() {

@@ -11,32 +11,7 @@ tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
 checks=0
 
-fail() {
-  echo "FAIL: $*"
-  exit 1
-}
-
-# expect_error NAME EXPECTED_TEXT OUTPUT_FILE -- COMMAND...: exit code 1, the text in the one-line
-# message, and no output file (nor temporary file) left behind.
-expect_error() {
-  local name=$1 want=$2 output=$3
-  shift 4
-  local out rc
-  out=$("$@" 2>&1)
-  rc=$?
-  [ "$rc" -eq 1 ] || fail "$name: exit code $rc, expected 1 ($out)"
-  grep -qF -- "$want" <<<"$out" || fail "$name: message lacks '$want': $out"
-  grep -q '^lscan: error: ' <<<"$out" || fail "$name: not an 'lscan: error:' line: $out"
-  [ ! -e "$output" ] || fail "$name: output file $output was written"
-  ls "$(dirname "$output")" 2>/dev/null | grep -q '\.tmp' && fail "$name: temporary file left"
-  echo "ok: $name: $(tail -n 1 <<<"$out")"
-  checks=$((checks + 1))
-}
-
-# json_field FILE KEY: a number from lscan's one-line JSON summary.
-json_field() {
-  python3 -c 'import json, sys; print(json.load(open(sys.argv[1]))[sys.argv[2]])' "$1" "$2"
-}
+source "$(dirname "$0")/lib.sh"
 
 # cloud_by_frame PLY: "frame count" lines, and a digest of each frame's records, of a binary PLY
 # written by lscan (x y z float32, frame uint32, line uint16, intensity uint8, width float32).
