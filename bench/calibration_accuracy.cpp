@@ -3,9 +3,10 @@
 //
 // Per seed: the twin renders the paper's calibration dataset (16 images, section III-E) into a
 // temporary directory; lscan calibrates it (closed form and joint refinement, timed from decoding
-// the images to the refined model); the baseline takes the same detected corners and the same
-// stripe pixels and does what the paper does with plain OpenCV:
-//   camera:    cv::calibrateCamera (5-term distortion, default flags) on the detected corners;
+// the images to the refined model); the baseline takes the same stripe pixels and does what the
+// paper does with plain OpenCV:
+//   camera:    cv::findChessboardCornersSB (full resolution, default flags) in the same views,
+//              then cv::calibrateCamera (5-term distortion, default flags) on those corners;
 //   plane:     stripe pixels undistorted (cv::undistortPoints), put on each board plane by the
 //              baseline's own extrinsics (eqs. 8-10), then eq. (14): z = l1 x + l2 y + l3 by
 //              ordinary least squares (cv::solve, normal equations);
@@ -285,6 +286,7 @@ struct SeedResult {
   Errors baseline{}, closed{}, refined{};
   std::vector<std::pair<std::string, double>> z;  // refined |error| / sigma
   double k3_refined = 0.0;
+  double trans_sigma_mm = 0.0;  // stated 1-sigma of the refined T_end_cam translation (norm)
   double total_s = 0.0;                        // decode + calibration stage, wall
   double cpu_s = 0.0;                          // the same, CPU time of all threads
   std::map<std::string, double> step_s;        // time per stage step
@@ -371,6 +373,7 @@ SeedResult runSeed(std::uint64_t seed, const Args& args) {
   r.refined = errorsOf(stage.model, truth);
   r.z = normalisedErrors(stage.model, truth, stage.refined->sigmas);
   r.k3_refined = stage.model.camera.distortion[4];
+  r.trans_sigma_mm = stage.refined->sigmas.T_end_cam_translation_mm.norm();
   r.ok = true;
   return r;
 }
@@ -429,7 +432,7 @@ int main(int argc, char** argv) {
 
   int ok_count = 0;
   std::array<std::vector<double>, kParamCount> eb, ec, er;
-  std::vector<double> times, cpu_times;
+  std::vector<double> times, cpu_times, trans_sigmas;
   std::map<std::string, std::vector<double>> step_times;
   std::map<std::string, std::pair<int, int>> coverage_by;  // name -> (inside, total)
   int inside = 0, total = 0;
@@ -442,6 +445,7 @@ int main(int argc, char** argv) {
       er[p].push_back(r.refined[p]);
     }
     times.push_back(r.total_s);
+    trans_sigmas.push_back(r.trans_sigma_mm);
     cpu_times.push_back(r.cpu_s);
     for (const auto& [s, t] : r.step_s) step_times[s].push_back(t);
     for (const auto& [name, z] : r.z) {
@@ -479,6 +483,13 @@ int main(int argc, char** argv) {
                  row.pass ? "PASS" : "FAIL",
                  p == kTranslation ? " (needs ratio <= 0.70)" : "");
   }
+  // The information limit of the hand-eye translation: the refinement's stated 1-sigma (inverse
+  // Hessian, with the robot-pose prior). For an isotropic 3-D Gaussian error the median |error|
+  // is 0.89 times the 1-sigma norm sqrt(sx^2 + sy^2 + sz^2).
+  std::fprintf(text,
+               "hand-eye translation: median stated 1-sigma (norm) %.4f mm, so an unbiased "
+               "estimator's median |error| is about %.4f mm\n",
+               median(trans_sigmas), 0.89 * median(trans_sigmas));
   const double coverage = total ? 100.0 * inside / total : 0.0;
   const bool coverage_pass = coverage >= 90.0;
   all_pass &= coverage_pass;

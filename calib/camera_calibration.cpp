@@ -293,8 +293,12 @@ BoardDetection detectBoard(const ImageView& image, const BoardSpec& board,
     }
     if (found && raw.size() == static_cast<std::size_t>(board.cols * board.rows)) {
       const int w = subpixHalfWindow(raw, board, options);
+      cv::Mat smoothed;
+      if (options.subpix_presmooth_sigma_px > 0.0) {
+        cv::GaussianBlur(img, smoothed, cv::Size(), options.subpix_presmooth_sigma_px);
+      }
       cv::cornerSubPix(
-          img, raw, cv::Size(w, w), cv::Size(-1, -1),
+          smoothed.empty() ? img : smoothed, raw, cv::Size(w, w), cv::Size(-1, -1),
           cv::TermCriteria(cv::TermCriteria::EPS + cv::TermCriteria::COUNT, 50, 1e-3));
     }
   } else {

@@ -42,9 +42,14 @@ namespace lscan::calib {
 /// search, no CALIB_CB_ACCURACY upsampling, which costs 7x the time), on a half-resolution copy of
 /// large images (4x fewer pixels), then at full resolution if that fails; then, if enabled, the
 /// classic detector. Every chessboard detection is refined by cv::cornerSubPix at full resolution
-/// with a window scaled to the board's square size in the image. On the twin's 1280 x 1024 views
-/// this gives 0.03 px RMS corner error against truth in 0.04 s per image (full-resolution SB
-/// alone: 0.034 px in 0.17 s).
+/// with a window scaled to the board's square size in the image, on a Gaussian-smoothed copy:
+/// cornerSubPix takes finite-difference gradients of bilinearly interpolated samples, which on a
+/// sharp image (edge blur about a pixel) depend on the corner's sub-pixel phase and bias it by a
+/// few hundredths of a pixel; smoothing band-limits the image so that both are accurate, and a
+/// symmetric filter does not move the centre of an X-junction. Measured on 20 twin datasets
+/// (default noise) against the true corners, RMS error per axis: 0.020 px unsmoothed, 0.013 px
+/// at sigma 1 px, 0.012 px at 1.5 and at 2 px (noise-free: 0.017, 0.0095, 0.008, 0.008); plain
+/// full-resolution SB: 0.024 px.
 struct BoardDetectionOptions {
   bool use_sector_based = true;  ///< cv::findChessboardCornersSB first (chessboards)
   bool fallback_classic = true;  ///< then cv::findChessboardCorners + cv::cornerSubPix
@@ -56,6 +61,8 @@ struct BoardDetectionOptions {
   double subpix_window_fraction = 0.3;
   int subpix_max_half_window_px = 21;
   int subpix_half_window_px = 0;
+  /// Gaussian pre-smoothing (sigma, px) of the image cornerSubPix refines on; 0: none.
+  double subpix_presmooth_sigma_px = 1.5;
 };
 
 struct BoardDetection {

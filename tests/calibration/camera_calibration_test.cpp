@@ -232,6 +232,48 @@ TEST(CameraCalibration, SyntheticViewsRecoverTheCamera) {
   }
 }
 
+/// RMS distance (px) of the detected corners from the true projections, over every rendered view.
+double cornerRmsAgainstTruth(const BoardDetectionOptions& options) {
+  const Rendered& r = renderedViews();
+  const std::vector<Eigen::Vector3d> board = boardPointsTargetMm(chessboard());
+  std::vector<cv::Point3d> object;
+  for (const Eigen::Vector3d& p : board) object.emplace_back(p.x(), p.y(), p.z());
+  double sum_sq = 0.0;
+  int n = 0;
+  for (std::size_t k = 0; k < r.poses.size(); ++k) {
+    const BoardDetection d = detectBoard(viewOf(r.images[k]), chessboard(), options);
+    EXPECT_TRUE(d.found) << "view " << k;
+    if (!d.found) continue;
+    cv::Mat R(3, 3, CV_64F), rvec, tvec(3, 1, CV_64F);
+    for (int i = 0; i < 3; ++i) {
+      for (int j = 0; j < 3; ++j) R.at<double>(i, j) = r.poses[k].linear()(i, j);
+      tvec.at<double>(i) = r.poses[k].translation()(i);
+    }
+    cv::Rodrigues(R, rvec);
+    std::vector<cv::Point2d> uv;
+    cv::projectPoints(object, rvec, tvec, trueK(), trueDist(), uv);
+    for (std::size_t i = 0; i < uv.size(); ++i) {
+      sum_sq += (d.features_px[i] - Eigen::Vector2d(uv[i].x, uv[i].y)).squaredNorm();
+      ++n;
+    }
+  }
+  return n ? std::sqrt(sum_sq / n) : 1e9;
+}
+
+// cornerSubPix on a smoothed copy (BoardDetectionOptions::subpix_presmooth_sigma_px) is closer to
+// the true corners than on the sharp image, whose finite-difference gradients of interpolated
+// samples depend on the corner's sub-pixel phase.
+TEST(CameraCalibration, PresmoothingMakesCornersMoreAccurate) {
+  BoardDetectionOptions sharp;
+  sharp.subpix_presmooth_sigma_px = 0.0;
+  const double rms_sharp = cornerRmsAgainstTruth(sharp);
+  const double rms_smoothed = cornerRmsAgainstTruth(BoardDetectionOptions{});
+  std::printf("[ measured ] corner RMS vs truth: sharp %.4f px, smoothed (sigma %.1f px) %.4f px\n",
+              rms_sharp, BoardDetectionOptions{}.subpix_presmooth_sigma_px, rms_smoothed);
+  EXPECT_LT(rms_smoothed, rms_sharp);
+  EXPECT_LT(rms_smoothed, 0.05);
+}
+
 TEST(CameraCalibration, HalfTurnedImageKeepsTheNumbering) {
   const Rendered& r = renderedViews();
   cv::Mat turned;
