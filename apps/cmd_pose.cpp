@@ -205,6 +205,11 @@ Measured measureInput(const std::string& input, const PoseOptions& o, ModelCache
     ScanToCloudOptions scan;
     scan.pipeline = pipeline_config.frame;
     scan.cloud_filter = pipeline_config.cloud_filter;
+    // No outlier removal here: the statistical filter deletes the sparse points of walls seen at
+    // grazing angles, the only ones holding the horizontal position (on the CLI test's recording
+    // it kept 39 of 205 such points, all on one face: 0.47 mm off truth, 0.06 mm without it).
+    // ICP's robust kernel and the support-plane crop deal with outliers.
+    scan.cloud_filter.outlier = pipeline::OutlierFilter::kNone;
     scan.show_progress = !(o.quiet || o.json);
     ScanToCloudResult scanned = scanToCloud(sensor, o.calib, recording, scan);
     m.points_in_file = scanned.cloud.size();
@@ -448,8 +453,11 @@ void registerPoseCommand(CLI::App& app) {
       "pose",
       "Measure the pose of a CAD model in a scanned cloud (paper IV-D), from no initial guess.\n"
       "INPUT is a cloud (.pcd / .ply, mm, robot base frame) or a scan recording directory (then\n"
-      "the frame pipeline of `lscan scan` runs first with --calib). The support plane the object\n"
-      "stands on is removed, the model is found by point-pair-feature voting and refined by\n"
+      "the frame pipeline of `lscan scan` runs first with --calib, without its outlier filter:\n"
+      "that one removes the sparse points of walls seen at grazing angles, which hold the\n"
+      "position; for a cloud from `lscan scan`, use its --config with outlier: none). The\n"
+      "support plane the object stands on is removed, the model is found by point-pair-feature\n"
+      "voting and refined by\n"
       "point-to-plane ICP (Tukey kernel). Prints T_base_object (maps object coordinates into the\n"
       "base frame) as a 4x4 matrix, its translation (mm), its rotation as Z-Y-X Euler angles in\n"
       "degrees (rx ry rz with R = Rz(rz) * Ry(ry) * Rx(rx): about the fixed x axis by rx, then\n"

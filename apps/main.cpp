@@ -1,5 +1,6 @@
 // lscan: the command-line front end. Errors from the I/O edge (lscan::InputError) and any other
-// exception end here as one line on stderr and exit code 1; CLI usage errors exit with 2.
+// exception end here as one line on stderr and exit code 1; CLI usage errors exit with 2; a
+// command's own result codes (CLI::RuntimeError, e.g. 3 from lscan pose) pass through.
 #include <CLI/CLI.hpp>
 
 #include <cstdio>
@@ -32,8 +33,12 @@ int main(int argc, char** argv) {
   lscan::apps::registerBenchCommand(app);
   try {
     app.parse(argc, argv);
+  } catch (const CLI::RuntimeError& e) {
+    return e.get_exit_code();  // a command's own result code (e.g. lscan pose: 3, not registered)
   } catch (const CLI::ParseError& e) {
-    return app.exit(e);
+    // --help and --version print and give 0; every usage error (CLI11's own codes are 100+)
+    // gives 2, after CLI11's message.
+    return app.exit(e) == 0 ? 0 : 2;
   } catch (const lscan::InputError& e) {
     std::cerr << "lscan: error: " << e.what() << "\n";
     return 1;

@@ -10,9 +10,11 @@
 // median wall time, iterations, final error against the truth (largest displacement over the
 // model's bounding-box corners), and time ratios to lscan. Then the global alignment
 // (registration::GlobalAligner, no initial guess) on noisy partial views at uniformly random
-// poses: success rate and median / p95 / max time.
+// poses: success rate and median / p95 / max time; and scans of other objects (a box, a cylinder,
+// a notched prism of similar size) at random poses, each of which must be "not registered".
 //
-//   registration_bench [--runs N] [--global-trials N] [--global-points N] [--no-pcl-icp]
+//   registration_bench [--runs N] [--global-trials N] [--global-points N] [--other-trials N]
+//                      [--no-pcl-icp]
 #include <pcl/point_cloud.h>
 #include <pcl/point_types.h>
 #include <pcl/registration/icp.h>
@@ -40,6 +42,7 @@
 #include "registration/mesh.hpp"
 #include "registration/model_sampling.hpp"
 #include "registration/registration_model.hpp"
+#include "registration/test_shapes.hpp"
 #include "sim/prism_model.hpp"
 
 namespace {
@@ -183,6 +186,7 @@ struct Row {
 int main(int argc, char** argv) {
   int runs = 5;
   int global_trials = 200;
+  int other_trials = 30;
   std::size_t global_points = 100000;
   bool with_pcl_icp = true;
   for (int i = 1; i < argc; ++i) {
@@ -193,12 +197,14 @@ int main(int argc, char** argv) {
       global_trials = std::max(0, std::atoi(argv[++i]));
     } else if (a == "--global-points" && i + 1 < argc) {
       global_points = static_cast<std::size_t>(std::max(1000, std::atoi(argv[++i])));
+    } else if (a == "--other-trials" && i + 1 < argc) {
+      other_trials = std::max(0, std::atoi(argv[++i]));
     } else if (a == "--no-pcl-icp") {
       with_pcl_icp = false;
     } else {
       std::fprintf(stderr,
                    "usage: registration_bench [--runs N] [--global-trials N] [--global-points N] "
-                   "[--no-pcl-icp]\n");
+                   "[--other-trials N] [--no-pcl-icp]\n");
       return 2;
     }
   }
@@ -335,6 +341,7 @@ int main(int argc, char** argv) {
   }
   std::printf("(iterations n/a: the library does not report them; capped at %d)\n",
               kMaxIterations);
+  std::fflush(stdout);
 
   if (global_trials > 0) {
     // Uniformly random poses; the view comes from the upper hemisphere of the object (a sensor
@@ -371,6 +378,45 @@ int main(int argc, char** argv) {
         "max %.0f ms\n",
         global_trials, global_points, success, 100.0 * success / global_trials, not_registered,
         wrong, median(ms), percentile(ms, 0.95), percentile(ms, 1.0));
+  }
+
+  if (other_trials > 0) {
+    // Other objects of the prism's size, seen the same way: never a pose of the prism.
+    const std::vector<std::pair<std::string, TriangleMesh>> others = {
+        {"box 70x45x30", lscan::registration::test::makeBox(70, 45, 30)},
+        {"cylinder r25 h35", lscan::registration::test::makeCylinder(25, 35)},
+        {"notched prism x0.8", lscan::registration::test::makeNotchedPrism(0.8)}};
+    int refused = 0;
+    std::vector<double> ms, fitness;
+    std::uniform_real_distribution<double> uniform(0.0, 1.0);
+    for (int k = 0; k < other_trials; ++k) {
+      const auto& [name, other] = others[static_cast<std::size_t>(k) % others.size()];
+      const Eigen::Isometry3d T_true = uniformPose(rng, 300.0);
+      const double tilt = 45.0 * kDeg * std::sqrt(uniform(rng));
+      const double azimuth = 2.0 * 3.14159265358979323846 * uniform(rng);
+      const Eigen::Vector3d view(std::sin(tilt) * std::cos(azimuth),
+                                 std::sin(tilt) * std::sin(azimuth), -std::cos(tilt));
+      const Scan s =
+          visibleScan(other, T_true, view, global_points, 5000 + static_cast<std::uint64_t>(k));
+      const Eigen::Vector3d centre =
+          0.5 * (lscan::registration::boundingBox(other).min_mm +
+                 lscan::registration::boundingBox(other).max_mm);
+      const auto a = Clock::now();
+      const lscan::registration::GlobalAlignmentResult g =
+          aligner.align(s.points, T_true.inverse() * (centre - 500.0 * view));
+      ms.push_back(msSince(a));
+      fitness.push_back(g.icp.fitness);
+      if (g.icp.registered) {
+        std::printf("  other-object trial %d (%s): REGISTERED as the prism, fitness %.3f\n", k,
+                    name.c_str(), g.icp.fitness);
+      } else {
+        ++refused;
+      }
+    }
+    std::printf(
+        "Other objects (box, cylinder, notched prism), %d random poses: %d not registered, %d "
+        "registered (must be 0); best final fitness %.3f; time median %.0f ms\n",
+        other_trials, refused, other_trials - refused, percentile(fitness, 1.0), median(ms));
   }
   return 0;
 }

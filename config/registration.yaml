@@ -30,6 +30,8 @@ icp:                          # registration/icp.hpp; also the refinement of glo
   inlier_distance_mm: 2       # (0, 1000] a scan point within this of the model is an inlier
   min_fitness: 0.75           # [0, 1] acceptance: inliers / scan points
   min_condition_ratio: 0.001  # [0, 1] acceptance: conditioning of the geometry
+  min_weak_share: 0.002       # [0, 1] acceptance: the weakest direction must be held as strongly
+                              # as this share of the points lying square to it would hold it
   max_inlier_rmse_mm: 1       # (0, 1000] acceptance: point-to-plane RMS of the inliers
   execution: parallel         # parallel (TBB) or serial (the reference)
 
@@ -40,3 +42,6 @@ global_alignment:             # registration/global_alignment.hpp
   normal_radius_mm: 0         # [0, 1000] scan normal radius; 0: 2 x voxel_mm
   hypotheses_refined: 8       # [1, 10000] strongest pose clusters screened by ICP
   min_fitness_margin: 0.02    # [0, 1] a distinct pose this close to the best: ambiguous
+  min_fitness: 0.9            # [0, 1] a pose found with no guess must put this share of the
+                              # scan on the model (stricter than icp.min_fitness: another object
+                              # of similar size reaches 0.8)

@@ -4,6 +4,9 @@
 #include <pcl/point_cloud.h>
 #include <pcl/point_types.h>
 #include <pcl/search/kdtree.h>
+#include <tbb/blocked_range.h>
+#include <tbb/enumerable_thread_specific.h>
+#include <tbb/parallel_for.h>
 
 #include <Eigen/Geometry>
 #include <algorithm>
@@ -222,15 +225,19 @@ GlobalAlignmentResult GlobalAligner::align(
   }
 
   // Voting (Drost et al. 2010, section 3.4): per reference point, an accumulator over
-  // (model reference point, rotation angle bin).
+  // (model reference point, rotation angle bin). Reference points vote independently (in
+  // parallel, one accumulator per thread); their peaks are kept in reference order.
   const int bins = options_.angle_bins;
   const double angle_step = 2.0 * std::numbers::pi / bins;
   const size_t n_model = table_->points.size();
-  std::vector<int> accumulator(n_model * static_cast<size_t>(bins));
-  std::vector<Hypothesis> hypotheses;
   const double max2 = table_->max_distance_mm * table_->max_distance_mm;
-  for (size_t r = 0; r < scan_points.size();
-       r += static_cast<size_t>(std::max(1, options_.reference_stride))) {
+  const size_t reference_stride = static_cast<size_t>(std::max(1, options_.reference_stride));
+  const size_t reference_count = (scan_points.size() + reference_stride - 1) / reference_stride;
+  std::vector<std::optional<Hypothesis>> peaks(reference_count);
+  tbb::enumerable_thread_specific<std::vector<int>> accumulators(
+      [&] { return std::vector<int>(n_model * static_cast<size_t>(bins)); });
+  const auto vote = [&](size_t slot, std::vector<int>& accumulator) {
+    const size_t r = slot * reference_stride;
     std::fill(accumulator.begin(), accumulator.end(), 0);
     const Eigen::Matrix3d R_s = rotationToX(scan_normals[r]);
     for (size_t i = 0; i < scan_points.size(); ++i) {
@@ -253,7 +260,7 @@ GlobalAlignmentResult GlobalAligner::align(
       }
     }
     const auto peak = std::max_element(accumulator.begin(), accumulator.end());
-    if (*peak < 3) continue;
+    if (*peak < 3) return;
     const auto flat = static_cast<size_t>(peak - accumulator.begin());
     const size_t m = flat / static_cast<size_t>(bins);
     const double alpha = (static_cast<double>(flat % static_cast<size_t>(bins)) + 0.5) * angle_step;
@@ -264,7 +271,17 @@ GlobalAlignmentResult GlobalAligner::align(
     Eigen::Isometry3d T_scan_model = Eigen::Isometry3d::Identity();
     T_scan_model.linear() = R;
     T_scan_model.translation() = scan_points[r] - R * table_->points[m];
-    hypotheses.push_back({T_scan_model.inverse(), *peak});
+    peaks[slot] = Hypothesis{T_scan_model.inverse(), *peak};
+  };
+  tbb::parallel_for(tbb::blocked_range<size_t>(0, reference_count, 4),
+                    [&](const tbb::blocked_range<size_t>& range) {
+                      std::vector<int>& accumulator = accumulators.local();
+                      for (size_t slot = range.begin(); slot != range.end(); ++slot)
+                        vote(slot, accumulator);
+                    });
+  std::vector<Hypothesis> hypotheses;
+  for (const auto& peak : peaks) {
+    if (peak) hypotheses.push_back(*peak);
   }
 
   // Pose clustering: greedy, strongest first; a cluster's weight is the sum of its votes.
@@ -299,13 +316,15 @@ GlobalAlignmentResult GlobalAligner::align(
   quick.max_iterations = std::min(quick.max_iterations, 30);
   quick.translation_tolerance_mm = std::max(quick.translation_tolerance_mm, 1e-3);
   quick.rotation_tolerance_rad = std::max(quick.rotation_tolerance_rad, 1e-5);
-  std::vector<IcpResult> screened;
+  // The screenings are independent: one serial ICP per hypothesis, in parallel.
+  quick.execution = Execution::kSerial;
   const size_t refine =
       std::min(clusters.size(), static_cast<size_t>(std::max(1, options_.hypotheses_refined)));
-  for (size_t k = 0; k < refine; ++k) {
-    screened.push_back(alignScanToModel(model_, subset, clusters[k].T_model_scan, quick));
-    ++result.hypotheses_refined;
-  }
+  std::vector<IcpResult> screened(refine);
+  tbb::parallel_for(size_t{0}, refine, [&](size_t k) {
+    screened[k] = alignScanToModel(model_, subset, clusters[k].T_model_scan, quick);
+  });
+  result.hypotheses_refined = static_cast<int>(refine);
   std::sort(screened.begin(), screened.end(), [](const IcpResult& x, const IcpResult& y) {
     if (x.registered != y.registered) return x.registered;
     return x.fitness > y.fitness;
@@ -322,8 +341,13 @@ GlobalAlignmentResult GlobalAligner::align(
   result.icp =
       alignScanToModel(model_, points_scan_mm, screened.front().T_model_scan, options_.icp);
   result.refine_ns = since(refine_start);
-  if (result.icp.registered &&
-      result.runner_up_fitness > screened.front().fitness - options_.min_fitness_margin) {
+  if (result.icp.registered && result.icp.fitness < options_.min_fitness) {
+    result.icp.registered = false;
+    result.icp.reason = "fitness " + std::to_string(result.icp.fitness) + " below " +
+                        std::to_string(options_.min_fitness) +
+                        " for a pose found without a guess (another object?)";
+  } else if (result.icp.registered &&
+             result.runner_up_fitness > screened.front().fitness - options_.min_fitness_margin) {
     result.icp.registered = false;
     result.icp.reason = "ambiguous: a different pose fits almost as well (fitness " +
                         std::to_string(result.runner_up_fitness) + " vs " +

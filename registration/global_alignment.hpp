@@ -35,6 +35,10 @@ struct GlobalAlignmentOptions {
   /// A second pose (more than 2 mm or 2 deg away) whose fitness is within this margin of the best
   /// makes the result ambiguous (not registered).
   double min_fitness_margin = 0.02;
+  /// A pose found from no guess must put this share of the scan on the model (stricter than
+  /// icp.min_fitness): a 70 x 45 x 30 mm box scanned like the prism target lands at fitness
+  /// 0.81-0.82 (RMSE 0.30-0.34 mm), the prism itself at >= 0.99.
+  double min_fitness = 0.9;
   IcpOptions icp;
 };
 

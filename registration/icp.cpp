@@ -291,9 +291,12 @@ IcpResult alignScanToModel(const RegistrationModel& model,
     const double L = std::sqrt(std::max(radius2, 1e-300));
     H_m.topRows<3>() /= L;
     H_m.leftCols<3>() /= L;
-    const Eigen::SelfAdjointEigenSolver<Matrix6d> eig(H_m, Eigen::EigenvaluesOnly);
+    const Eigen::SelfAdjointEigenSolver<Matrix6d> eig(H_m);
     const double lmax = eig.eigenvalues()(5);
-    result.condition_ratio = lmax > 0.0 ? std::max(eig.eigenvalues()(0), 0.0) / lmax : 0.0;
+    const double lmin = std::max(eig.eigenvalues()(0), 0.0);
+    result.condition_ratio = lmax > 0.0 ? lmin / lmax : 0.0;
+    result.weak_share = lmin / static_cast<double>(last.gated);
+    result.weak_direction = eig.eigenvectors().col(0);
   }
 
   std::ostringstream why;
@@ -302,11 +305,22 @@ IcpResult alignScanToModel(const RegistrationModel& model,
   else if (result.fitness < options.min_fitness)
     why << "fitness " << result.fitness << " below " << options.min_fitness
         << " (the scan does not match the model here)";
-  else if (result.condition_ratio < options.min_condition_ratio)
-    why << "ill-conditioned: information eigenvalue ratio " << result.condition_ratio << " below "
+  else if (result.condition_ratio < options.min_condition_ratio ||
+           result.weak_share < options.min_weak_share) {
+    // The least constrained motion, named as a rotation or a translation (whichever block of
+    // the scaled eigenvector is larger), in the model frame.
+    const Vector6d& d = result.weak_direction;
+    const bool rotation = d.head<3>().norm() > d.tail<3>().norm();
+    const Eigen::Vector3d axis = (rotation ? d.head<3>() : d.tail<3>()).normalized();
+    why.precision(3);
+    why << (result.condition_ratio < options.min_condition_ratio ? "ill-conditioned: " : "")
+        << "weak direction: " << (rotation ? "rotation about (" : "translation along (")
+        << axis.x() << ", " << axis.y() << ", " << axis.z() << ") [model frame] held by "
+        << result.weak_share << " of the points (min " << options.min_weak_share
+        << "), information eigenvalue ratio " << result.condition_ratio << " (min "
         << options.min_condition_ratio
-        << " (the scanned surface does not constrain all 6 degrees of freedom)";
-  else if (result.inlier_rmse_mm > options.max_inlier_rmse_mm)
+        << "): the scanned surface does not constrain all 6 degrees of freedom";
+  } else if (result.inlier_rmse_mm > options.max_inlier_rmse_mm)
     why << "inlier RMSE " << result.inlier_rmse_mm << " mm above " << options.max_inlier_rmse_mm
         << " mm";
   result.reason = why.str();

@@ -50,6 +50,10 @@ struct IcpOptions {
   /// lower min_fitness accordingly. Wrong poses that lay a large face on another reach ~0.7.
   double min_fitness = 0.75;
   double min_condition_ratio = 1e-3;
+  /// The weakest direction of the information (same scaling as condition_ratio) must be held as
+  /// strongly as this share of the gated points would hold it lying square to it; a pose held
+  /// only by a few grazing walls (or by none, their residuals beyond the kernel) is refused.
+  double min_weak_share = 2e-3;
   double max_inlier_rmse_mm = 1.0;
   Execution execution = Execution::kParallel;
 };
@@ -69,6 +73,11 @@ struct IcpResult {
   /// Smallest / largest eigenvalue of the information with rotations scaled by the RMS radius of
   /// the inliers about their centroid (both blocks in mm); ~0 for a plane, a cylinder, a sphere.
   double condition_ratio = 0.0;
+  /// Smallest eigenvalue of that scaled information / the gated point count, and its
+  /// eigenvector [omega (rad, scaled by the radius), v (mm)] about the inliers' centroid, in the
+  /// model frame: the least constrained motion of the pose.
+  double weak_share = 0.0;
+  Eigen::Matrix<double, 6, 1> weak_direction = Eigen::Matrix<double, 6, 1>::Zero();
   /// sum_i w_i J_i^T J_i at the result for xi = [omega (rad), v (mm)], the left perturbation
   /// p -> exp(omega) p + v in the model frame. Divide by the residual variance for the Fisher
   /// information; its inverse then is the pose covariance.

@@ -31,4 +31,10 @@ double surfaceArea(const TriangleMesh& mesh);
 /// Unit outward normal of face `face`; zero vector for a degenerate face.
 Eigen::Vector3d faceNormal(const TriangleMesh& mesh, int face);
 
+/// Generalised winding number of the mesh about `point_mm`: sum of the faces' signed solid angles
+/// / 4 pi (Van Oosterom & Strackee 1983). 1 inside a closed outward-oriented solid, 0 outside; a
+/// union of overlapping solids counts each one, so > 0.5 means inside at least one of them.
+/// O(faces); each face's angle to within 2e-6 rad (a polynomial atan2): within 1e-6 x faces.
+double windingNumber(const TriangleMesh& mesh, const Eigen::Vector3d& point_mm);
+
 }  // namespace lscan::registration

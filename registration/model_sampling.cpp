@@ -26,6 +26,11 @@ OrientedCloud sampleSurface(const TriangleMesh& mesh, const SurfaceSamplingOptio
   cloud.points_mm.reserve(static_cast<size_t>(options.point_count));
   cloud.normals.reserve(static_cast<size_t>(options.point_count));
   std::mt19937_64 rng(options.seed);
+  const bool test_interior =
+      options.drop_interior && static_cast<double>(mesh.faces.size()) *
+                                       static_cast<double>(options.point_count) <=
+                                   options.max_interior_work;
+  long rejected = 0;
   for (int i = 0; i < options.point_count; ++i) {
     // Face with probability proportional to its area (upper_bound skips zero-area faces).
     const double u = uniform01(rng) * total;
@@ -40,8 +45,22 @@ OrientedCloud sampleSurface(const TriangleMesh& mesh, const SurfaceSamplingOptio
     // (Osada et al., "Shape distributions", 2002, eq. 1).
     const double s = std::sqrt(uniform01(rng));
     const double r2 = uniform01(rng);
-    cloud.points_mm.push_back((1.0 - s) * a + s * (1.0 - r2) * b + s * r2 * c);
-    cloud.normals.push_back(faceNormal(mesh, static_cast<int>(f)));
+    const Eigen::Vector3d p = (1.0 - s) * a + s * (1.0 - r2) * b + s * r2 * c;
+    const Eigen::Vector3d n = faceNormal(mesh, static_cast<int>(f));
+    if (test_interior && rejected <= options.point_count &&
+        windingNumber(mesh, p + options.interior_offset_mm * n) > 0.5) {
+      ++rejected;
+      --i;  // draw again: point_count samples of the outer surface
+      continue;
+    }
+    cloud.points_mm.push_back(p);
+    cloud.normals.push_back(n);
+  }
+  if (rejected > options.point_count) {
+    // More interior than outer surface: not a closed outward-oriented solid; sample everything.
+    SurfaceSamplingOptions all = options;
+    all.drop_interior = false;
+    return sampleSurface(mesh, all);
   }
   return cloud;
 }

@@ -46,6 +46,7 @@ void visit(V& v, RegistrationConfig& c) {
   v.real("inlier_distance_mm", i.inlier_distance_mm, 0.0, 1000.0, true);
   v.real("min_fitness", i.min_fitness, 0.0, 1.0);
   v.real("min_condition_ratio", i.min_condition_ratio, 0.0, 1.0);
+  v.real("min_weak_share", i.min_weak_share, 0.0, 1.0);
   v.real("max_inlier_rmse_mm", i.max_inlier_rmse_mm, 0.0, 1000.0, true);
   v.choice("execution", i.execution, kExecutions);
 
@@ -57,6 +58,7 @@ void visit(V& v, RegistrationConfig& c) {
   v.real("normal_radius_mm", g.normal_radius_mm, 0.0, 1000.0);
   v.integer("hypotheses_refined", g.hypotheses_refined, 1, 10000);
   v.real("min_fitness_margin", g.min_fitness_margin, 0.0, 1.0);
+  v.real("min_fitness", g.min_fitness, 0.0, 1.0);
 }
 
 std::vector<ConfigEntry> entriesOf(RegistrationConfig c) {

@@ -7,3 +7,9 @@ set_tests_properties(cli.calibrate_and_bad_inputs PROPERTIES TIMEOUT 600 LABELS 
 add_test(NAME cli.scan_and_bad_inputs
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/scan_cli_test.sh $<TARGET_FILE:lscan> ${PROJECT_SOURCE_DIR})
 set_tests_properties(cli.scan_and_bad_inputs PROPERTIES TIMEOUT 600 LABELS cli)
+# lscan pose on twin recordings and clouds (absolute and relative errors against truth) and every
+# bad input of issue 6 (empty / NaN cloud, truncated / unknown / zero-area / metre model, another
+# object: not registered).
+add_test(NAME cli.pose_and_bad_inputs
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/pose_cli_test.sh $<TARGET_FILE:lscan> ${PROJECT_SOURCE_DIR})
+set_tests_properties(cli.pose_and_bad_inputs PROPERTIES TIMEOUT 600 LABELS cli)

@@ -11,30 +11,7 @@ trap 'rm -rf "$tmp"' EXIT
 checks=0
 model=$src/models/prism.stl
 
-fail() {
-  echo "FAIL: $*"
-  exit 1
-}
-
-# expect_exit NAME CODE EXPECTED_TEXT OUTPUT_FILE -- COMMAND...: that exit code, the text in the
-# output, and no output file (nor temporary file) left behind.
-expect_exit() {
-  local name=$1 code=$2 want=$3 output=$4
-  shift 5
-  local out rc
-  out=$("$@" 2>&1)
-  rc=$?
-  [ "$rc" -eq "$code" ] || fail "$name: exit code $rc, expected $code ($out)"
-  grep -qF -- "$want" <<<"$out" || fail "$name: output lacks '$want': $out"
-  [ ! -e "$output" ] || fail "$name: output file $output was written"
-  ls "$(dirname "$output")" 2>/dev/null | grep -q '\.tmp' && fail "$name: temporary file left"
-  echo "ok: $name: $(tail -n 1 <<<"$out")"
-  checks=$((checks + 1))
-}
-
-json_field() {
-  python3 -c 'import json, sys; print(json.load(open(sys.argv[1]))[sys.argv[2]])' "$1" "$2"
-}
+source "$(dirname "$0")/lib.sh"
 
 # Two scans of the prism, the platform turned 30 and 40 degrees (the paper's 10 degree step).
 "$lscan" simulate scan --out "$tmp/a" --seed 5 --angle 30 --speed 100 -q >/dev/null || fail "simulate a"
@@ -43,13 +20,21 @@ json_field() {
   --json -q >"$tmp/a.json" 2>"$tmp/a.err" || fail "pose a: $(cat "$tmp/a.err")"
 [ "$(json_field "$tmp/a.json" registered)" = "True" ] || fail "a not registered"
 err=$(json_field "$tmp/a.json" truth_translation_error_mm)
-python3 -c "import sys; sys.exit(0 if float('$err') < 0.5 else 1)" || fail "a: error $err mm"
+rot=$(json_field "$tmp/a.json" truth_rotation_error_deg)
+# Measured 0.06-0.18 mm / 0.008-0.04 deg (0.47 mm when the statistical outlier filter ran: it
+# removed most of the grazing walls that hold the horizontal position).
+python3 -c "import sys; sys.exit(0 if float('$err') < 0.3 and float('$rot') < 0.1 else 1)" ||
+  fail "a: error $err mm, $rot deg"
 grep -q "^format: lscan-pose" "$tmp/pose_a.yaml" || fail "pose_a.yaml format"
-echo "ok: a recording registered, $err mm from truth"
+echo "ok: a recording registered, $err mm / $rot deg from truth"
 checks=$((checks + 1))
 
-# The same scan as a cloud file (what lscan scan writes), human-readable output.
-"$lscan" scan "$tmp/b" --calib "$tmp/b/truth.yaml" --out "$tmp/b.pcd" -q >/dev/null || fail "scan b"
+# The same scan as a cloud file (what lscan scan writes, here without its outlier filter, as
+# `lscan pose --help` advises), human-readable output.
+sed 's/^\(  outlier:\) statistical/\1 none/' "$src/config/pipeline.yaml" >"$tmp/pipeline.yaml"
+grep -q "^  outlier: none" "$tmp/pipeline.yaml" || fail "pipeline.yaml: no outlier key to switch off"
+"$lscan" scan "$tmp/b" --calib "$tmp/b/truth.yaml" --config "$tmp/pipeline.yaml" --out "$tmp/b.pcd" \
+  -q >/dev/null || fail "scan b"
 "$lscan" pose "$tmp/b.pcd" --model "$model" --truth "$tmp/b/truth.yaml" --out "$tmp/pose_b.yaml" \
   >"$tmp/b.txt" 2>&1 || fail "pose b: $(cat "$tmp/b.txt")"
 for want in "T_base_object (4x4, mm)" "euler_zyx_deg" "axis_angle" "fitness" "time_ms: load"; do
@@ -65,6 +50,7 @@ import json, sys
 r = json.load(open(sys.argv[1]))
 pair = r["pairs"][0]
 assert abs(pair["T_a_b_true"]["euler_zyx_deg"][2] - 10.0) < 1e-6, pair["T_a_b_true"]
+# The issue's bounds (the paper: 1.855 mm, 0.64 deg); measured 0.24 mm, 0.026 deg.
 assert pair["trans_error_e_mm"] < 0.5, pair
 assert max(abs(v) for v in pair["rot_error_zyx_deg"]) < 0.1, pair
 PY
@@ -110,6 +96,7 @@ expect_exit "model in metres" 1 "metres" "$out" -- "$lscan" pose "$tmp/b.pcd" --
 checks=$((checks + 1))
 echo "ok: model in metres declared with --model-unit m registers"
 expect_exit "recording without --calib" 1 "--calib" "$out" -- "$lscan" pose "$tmp/a" --model "$model" --out "$out"
+# Usage errors: CLI11's ValidationError exit code (105) as main() returns it from app.exit().
 expect_exit "no model" 2 "--model" "$out" -- "$lscan" pose "$tmp/b.pcd" --out "$out"
 expect_exit "relative with one input" 2 "at least two" "$out" -- "$lscan" pose --relative "$tmp/pose_a.yaml"
 expect_exit "relative with a bad pose file" 1 "lscan-pose" "$out" -- \

@@ -1,7 +1,7 @@
 // Global alignment of the twin's prism target (models/prism.stl) at uniformly random poses, from
 // noisy partial views seen from above (up to 45 deg off vertical). The bench
 // (registration_bench) runs 200 such trials and reports the success rate (target >= 99 %); this
-// test runs 10 with fixed seeds and requires every one to be right and none to be a wrong pose.
+// test runs 20 with fixed seeds and requires every one to be right and none to be a wrong pose.
 
 #include <gtest/gtest.h>
 
@@ -47,7 +47,7 @@ TEST(GlobalAlignmentRandom, PrismTargetAtUniformlyRandomPoses) {
   std::uniform_real_distribution<double> uniform(0.0, 1.0);
   std::normal_distribution<double> noise(0.0, 0.03);
   int correct = 0;
-  const int trials = 10;
+  const int trials = 20;
   for (int k = 0; k < trials; ++k) {
     const Eigen::Isometry3d truth = uniformPose(rng);  // T_model_scan
     const double tilt = 0.25 * kPi * std::sqrt(uniform(rng));

@@ -5,6 +5,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
+#include <utility>
 
 #include "test_shapes.hpp"
 
@@ -84,6 +86,54 @@ TEST(ModelSampling, CropKeepsTheSideFacingTheSensor) {
   const double share = cap / surfaceArea(mesh);
   const double sd = std::sqrt(20000 * share * (1 - share));
   EXPECT_NEAR(static_cast<double>(top.size()), 20000 * share, 4 * sd);
+}
+
+TEST(ModelSampling, WindingNumberCountsTheSolidsAroundAPoint) {
+  // Two overlapping boxes in one mesh (a CAD union that was never merged).
+  TriangleMesh mesh = test::makeBox(40, 20, 10);
+  const TriangleMesh other = test::makeBox(20, 40, 20);
+  const int offset = static_cast<int>(mesh.vertices_mm.size());
+  mesh.vertices_mm.insert(mesh.vertices_mm.end(), other.vertices_mm.begin(), other.vertices_mm.end());
+  for (const auto& f : other.faces) mesh.faces.push_back({f[0] + offset, f[1] + offset, f[2] + offset});
+  // 24 faces, each within 2e-6 rad: well within 1e-4 of the integer.
+  EXPECT_NEAR(windingNumber(mesh, {15, 0, 5}), 1.0, 1e-4);   // first box only
+  EXPECT_NEAR(windingNumber(mesh, {0, 15, 15}), 1.0, 1e-4);  // second box only
+  EXPECT_NEAR(windingNumber(mesh, {1, 2, 3}), 2.0, 1e-4);    // both
+  EXPECT_NEAR(windingNumber(mesh, {30, 30, 30}), 0.0, 1e-4);
+  EXPECT_NEAR(windingNumber(mesh, {0, 0, -0.01}), 0.0, 1e-4);  // just below the common bottom
+
+  // Samples of the outer surface only: none inside either box, every face of the union's
+  // outside sampled; keeping the interior faces (1200 of 6800 mm^2) puts ~18 % inside.
+  const auto strictlyInside = [](const Eigen::Vector3d& p) {
+    const bool a = std::abs(p.x()) < 20 - 1e-6 && std::abs(p.y()) < 10 - 1e-6 && p.z() > 1e-6 &&
+                   p.z() < 10 - 1e-6;
+    const bool b = std::abs(p.x()) < 10 - 1e-6 && std::abs(p.y()) < 20 - 1e-6 && p.z() > 1e-6 &&
+                   p.z() < 20 - 1e-6;
+    return a || b;
+  };
+  const OrientedCloud outer = sampleSurface(mesh, {.point_count = 20000, .seed = 3});
+  ASSERT_EQ(outer.size(), 20000u);
+  int inside = 0;
+  for (const auto& p : outer.points_mm) inside += strictlyInside(p);
+  EXPECT_EQ(inside, 0);
+  const OrientedCloud all =
+      sampleSurface(mesh, {.point_count = 20000, .seed = 3, .drop_interior = false});
+  int inside_all = 0;
+  for (const auto& p : all.points_mm) inside_all += strictlyInside(p);
+  EXPECT_GT(inside_all, 2000);
+  std::printf("[ interior ] %d of %zu samples inside without the winding test, 0 with it\n",
+              inside_all, all.size());
+}
+
+TEST(ModelSampling, OpenOrInsideOutMeshesAreSampledWhole) {
+  // An open surface keeps every sample (winding ~ -0.5 just outside a lone triangle)...
+  const OrientedCloud open = sampleSurface(test::makeTwoTriangles(), {.point_count = 1000});
+  EXPECT_EQ(open.size(), 1000u);
+  // ...and so does an inside-out solid (every offset point would be "inside").
+  TriangleMesh inverted = test::makeBox(10, 10, 10);
+  for (auto& f : inverted.faces) std::swap(f[1], f[2]);
+  EXPECT_NEAR(windingNumber(inverted, {0, 0, 5}), -1.0, 1e-4);
+  EXPECT_EQ(sampleSurface(inverted, {.point_count = 1000}).size(), 1000u);
 }
 
 }  // namespace

@@ -37,6 +37,38 @@ inline TriangleMesh makeNotchedPrism(double scale = 1.0) {
   return mesh;
 }
 
+/// Closed box x in [-sx/2, sx/2], y in [-sy/2, sy/2], z in [0, sz] (outward CCW faces).
+inline TriangleMesh makeBox(double sx, double sy, double sz) {
+  TriangleMesh box;
+  for (int i = 0; i < 8; ++i)
+    box.vertices_mm.push_back(Eigen::Vector3d((i & 1) ? sx / 2 : -sx / 2,
+                                              (i & 2) ? sy / 2 : -sy / 2, (i & 4) ? sz : 0));
+  box.faces = {{0, 2, 1}, {1, 2, 3}, {4, 5, 6}, {5, 7, 6}, {0, 1, 4}, {1, 5, 4},
+               {2, 6, 3}, {3, 6, 7}, {0, 4, 2}, {2, 4, 6}, {1, 3, 5}, {3, 7, 5}};
+  return box;
+}
+
+/// Closed cylinder of radius r about the z axis, z in [0, h], `segments` sides.
+inline TriangleMesh makeCylinder(double r, double h, int segments = 48) {
+  TriangleMesh cylinder;
+  const double step = 2.0 * 3.14159265358979323846 / segments;
+  for (int z = 0; z < 2; ++z)
+    for (int i = 0; i < segments; ++i)
+      cylinder.vertices_mm.push_back(
+          Eigen::Vector3d(r * std::cos(step * i), r * std::sin(step * i), h * z));
+  cylinder.vertices_mm.push_back({0, 0, 0});
+  cylinder.vertices_mm.push_back({0, 0, h});
+  const int n = segments;
+  for (int i = 0; i < n; ++i) {
+    const int j = (i + 1) % n;
+    cylinder.faces.push_back({i, j, n + j});
+    cylinder.faces.push_back({i, n + j, n + i});
+    cylinder.faces.push_back({2 * n, j, i});
+    cylinder.faces.push_back({2 * n + 1, n + i, n + j});
+  }
+  return cylinder;
+}
+
 /// Two triangles of area ratio 1 : 3 in the z = 0 plane, not touching.
 inline TriangleMesh makeTwoTriangles() {
   TriangleMesh mesh;

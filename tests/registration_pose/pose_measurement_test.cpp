@@ -6,6 +6,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <limits>
@@ -13,7 +14,9 @@
 #include <random>
 
 #include "calib/input_error.hpp"
+#include "registration/icp.hpp"
 #include "pose_scene.hpp"
+#include "registration/test_shapes.hpp"
 
 namespace lscan::apps {
 namespace {
@@ -62,12 +65,13 @@ TEST(SupportPlane, TooFewPoints) {
   EXPECT_EQ(points.size(), 10u);
 }
 
-// KNOWN DEFECT (disabled, see the session report): at a platform angle of 122 deg the result is
-// registered with fitness 1.000 but 1.88 mm / 0.09 deg from the truth (the other five angles:
-// <= 0.007 mm). Seen from above, the horizontal position is held only by walls at grazing angles;
-// a start ~2 mm off puts their residuals beyond the 1 mm Tukey width, so they get zero weight and
-// nothing pulls the pose back. Enable once ICP / the acceptance test handles it.
-TEST(PoseMeasurer, DISABLED_FindsThePrismOnThePlatformAtAnyAngleFromNoGuess) {
+// Formerly a known defect: at 122 deg the result was registered with fitness 1.000 but 1.88 mm /
+// 0.09 deg from the truth. Cause: models/prism.stl is a union of overlapping solids; the end disc
+// of its cylinder (y = 18, normal -y) lies inside the base block. Sampled into the model (and,
+// without occlusion, into this scene), that disc shifted 1.9 mm along y sits 0.1 mm from the
+// block's y = 20 wall: a consistent wrong minimum that no kernel width escapes. sampleSurface now
+// drops interior samples (winding number), as no sensor can see them.
+TEST(PoseMeasurer, FindsThePrismOnThePlatformAtAnyAngleFromNoGuess) {
   for (int k = 0; k < 6; ++k) {
     const Eigen::Isometry3d truth = test::platformPose(k * 61.0 * kDeg);
     const test::Scene scene = test::sceneOnPlatform(test::prismTarget(), truth, 40000, 40000, 80,
@@ -89,9 +93,8 @@ TEST(PoseMeasurer, DISABLED_FindsThePrismOnThePlatformAtAnyAngleFromNoGuess) {
   }
 }
 
-// KNOWN DEFECT (disabled): the same weak direction; from this 2-3 mm / 3 deg guess the result is
-// 1.90 mm off with fitness 1.
-TEST(PoseMeasurer, DISABLED_GuessRunsIcpOnly) {
+// From a 2-3 mm / 3 deg guess (formerly 1.90 mm off with fitness 1, the same wrong minimum).
+TEST(PoseMeasurer, GuessRunsIcpOnly) {
   const Eigen::Isometry3d truth = test::platformPose(0.7);
   const test::Scene scene =
       test::sceneOnPlatform(test::prismTarget(), truth, 30000, 30000, 80, 0.03, 21);
@@ -103,33 +106,86 @@ TEST(PoseMeasurer, DISABLED_GuessRunsIcpOnly) {
   EXPECT_FALSE(m.global);
   EXPECT_EQ(m.global_ns, 0);
   EXPECT_LT((m.T_base_object.translation() - truth.translation()).norm(), 0.1);
+  EXPECT_LT(rotationErrorDeg(m.T_base_object, truth), 0.05);
+}
+
+// Seen from above, the horizontal position is held by walls at grazing angles only: starts 2 to 5
+// mm off horizontally (and 3 deg in yaw) in 8 directions all reach the truth, none is registered
+// away from it.
+TEST(PoseMeasurer, HorizontalOffsetsUpToFiveMillimetresReachTheTruth) {
+  for (const double angle_deg : {0.0, 122.0}) {
+    const Eigen::Isometry3d truth = test::platformPose(angle_deg * kDeg);
+    const test::Scene scene = test::sceneOnPlatform(test::prismTarget(), truth, 40000, 40000, 80,
+                                                    0.03, 60 + static_cast<std::uint64_t>(angle_deg));
+    double worst_mm = 0.0, worst_deg = 0.0;
+    for (const double offset_mm : {2.0, 5.0}) {
+      for (int d = 0; d < 8; ++d) {
+        Eigen::Isometry3d guess = truth;
+        guess.translation() +=
+            offset_mm * Eigen::Vector3d(std::cos(d * 45 * kDeg), std::sin(d * 45 * kDeg), 0);
+        guess.linear() =
+            guess.linear() * Eigen::AngleAxisd((d % 2 ? 3 : -3) * kDeg, Eigen::Vector3d::UnitZ());
+        const PoseMeasurement m =
+            prismMeasurer().measure(scene.points_base_mm, Eigen::Vector3d(50, -200, 570), guess);
+        ASSERT_TRUE(m.registered) << angle_deg << " deg, " << offset_mm << " mm, direction " << d
+                                  << ": " << m.reason;
+        worst_mm = std::max(worst_mm, (m.T_base_object.translation() - truth.translation()).norm());
+        worst_deg = std::max(worst_deg, rotationErrorDeg(m.T_base_object, truth));
+      }
+    }
+    std::printf("[ offsets ] platform %3.0f deg: worst error %.4f mm, %.4f deg over 16 starts\n",
+                angle_deg, worst_mm, worst_deg);
+    EXPECT_LT(worst_mm, 0.1);
+    EXPECT_LT(worst_deg, 0.05);
+  }
+}
+
+// Patches inside three faces whose normals lie in the x-z plane (the block top, the post top, the
+// sloped face; model frame), away from every edge: nothing holds the position along y. Then a
+// few points of the post's y = -6 wall, 0.1 % of the scan: held, but too weakly. Both refused,
+// naming y.
+TEST(PoseMeasurer, WeaklyHeldDirectionIsRefusedAndNamed) {
+  const Eigen::Isometry3d truth = test::platformPose(0.0);
+  const registration::OrientedCloud all =
+      registration::sampleSurface(test::prismTarget(), {.point_count = 200000, .seed = 71});
+  const auto inside = [](const Eigen::Vector3d& p, double x0, double x1, double y0, double y1) {
+    return p.x() > x0 && p.x() < x1 && p.y() > y0 && p.y() < y1;
+  };
+  std::vector<Eigen::Vector3d> patches, wall;
+  for (std::size_t i = 0; i < all.size(); ++i) {
+    const Eigen::Vector3d& p = all.points_mm[i];
+    const Eigen::Vector3d& n = all.normals[i];
+    const bool block_top = n.z() > 0.99 && std::abs(p.z() - 24) < 1e-6 && inside(p, 8, 26, 0, 12);
+    const bool post_top = n.z() > 0.99 && std::abs(p.z() - 32) < 1e-6 && inside(p, 19, 27, -17, -9);
+    const bool slope = std::abs(n.x() - 0.659) < 0.01 && inside(p, -24, -2, -12, 12);
+    if (block_top || post_top || slope) patches.push_back(truth * p);
+    if (n.y() > 0.99 && std::abs(p.y() + 6) < 1e-6 && inside(p, 18, 28, -7, -5) && p.z() > 24 &&
+        p.z() < 30)
+      wall.push_back(truth * p);
+  }
+  ASSERT_GT(patches.size(), 5000u);
+  for (const std::size_t walls : {std::size_t{0}, patches.size() / 1000}) {
+    ASSERT_GE(wall.size(), walls);
+    std::vector<Eigen::Vector3d> scan = patches;
+    scan.insert(scan.end(), wall.begin(), wall.begin() + static_cast<std::ptrdiff_t>(walls));
+    Eigen::Isometry3d guess = truth;
+    guess.translation() += Eigen::Vector3d(0.2, 0.0, 0.1);
+    const registration::IcpResult r =
+        registration::alignScanToModel(prismMeasurer().model(), scan, guess.inverse());
+    EXPECT_FALSE(r.registered) << walls << " wall points";
+    EXPECT_NE(r.reason.find("weak direction: translation along"), std::string::npos) << r.reason;
+    EXPECT_GT(std::abs(r.weak_direction.tail<3>().normalized().y()), 0.9) << r.reason;
+    EXPECT_LT(r.weak_share, registration::IcpOptions{}.min_weak_share);
+    std::printf("[ weak ] %zu of %zu points on a y wall: %s\n", walls, scan.size(),
+                r.reason.c_str());
+  }
 }
 
 TEST(PoseMeasurer, AnotherObjectIsNotRegistered) {
-  // A plain 70 x 45 x 30 mm box on the platform, scanned like the prism.
-  registration::TriangleMesh box;
-  for (int i = 0; i < 8; ++i)
-    box.vertices_mm.push_back(Eigen::Vector3d((i & 1) ? 35 : -35, (i & 2) ? 22.5 : -22.5,
-                                              (i & 4) ? 30 : 0));
-  box.faces = {{0, 2, 1}, {1, 2, 3}, {4, 5, 6}, {5, 7, 6}, {0, 1, 4}, {1, 5, 4},
-               {2, 6, 3}, {3, 6, 7}, {0, 4, 2}, {2, 4, 6}, {1, 3, 5}, {3, 7, 5}};
-  // A cylinder (r 25, h 35) as well: no face of the prism fits either.
-  registration::TriangleMesh cylinder;
-  const int n = 48;
-  for (int z = 0; z < 2; ++z)
-    for (int i = 0; i < n; ++i)
-      cylinder.vertices_mm.push_back(Eigen::Vector3d(25 * std::cos(2 * 3.14159265358979 * i / n),
-                                                     25 * std::sin(2 * 3.14159265358979 * i / n),
-                                                     35.0 * z));
-  cylinder.vertices_mm.push_back({0, 0, 0});
-  cylinder.vertices_mm.push_back({0, 0, 35});
-  for (int i = 0; i < n; ++i) {
-    const int j = (i + 1) % n;
-    cylinder.faces.push_back({i, j, n + j});
-    cylinder.faces.push_back({i, n + j, n + i});
-    cylinder.faces.push_back({2 * n, j, i});
-    cylinder.faces.push_back({2 * n + 1, n + i, n + j});
-  }
+  // A plain 70 x 45 x 30 mm box and a cylinder (r 25, h 35) on the platform, scanned like the
+  // prism: no face of the prism fits either.
+  const registration::TriangleMesh box = registration::test::makeBox(70, 45, 30);
+  const registration::TriangleMesh cylinder = registration::test::makeCylinder(25, 35);
   int k = 0;
   for (const registration::TriangleMesh* other : {&box, &cylinder}) {
     const test::Scene scene = test::sceneOnPlatform(*other, test::platformPose(0.3 + k), 30000,
