@@ -32,11 +32,17 @@ test-asan: deps
 	cmake --build build-asan -j $(JOBS)
 	ctest --test-dir build-asan --output-on-failure -j $(JOBS)
 
-# Thread sanitizer, for the pipeline's threading.
+# Thread sanitizer, for the pipeline's threading: builds only the tests labelled `tsan` (the frame
+# pipeline's: serial vs TBB, live sources, drops) in a build tree of their own and runs them.
+# TSAN_OPTIONS: halt on the first report, so that a race fails the run; the suppressions cover only
+# objects built inside libtbb (not instrumented), see the file.
+TSAN_TESTS ?= test_frame_pipeline
 test-tsan: deps
-	cmake -S . -B build-tsan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DLSCAN_SANITIZE=thread
-	cmake --build build-tsan -j $(JOBS)
-	ctest --test-dir build-tsan --output-on-failure -j $(JOBS) -L tsan
+	cmake -S . -B build-tsan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DLSCAN_SANITIZE=thread \
+	  -DLSCAN_BUILD_BENCH=OFF
+	cmake --build build-tsan -j $(JOBS) --target $(TSAN_TESTS)
+	TSAN_OPTIONS="halt_on_error=1 second_deadlock_stack=1 suppressions=$(CURDIR)/tests/frame_pipeline/tsan.supp" \
+	  ctest --test-dir build-tsan --output-on-failure -j $(JOBS) -L tsan
 
 bench: build
 	./scripts/bench.sh $(BUILD_DIR)

@@ -5,6 +5,14 @@
 // all three driven by the same frame loop (pipeline::runFrames). Medians over --repeat runs and
 // the medians of the per-run ratios; then the latency of the pipeline fed by a live source at the
 // camera's rate.
+//
+// Every timed run starts with the recording's pages mapped and resident (FrameReader::populate,
+// untimed), and counts the page faults it took anyway (getrusage), so that a run that read from
+// disk or faulted pages in shows it. The map uses huge pages (see calib/scan_recording.hpp): with
+// 4 KiB pages of a just-written file, one sequential stream per frame pays a TLB miss and a page
+// walk every 4 KiB with nothing else in flight, and the "bound" came out slower than lscan's
+// 8-row blocks.
+#include <sys/resource.h>
 #include <time.h>
 
 #include <CLI/CLI.hpp>
@@ -14,6 +22,7 @@
 #include <iostream>
 #include <memory>
 #include <sstream>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -48,6 +57,17 @@ double processCpuSeconds() {
   return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
 }
 
+// Page faults of this process so far (minor, major).
+struct Faults {
+  long minor = 0;
+  long major = 0;
+};
+Faults processFaults() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  return {u.ru_minflt, u.ru_majflt};
+}
+
 // One timed run of one variant.
 struct Run {
   double frames_per_s = 0.0;
@@ -57,10 +77,15 @@ struct Run {
   double cpu_us_per_frame = 0.0;  // process CPU time (all threads) per frame
   long frames = 0;
   long points = 0;
+  double minor_faults = 0;  // during the timed run
+  double major_faults = 0;
 };
 
-Run makeRun(const pipeline::FrameLoopStats& s, long points, double cpu_s) {
+Run makeRun(const pipeline::FrameLoopStats& s, long points, double cpu_s, const Faults& f0) {
+  const Faults f1 = processFaults();
   Run r;
+  r.minor_faults = static_cast<double>(f1.minor - f0.minor);
+  r.major_faults = static_cast<double>(f1.major - f0.major);
   r.frames = s.frames;
   r.points = points;
   r.frames_per_s = s.framesPerSecond();
@@ -91,6 +116,8 @@ Run medianRun(const std::vector<Run>& runs) {
   m.p50_ms = field(&Run::p50_ms);
   m.p99_ms = field(&Run::p99_ms);
   m.cpu_us_per_frame = field(&Run::cpu_us_per_frame);
+  m.minor_faults = field(&Run::minor_faults);
+  m.major_faults = field(&Run::major_faults);
   m.frames = runs.empty() ? 0 : runs.front().frames;
   m.points = runs.empty() ? 0 : runs.front().points;
   return m;
@@ -108,6 +135,8 @@ std::string runJson(const Run& r) {
          ", \"points_per_s\": " + number(r.points_per_s, 6) +
          ", \"latency_p50_ms\": " + number(r.p50_ms) + ", \"latency_p99_ms\": " + number(r.p99_ms) +
          ", \"cpu_us_per_frame\": " + number(r.cpu_us_per_frame) +
+         ", \"minor_faults\": " + number(r.minor_faults, 8) +
+         ", \"major_faults\": " + number(r.major_faults, 8) +
          ", \"frames\": " + std::to_string(r.frames) + ", \"points\": " + std::to_string(r.points) +
          "}";
 }
@@ -148,22 +177,46 @@ void runBench(const BenchOptions& o) {
 
   // One reader (one memory map) for every run, so that all variants read the same mapped pages.
   calib::FrameReader reader(recording);
-  std::vector<std::uint64_t> sums(static_cast<std::size_t>(plan.tokens), 0);
+  // Untimed, before every timed run: every page mapped and in the page cache ("read from page
+  // cache"); the first call reads from disk what is missing.
+  const auto populate = [&reader]() {
+    const std::int64_t t0 = pipeline::steadyNowNs();
+    reader.populate();
+    return (pipeline::steadyNowNs() - t0) * 1e-9;
+  };
+  const double first_populate_s = populate();
+  // Per-slot sums on separate cache lines; their total is checked to be the same in every run.
+  struct alignas(64) Sum {
+    std::uint64_t value = 0;
+  };
+  std::vector<Sum> sums(static_cast<std::size_t>(plan.tokens));
+  std::uint64_t byte_total = 0;
   const auto memoryRun = [&]() {
     pipeline::RecordingSource source(recording, reader);
-    std::fill(sums.begin(), sums.end(), 0);
+    for (Sum& s : sums) s.value = 0;
+    populate();
+    const Faults f0 = processFaults();
     const double c0 = processCpuSeconds();
     const pipeline::FrameLoopStats s = pipeline::runFrames(
         source, loop, [&](const pipeline::Frame& frame, int slot) {
-          sums[static_cast<std::size_t>(slot)] += pipeline::sumBytes(frame.image, simd);
+          sums[static_cast<std::size_t>(slot)].value += pipeline::sumBytes(frame.image, simd);
         });
-    return makeRun(s, 0, processCpuSeconds() - c0);
+    const Run run = makeRun(s, 0, processCpuSeconds() - c0, f0);
+    std::uint64_t total = 0;
+    for (const Sum& x : sums) total += x.value;
+    if (byte_total != 0 && total != byte_total) {
+      throw std::runtime_error("bench: the byte sum of the recording changed between runs");
+    }
+    byte_total = total;
+    return run;
   };
   pipeline::PointCloud cloud;
   pipeline::FramePipelineStats lscan_stats;
   const auto lscanRun = [&]() {
     pipeline::RecordingSource source(recording, reader);
     cloud.clear();
+    populate();
+    const Faults f0 = processFaults();
     const double c0 = processCpuSeconds();
     lscan_stats = lscan_pipeline.run(source, trajectory, cloud);
     pipeline::FrameLoopStats s;
@@ -171,7 +224,7 @@ void runBench(const BenchOptions& o) {
     s.wall_ns = lscan_stats.wall_ns;
     s.latency_p50_ns = lscan_stats.latency_p50_ns;
     s.latency_p99_ns = lscan_stats.latency_p99_ns;
-    return makeRun(s, static_cast<long>(cloud.size()), processCpuSeconds() - c0);
+    return makeRun(s, static_cast<long>(cloud.size()), processCpuSeconds() - c0, f0);
   };
   std::vector<Eigen::Vector3d> naive_cloud;
   naive_cloud.reserve(static_cast<std::size_t>(recording.info.frame_count) *
@@ -179,6 +232,8 @@ void runBench(const BenchOptions& o) {
   const auto naiveRun = [&]() {
     pipeline::RecordingSource source(recording, reader);
     naive_cloud.clear();
+    populate();
+    const Faults f0 = processFaults();
     const double c0 = processCpuSeconds();
     const pipeline::FrameLoopStats s = pipeline::runFrames(
         source, loop,
@@ -192,14 +247,14 @@ void runBench(const BenchOptions& o) {
           const std::vector<Eigen::Vector3d>& p = naive.points(slot);
           naive_cloud.insert(naive_cloud.end(), p.begin(), p.end());
         });
-    return makeRun(s, static_cast<long>(naive_cloud.size()), processCpuSeconds() - c0);
+    return makeRun(s, static_cast<long>(naive_cloud.size()), processCpuSeconds() - c0, f0);
   };
 
   const int repeat = std::max(1, o.repeat);
   const bool live = o.live_fps > 0.0 && o.live_frames > 0;
   ProgressBar bar("bench", 1 + 3L * repeat + (live ? 1 : 0), o.quiet || o.json);
   long step = 0;
-  // Warm-up: maps every page of the recording into this process (page faults are not timed).
+  // Warm-up: one untimed pass of the bound (caches, branch predictors, TBB's threads).
   const Run warm = memoryRun();
   bar.update(++step);
   std::vector<Run> memory, lscan, naive_runs;
@@ -235,7 +290,10 @@ void runBench(const BenchOptions& o) {
           return true;
         },
         live_options);
+    // A live source does not know its length: reserve the cloud here, as a production consumer
+    // would, so that no frame's latency includes the cloud's reallocation and copy.
     pipeline::PointCloud live_cloud;
+    live_cloud.reserve(static_cast<std::size_t>(n) * static_cast<std::size_t>(model.camera.width));
     live_stats = lscan_pipeline.run(source, trajectory, live_cloud);
     live_dropped = source.dropped();
     bar.update(++step);
@@ -254,6 +312,7 @@ void runBench(const BenchOptions& o) {
               << ", \"frames_in_flight\": " << plan.tokens << ", \"repeat\": " << repeat
               << ", \"simd\": \"" << pipeline::toString(simd) << "\""
               << ", \"warm_up_frames_per_s\": " << number(warm.frames_per_s, 6)
+              << ", \"first_populate_s\": " << number(first_populate_s)
               << ", \"memory_read\": " << runJson(m) << ", \"lscan\": " << runJson(l)
               << ", \"naive_opencv\": " << runJson(v)
               << ", \"ratio_lscan_to_memory_read\": " << number(r_memory)
@@ -270,7 +329,16 @@ void runBench(const BenchOptions& o) {
                 << ", \"frames\": " << live_stats.frames << ", \"dropped\": " << live_dropped
                 << ", \"latency_p50_ms\": " << number(live_stats.latency_p50_ns * 1e-6)
                 << ", \"latency_p99_ms\": " << number(live_stats.latency_p99_ns * 1e-6)
-                << ", \"latency_max_ms\": " << number(live_stats.latency_max_ns * 1e-6) << "}";
+                << ", \"latency_max_ms\": " << number(live_stats.latency_max_ns * 1e-6);
+      const pipeline::LatencyParts& q = live_stats.latency_parts;
+      std::cout << ", \"parts_ms\": {\"fetch_p50\": " << number(q.fetch_p50_ns * 1e-6)
+                << ", \"fetch_p99\": " << number(q.fetch_p99_ns * 1e-6)
+                << ", \"queue_p50\": " << number(q.queue_p50_ns * 1e-6)
+                << ", \"queue_p99\": " << number(q.queue_p99_ns * 1e-6)
+                << ", \"work_p50\": " << number(q.work_p50_ns * 1e-6)
+                << ", \"work_p99\": " << number(q.work_p99_ns * 1e-6)
+                << ", \"output_p50\": " << number(q.output_p50_ns * 1e-6)
+                << ", \"output_p99\": " << number(q.output_p99_ns * 1e-6) << "}}";
     }
     std::cout << "}\n";
     return;
@@ -283,12 +351,15 @@ void runBench(const BenchOptions& o) {
   if (frames < 2000) {
     text << "bench: note: the recording has fewer than 2000 frames\n";
   }
-  std::snprintf(line, sizeof line, "%-14s %12s %14s %10s %10s %12s\n", "variant", "frames/s",
-                "points/s", "p50 ms", "p99 ms", "cpu us/fr");
+  text << "bench: the recording's pages were made resident in " << number(first_populate_s, 3)
+       << " s before the first run (and again, untimed, before every run)\n";
+  std::snprintf(line, sizeof line, "%-14s %12s %14s %10s %10s %12s %14s\n", "variant", "frames/s",
+                "points/s", "p50 ms", "p99 ms", "cpu us/fr", "faults min/maj");
   text << line;
   const auto row = [&](const char* name, const Run& r) {
-    std::snprintf(line, sizeof line, "%-14s %12.0f %14.0f %10.3f %10.3f %12.1f\n", name,
-                  r.frames_per_s, r.points_per_s, r.p50_ms, r.p99_ms, r.cpu_us_per_frame);
+    std::snprintf(line, sizeof line, "%-14s %12.0f %14.0f %10.3f %10.3f %12.1f %8.0f/%.0f\n", name,
+                  r.frames_per_s, r.points_per_s, r.p50_ms, r.p99_ms, r.cpu_us_per_frame,
+                  r.minor_faults, r.major_faults);
     text << line;
   };
   row("memory-read", m);
@@ -310,6 +381,14 @@ void runBench(const BenchOptions& o) {
                   "max %.3f ms (frame available -> its points in the base frame)\n",
                   o.live_fps, live_stats.frames, live_dropped, live_stats.latency_p50_ns * 1e-6,
                   live_stats.latency_p99_ns * 1e-6, live_stats.latency_max_ns * 1e-6);
+    text << line;
+    const pipeline::LatencyParts& q = live_stats.latency_parts;
+    std::snprintf(line, sizeof line,
+                  "live latency parts p50/p99 ms: fetch (wake-up, copy) %.3f/%.3f, queue "
+                  "%.3f/%.3f, work %.3f/%.3f, in-order output %.3f/%.3f\n",
+                  q.fetch_p50_ns * 1e-6, q.fetch_p99_ns * 1e-6, q.queue_p50_ns * 1e-6,
+                  q.queue_p99_ns * 1e-6, q.work_p50_ns * 1e-6, q.work_p99_ns * 1e-6,
+                  q.output_p50_ns * 1e-6, q.output_p99_ns * 1e-6);
     text << line;
   }
 }

@@ -128,6 +128,7 @@ void BM_Extract(benchmark::State& state, SubpixelMethod method, PeakPolicy polic
 
 constexpr SimdLevel kSse2 = SimdLevel::kSse2;
 constexpr SimdLevel kAvx2 = SimdLevel::kAvx2;
+constexpr SimdLevel kAvx512 = SimdLevel::kAvx512;
 constexpr SimdLevel kScalar = SimdLevel::kScalar;
 constexpr auto kCentroid = SubpixelMethod::kGrayCentroid;
 constexpr auto kSteger = SubpixelMethod::kSteger;
@@ -135,10 +136,14 @@ constexpr auto kSteger = SubpixelMethod::kSteger;
 BENCHMARK_CAPTURE(BM_MemoryRead, sse2_hot, kSse2, false);
 BENCHMARK_CAPTURE(BM_MemoryRead, avx2_hot, kAvx2, false);
 BENCHMARK_CAPTURE(BM_MemoryRead, avx2_cold, kAvx2, true);
+BENCHMARK_CAPTURE(BM_MemoryRead, avx512_hot, kAvx512, false);
+BENCHMARK_CAPTURE(BM_MemoryRead, avx512_cold, kAvx512, true);
 BENCHMARK_CAPTURE(BM_CoarsePeak, scalar_hot, kScalar, false);
 BENCHMARK_CAPTURE(BM_CoarsePeak, sse2_hot, kSse2, false);
 BENCHMARK_CAPTURE(BM_CoarsePeak, avx2_hot, kAvx2, false);
 BENCHMARK_CAPTURE(BM_CoarsePeak, avx2_cold, kAvx2, true);
+BENCHMARK_CAPTURE(BM_CoarsePeak, avx512_hot, kAvx512, false);
+BENCHMARK_CAPTURE(BM_CoarsePeak, avx512_cold, kAvx512, true);
 BENCHMARK_CAPTURE(BM_Extract, centroid_sse2_hot, kCentroid, PeakPolicy::kStrongest, kSse2, false,
                   false);
 BENCHMARK_CAPTURE(BM_Extract, centroid_avx2_hot, kCentroid, PeakPolicy::kStrongest, kAvx2, false,
@@ -148,6 +153,10 @@ BENCHMARK_CAPTURE(BM_Extract, steger_sse2_hot, kSteger, PeakPolicy::kStrongest, 
 BENCHMARK_CAPTURE(BM_Extract, steger_avx2_hot, kSteger, PeakPolicy::kStrongest, kAvx2, false,
                   false);
 BENCHMARK_CAPTURE(BM_Extract, steger_avx2_cold, kSteger, PeakPolicy::kStrongest, kAvx2, true,
+                  false);
+BENCHMARK_CAPTURE(BM_Extract, steger_avx512_hot, kSteger, PeakPolicy::kStrongest, kAvx512, false,
+                  false);
+BENCHMARK_CAPTURE(BM_Extract, steger_avx512_cold, kSteger, PeakPolicy::kStrongest, kAvx512, true,
                   false);
 BENCHMARK_CAPTURE(BM_Extract, steger_nearest_avx2_hot, kSteger, PeakPolicy::kNearestToNeighbours,
                   kAvx2, false, false);

@@ -310,7 +310,24 @@ FrameReader::FrameReader(const ScanRecording& recording) : impl_(std::make_uniqu
     ::close(impl_->fd);
     throw InputError(file, 0, "", std::string("cannot memory-map: ") + std::strerror(errno));
   }
-  ::madvise(impl_->map, impl_->map_bytes, MADV_SEQUENTIAL);
+  // Huge pages rather than MADV_SEQUENTIAL: the latter makes the kernel ignore our accesses when it
+  // ages pages, and a benchmark reads the recording many times. Advice only: errors are harmless.
+#if defined(MADV_HUGEPAGE)
+  ::madvise(impl_->map, impl_->map_bytes, MADV_HUGEPAGE);
+#endif
+}
+
+std::size_t FrameReader::populate() {
+  if (impl_->map == nullptr) return 0;
+#if defined(MADV_POPULATE_READ)
+  if (::madvise(impl_->map, impl_->map_bytes, MADV_POPULATE_READ) == 0) return impl_->map_bytes;
+#endif
+  // Older kernels: one read per page (the volatile sum keeps the reads).
+  const auto* bytes = static_cast<const volatile std::uint8_t*>(impl_->map);
+  unsigned sum = 0;
+  for (std::size_t i = 0; i < impl_->map_bytes; i += 4096) sum += bytes[i];
+  static_cast<void>(sum);
+  return impl_->map_bytes;
 }
 
 FrameReader::~FrameReader() {

@@ -11,6 +11,7 @@
 ///                  progress, k > 0: the robot is sweeping scan k)
 /// A robot time stamp t_robot is on the camera clock at t_robot + robot_clock_offset_ns.
 
+#include <cstddef>
 #include <cstdint>
 #include <filesystem>
 #include <memory>
@@ -68,6 +69,9 @@ ScanRecording readScanRecording(const std::filesystem::path& directory);
 
 /// Random access to the frames of a recording: frames.raw is memory-mapped (no copy); PNG frames
 /// are decoded on demand into a buffer owned by the reader (the view is valid until the next call).
+/// The map asks for transparent huge pages (madvise MADV_HUGEPAGE): pages read into the page cache
+/// through it come in 2 MiB folios mapped by one page-table entry each, so that a pass over a frame
+/// does not take a TLB miss (in a VM, a nested page walk) every 4 KiB.
 class FrameReader {
  public:
   explicit FrameReader(const ScanRecording& recording);
@@ -76,6 +80,10 @@ class FrameReader {
   FrameReader& operator=(const FrameReader&) = delete;
 
   int frameCount() const;
+  /// Maps every page of frames.raw now (madvise MADV_POPULATE_READ; before Linux 5.14, one read
+  /// per 4 KiB), reading from disk what the page cache lacks, so that later frame() reads take no
+  /// page fault. Returns the bytes made resident; 0 for PNG frames.
+  std::size_t populate();
   /// Precondition: 0 <= index < frameCount(). Throws InputError for an unreadable PNG frame or
   /// one of the wrong size.
   ImageView frame(int index);

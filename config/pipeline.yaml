@@ -17,7 +17,7 @@ extractor:                    # pipeline/stripe_extractor.hpp
   centroid_threshold: 20      # [0, 254] gray_centroid: weights are I - threshold above it
   steger_sigma_px: 1.5        # [0.5, 6] steger: Gaussian smoothing
   coarse_block_px: 8          # [1, 255] block length of the coarse peak search
-  simd: auto                  # auto (the widest this CPU has), scalar, sse2 or avx2
+  simd: auto                  # auto (the widest this CPU has), scalar, sse2, avx2 or avx512
 
 reflections:                  # several peaks in one line (a reflection of the stripe)
   policy: strongest           # strongest, nearest_to_neighbours or keep_all (candidates, best

@@ -172,6 +172,8 @@ std::string_view toString(SimdLevel level) {
       return "sse2";
     case SimdLevel::kAvx2:
       return "avx2";
+    case SimdLevel::kAvx512:
+      return "avx512";
   }
   return "unknown";
 }
@@ -192,14 +194,23 @@ bool simdLevelSupported(SimdLevel level) {
 #else
       return false;
 #endif
+    case SimdLevel::kAvx512:
+#if defined(LSCAN_PIPELINE_HAVE_AVX2_TU)
+      // libgcc's check includes the OS saving the ZMM state (XCR0).
+      return __builtin_cpu_supports("avx2") && __builtin_cpu_supports("avx512f") &&
+             __builtin_cpu_supports("avx512bw");
+#else
+      return false;
+#endif
   }
   return false;
 }
 
 SimdLevel detectSimdLevel() {
-  static const SimdLevel level = simdLevelSupported(SimdLevel::kAvx2)   ? SimdLevel::kAvx2
-                                 : simdLevelSupported(SimdLevel::kSse2) ? SimdLevel::kSse2
-                                                                        : SimdLevel::kScalar;
+  static const SimdLevel level = simdLevelSupported(SimdLevel::kAvx512) ? SimdLevel::kAvx512
+                                 : simdLevelSupported(SimdLevel::kAvx2)   ? SimdLevel::kAvx2
+                                 : simdLevelSupported(SimdLevel::kSse2)   ? SimdLevel::kSse2
+                                                                          : SimdLevel::kScalar;
   return level;
 }
 
@@ -257,6 +268,12 @@ void findCoarsePeaks(const ImageView& image, SimdLevel level, CoarsePeaks& peaks
                              peaks.block_len, block_max);
 #endif
         break;
+      case SimdLevel::kAvx512:
+#if defined(LSCAN_PIPELINE_HAVE_AVX2_TU)
+        detail::blockMaxAvx512(image.data, image.stride_bytes, image.width, image.height,
+                               peaks.block_len, block_max);
+#endif
+        break;
     }
   } else {
     blockMaxAlongRows(image, peaks.block_len, peaks.block_count, block_max);
@@ -272,6 +289,7 @@ void findCoarsePeaks(const ImageView& image, SimdLevel level, CoarsePeaks& peaks
                                peaks.max_value.data(), peaks.block_index.data());
       break;
     case SimdLevel::kAvx2:
+    case SimdLevel::kAvx512:  // a second pass over L2-resident block maxima: AVX2 suffices
 #if defined(LSCAN_PIPELINE_HAVE_AVX2_TU)
       detail::reduceBlocksAvx2(block_max, peaks.line_count, peaks.block_count,
                                peaks.max_value.data(), peaks.block_index.data());
@@ -307,6 +325,12 @@ std::uint64_t sumBytes(const ImageView& image, SimdLevel level) {
       case SimdLevel::kAvx2:
 #if defined(LSCAN_PIPELINE_HAVE_AVX2_TU)
         return detail::sumBytesAvx2(p, n);
+#else
+        break;
+#endif
+      case SimdLevel::kAvx512:
+#if defined(LSCAN_PIPELINE_HAVE_AVX2_TU)
+        return detail::sumBytesAvx512(p, n);
 #else
         break;
 #endif

@@ -12,8 +12,8 @@
 ///
 /// Per row (a near-vertical stripe) the same quantities are computed along each row, scalar.
 ///
-/// Instruction sets are chosen at run time (SSE2 is the x86-64 baseline, AVX2 when the CPU has
-/// it); all levels give identical results.
+/// Instruction sets are chosen at run time (SSE2 is the x86-64 baseline, AVX2 or AVX-512BW when the
+/// CPU has them; never -march=native); all levels give identical results.
 
 #include <cstdint>
 #include <string_view>
@@ -23,7 +23,9 @@
 
 namespace lscan::pipeline {
 
-enum class SimdLevel : std::uint8_t { kScalar, kSse2, kAvx2 };
+/// Instruction sets, narrowest first. kAvx512 (AVX-512F + BW) uses the AVX2 kernels except for the
+/// block maxima and sumBytes.
+enum class SimdLevel : std::uint8_t { kScalar, kSse2, kAvx2, kAvx512 };
 std::string_view toString(SimdLevel level);
 
 /// The widest level this CPU and this build support.

@@ -1,5 +1,6 @@
 // AVX2 kernels of the coarse peak search. This file alone is compiled with -mavx2; its functions
-// run only after detectSimdLevel() saw AVX2 (see coarse_peak.cpp).
+// run only after detectSimdLevel() saw AVX2 (see coarse_peak.cpp). The AVX-512BW kernels at the end
+// carry their instruction set as a function attribute and run only after it saw AVX-512BW.
 #include <immintrin.h>
 
 #include "pipeline/coarse_peak_kernels.hpp"
@@ -107,5 +108,65 @@ std::uint64_t sumBytesAvx2(const std::uint8_t* data, std::size_t n) {
   return static_cast<std::uint64_t>(_mm_cvtsi128_si64(half)) +
          static_cast<std::uint64_t>(_mm_extract_epi64(half, 1)) + sumBytesScalar(data + i, n - i);
 }
+
+// ---- AVX-512BW (function attributes; called only when the CPU has it) ----
+
+#define LSCAN_AVX512 __attribute__((target("avx512f,avx512bw")))
+
+namespace {
+
+// Column maxima of rows [r0, r1) for the 64 * N columns starting at u: N accumulators, so that each
+// row is read as 64 * N contiguous bytes.
+template <int N>
+LSCAN_AVX512 inline void blockMaxChunk512(const std::uint8_t* data, std::ptrdiff_t stride, int r0,
+                                          int r1, int u, std::uint8_t* out) {
+  const std::uint8_t* p = data + r0 * stride + u;
+  __m512i acc[N];
+#pragma GCC unroll 32
+  for (int k = 0; k < N; ++k) acc[k] = _mm512_loadu_si512(p + 64 * k);
+  for (int r = r0 + 1; r < r1; ++r) {
+    p += stride;
+#pragma GCC unroll 32
+    for (int k = 0; k < N; ++k) acc[k] = _mm512_max_epu8(acc[k], _mm512_loadu_si512(p + 64 * k));
+  }
+#pragma GCC unroll 32
+  for (int k = 0; k < N; ++k) _mm512_storeu_si512(out + u + 64 * k, acc[k]);
+}
+
+}  // namespace
+
+LSCAN_AVX512 void blockMaxAvx512(const std::uint8_t* data, std::ptrdiff_t stride, int width,
+                                 int height, int block_len, std::uint8_t* block_max) {
+  if (width < 64) {
+    blockMaxAvx2(data, stride, width, height, block_len, block_max);
+    return;
+  }
+  constexpr int kWide = 20;  // 1280 columns: 20 of the 32 registers hold maxima
+  for (int r0 = 0, b = 0; r0 < height; r0 += block_len, ++b) {
+    const int r1 = r0 + block_len < height ? r0 + block_len : height;
+    std::uint8_t* out = block_max + static_cast<std::ptrdiff_t>(b) * width;
+    int u = 0;
+    for (; u + 64 * kWide <= width; u += 64 * kWide)
+      blockMaxChunk512<kWide>(data, stride, r0, r1, u, out);
+    for (; u + 256 <= width; u += 256) blockMaxChunk512<4>(data, stride, r0, r1, u, out);
+    for (; u + 64 <= width; u += 64) blockMaxChunk512<1>(data, stride, r0, r1, u, out);
+    // The tail overlaps the last full chunk: the maxima are recomputed, so writing twice is fine.
+    if (u < width) blockMaxChunk512<1>(data, stride, r0, r1, width - 64, out);
+  }
+}
+
+LSCAN_AVX512 std::uint64_t sumBytesAvx512(const std::uint8_t* data, std::size_t n) {
+  __m512i acc0 = _mm512_setzero_si512(), acc1 = _mm512_setzero_si512();
+  const __m512i zero = _mm512_setzero_si512();
+  std::size_t i = 0;
+  for (; i + 128 <= n; i += 128) {
+    acc0 = _mm512_add_epi64(acc0, _mm512_sad_epu8(_mm512_loadu_si512(data + i), zero));
+    acc1 = _mm512_add_epi64(acc1, _mm512_sad_epu8(_mm512_loadu_si512(data + i + 64), zero));
+  }
+  return static_cast<std::uint64_t>(_mm512_reduce_add_epi64(_mm512_add_epi64(acc0, acc1))) +
+         sumBytesAvx2(data + i, n - i);
+}
+
+#undef LSCAN_AVX512
 
 }  // namespace lscan::pipeline::detail

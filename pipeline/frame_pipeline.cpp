@@ -6,6 +6,7 @@
 #include <tbb/task_arena.h>
 
 #include <algorithm>
+#include <array>
 #include <atomic>
 #include <cassert>
 #include <chrono>
@@ -199,7 +200,9 @@ struct LoopSlot {
   GrayImage copy;              // used when the source's views do not stay valid
   std::int64_t source_ns = 0;  // next() and the copy
   std::int64_t start_ns = 0;   // latency start
+  std::int64_t fetched_ns = 0, work_start_ns = 0, work_end_ns = 0;  // latency parts
   std::atomic<bool> busy{false};  // checks that the pool is never over-subscribed
+  std::atomic<int> stage{0};      // 1: read, 2: worked (release/acquire hand-offs, see frameLoop)
 };
 
 // Reads the next frame into the slot, copying the image when the source reuses its buffer.
@@ -218,7 +221,8 @@ bool fetchFrame(FrameSource& source, LoopSlot& slot, bool copy_images) {
     slot.frame.image = slot.copy.view();
   }
   slot.start_ns = slot.frame.available_ns > 0 ? slot.frame.available_ns : t_next;
-  slot.source_ns = nowNs() - t0;
+  slot.fetched_ns = nowNs();
+  slot.source_ns = slot.fetched_ns - t0;
   return true;
 }
 
@@ -232,55 +236,87 @@ FrameLoopStats frameLoop(FrameSource& source, const FrameLoopOptions& options,
   FrameLoopStats stats;
   stats.threads = plan.threads;
   stats.tokens = plan.tokens;
-  std::vector<std::int64_t> latencies;
-  latencies.reserve(static_cast<std::size_t>(std::max(4096L, source.sizeHint())));
+  // Latency and its parts per frame; reserved once (a live source of unknown length may grow them).
+  std::array<std::vector<std::int64_t>, 5> latencies;  // total, fetch, queue, work, output
+  for (auto& v : latencies) v.reserve(static_cast<std::size_t>(std::max(4096L, source.sizeHint())));
   const bool copy = !source.stableViews();
   std::vector<LoopSlot> pool(static_cast<std::size_t>(plan.tokens));
+  const auto doWork = [&](int k) {
+    LoopSlot& slot = pool[static_cast<std::size_t>(k)];
+    slot.work_start_ns = nowNs();
+    work(k);
+    slot.work_end_ns = nowNs();
+  };
   const auto finishFrame = [&](int k) {
     done(k);
-    latencies.push_back(nowNs() - pool[static_cast<std::size_t>(k)].start_ns);
+    const LoopSlot& slot = pool[static_cast<std::size_t>(k)];
+    const std::int64_t end = nowNs();
+    latencies[0].push_back(end - slot.start_ns);
+    latencies[1].push_back(slot.fetched_ns - slot.start_ns);
+    latencies[2].push_back(slot.work_start_ns - slot.fetched_ns);
+    latencies[3].push_back(slot.work_end_ns - slot.work_start_ns);
+    latencies[4].push_back(end - slot.work_end_ns);
     ++stats.frames;
   };
 
   if (options.execution == Execution::kSerial) {
     while (fetchFrame(source, pool[0], copy)) {
       fetched(0, pool[0]);
-      work(0);
+      doWork(0);
       finishFrame(0);
     }
   } else {
     std::unique_ptr<tbb::task_arena> arena;
     if (options.threads > 0) arena = std::make_unique<tbb::task_arena>(options.threads);
-    std::size_t sequence = 0;
+    // TBB orders successive calls of a serial filter and a frame's passage from filter to filter,
+    // but inside libtbb, which the thread sanitizer does not see. These release/acquire atomics
+    // state the same edges where it can see them (a few uncontended operations per frame): the
+    // input's sequence number, the output's turn, and each slot's stage.
+    std::atomic<std::size_t> sequence{0};
+    std::atomic<long> output_turn{0};
     // With at most `tokens` frames alive and an in-order output, frame k - tokens has left the
     // pipeline before frame k is read, so slot k % tokens is free.
     auto body = [&]() {
       tbb::parallel_pipeline(
           static_cast<std::size_t>(plan.tokens),
-          tbb::make_filter<void, int>(tbb::filter_mode::serial_in_order,
-                                      [&](tbb::flow_control& fc) -> int {
-                                        const int k = static_cast<int>(sequence % pool.size());
-                                        LoopSlot& slot = pool[static_cast<std::size_t>(k)];
-                                        [[maybe_unused]] const bool was_busy =
-                                            slot.busy.exchange(true);
-                                        assert(!was_busy);
-                                        if (!fetchFrame(source, slot, copy)) {
-                                          slot.busy = false;
-                                          fc.stop();
-                                          return -1;
-                                        }
-                                        fetched(k, slot);
-                                        ++sequence;
-                                        return k;
-                                      }) &
+          tbb::make_filter<void, int>(
+              tbb::filter_mode::serial_in_order,
+              [&](tbb::flow_control& fc) -> int {
+                const std::size_t n = sequence.load(std::memory_order_acquire);
+                const int k = static_cast<int>(n % pool.size());
+                LoopSlot& slot = pool[static_cast<std::size_t>(k)];
+                [[maybe_unused]] const bool was_busy = slot.busy.exchange(true);
+                assert(!was_busy);
+                if (!fetchFrame(source, slot, copy)) {
+                  slot.busy = false;
+                  sequence.store(n, std::memory_order_release);
+                  fc.stop();
+                  return -1;
+                }
+                fetched(k, slot);
+                slot.stage.store(1, std::memory_order_release);
+                sequence.store(n + 1, std::memory_order_release);
+                return k;
+              }) &
               tbb::make_filter<int, int>(tbb::filter_mode::parallel,
                                          [&](int k) -> int {
-                                           work(k);
+                                           LoopSlot& slot = pool[static_cast<std::size_t>(k)];
+                                           [[maybe_unused]] const int stage =
+                                               slot.stage.load(std::memory_order_acquire);
+                                           assert(stage == 1);
+                                           doWork(k);
+                                           slot.stage.store(2, std::memory_order_release);
                                            return k;
                                          }) &
               tbb::make_filter<int, void>(tbb::filter_mode::serial_in_order, [&](int k) {
+                const long turn = output_turn.load(std::memory_order_acquire);
+                LoopSlot& slot = pool[static_cast<std::size_t>(k)];
+                [[maybe_unused]] const int stage = slot.stage.load(std::memory_order_acquire);
+                assert(stage == 2);
                 finishFrame(k);
-                pool[static_cast<std::size_t>(k)].busy = false;
+                slot.stage.store(0, std::memory_order_relaxed);
+                slot.busy = false;
+                output_turn.store(turn + 1, std::memory_order_release);
               }));
     };
     if (arena) {
@@ -288,12 +324,24 @@ FrameLoopStats frameLoop(FrameSource& source, const FrameLoopOptions& options,
     } else {
       body();
     }
+    // Everything the filters wrote happens before this thread reads the results.
+    static_cast<void>(sequence.load(std::memory_order_acquire));
+    static_cast<void>(output_turn.load(std::memory_order_acquire));
   }
   stats.wall_ns = nowNs() - start;
-  std::sort(latencies.begin(), latencies.end());
-  stats.latency_p50_ns = percentile(latencies, 0.50);
-  stats.latency_p99_ns = percentile(latencies, 0.99);
-  stats.latency_max_ns = latencies.empty() ? 0 : latencies.back();
+  for (auto& v : latencies) std::sort(v.begin(), v.end());
+  stats.latency_p50_ns = percentile(latencies[0], 0.50);
+  stats.latency_p99_ns = percentile(latencies[0], 0.99);
+  stats.latency_max_ns = latencies[0].empty() ? 0 : latencies[0].back();
+  LatencyParts& p = stats.parts;
+  p.fetch_p50_ns = percentile(latencies[1], 0.50);
+  p.fetch_p99_ns = percentile(latencies[1], 0.99);
+  p.queue_p50_ns = percentile(latencies[2], 0.50);
+  p.queue_p99_ns = percentile(latencies[2], 0.99);
+  p.work_p50_ns = percentile(latencies[3], 0.50);
+  p.work_p99_ns = percentile(latencies[3], 0.99);
+  p.output_p50_ns = percentile(latencies[4], 0.50);
+  p.output_p99_ns = percentile(latencies[4], 0.99);
   return stats;
 }
 
@@ -493,6 +541,7 @@ FramePipelineStats FramePipeline::run(FrameSource& source, const RobotTrajectory
   stats.latency_p50_ns = loop_stats.latency_p50_ns;
   stats.latency_p99_ns = loop_stats.latency_p99_ns;
   stats.latency_max_ns = loop_stats.latency_max_ns;
+  stats.latency_parts = loop_stats.parts;
   stats.threads = loop_stats.threads;
   stats.tokens = loop_stats.tokens;
   return stats;

@@ -126,6 +126,17 @@ struct FrameLoopPlan {
 };
 FrameLoopPlan planFrameLoop(const FrameLoopOptions& options);
 
+/// Where per-frame latency goes, p50 and p99 of each part (ns): fetch = available -> the frame read
+/// and its image copied (waiting for the source, waking the reading thread); queue = fetched ->
+/// its work starts (waiting for a thread); work; output = work done -> `done` returned (waiting
+/// for earlier frames to leave in order, and `done` itself).
+struct LatencyParts {
+  std::int64_t fetch_p50_ns = 0, fetch_p99_ns = 0;
+  std::int64_t queue_p50_ns = 0, queue_p99_ns = 0;
+  std::int64_t work_p50_ns = 0, work_p99_ns = 0;
+  std::int64_t output_p50_ns = 0, output_p99_ns = 0;
+};
+
 /// Wall time and per-frame latency (Frame::available_ns -> the frame's `done` returned).
 struct FrameLoopStats {
   long frames = 0;
@@ -133,6 +144,7 @@ struct FrameLoopStats {
   std::int64_t latency_p50_ns = 0;
   std::int64_t latency_p99_ns = 0;
   std::int64_t latency_max_ns = 0;
+  LatencyParts parts;
   int threads = 1;
   int tokens = 1;
   double framesPerSecond() const { return wall_ns > 0 ? frames * 1e9 / wall_ns : 0.0; }
@@ -196,6 +208,7 @@ struct FramePipelineStats {
   std::int64_t latency_p50_ns = 0;  ///< frame handed to the pipeline -> its points appended
   std::int64_t latency_p99_ns = 0;
   std::int64_t latency_max_ns = 0;
+  LatencyParts latency_parts;
   int threads = 1;  ///< threads the run could use
   int tokens = 1;   ///< frames in flight at most
 

@@ -372,7 +372,7 @@ void StripeExtractor::extractStrongest(const ImageView& image, StripeProfile& pr
   params.min_peak_intensity = options_.min_peak_intensity;
   const detail::RefineOutputs out{lane_status_.data(), lane_num_.data(), lane_den_.data(),
                                   lane_width_.data(), lane_saturated_.data()};
-  if (options_.simd == SimdLevel::kAvx2) {
+  if (options_.simd == SimdLevel::kAvx2 || options_.simd == SimdLevel::kAvx512) {
 #if defined(LSCAN_PIPELINE_HAVE_AVX2_TU)
     detail::refineLinesAvx2(params, coarse_.max_value.data(), coarse_.peak.data(), lines, out);
 #endif

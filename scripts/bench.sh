@@ -3,7 +3,7 @@
 #  1. `lscan bench` on a twin scan recording of at least 2000 frames of 1280 x 1024 (simulated once
 #     into BUILD/bench/scan: the prism sweep at 5.5 mm/s instead of 50 gives about 2090 frames,
 #     2.7 GB), with the twin's true sensor model, 2 threads, medians of 5 runs. It reads the
-#     recording from the page cache after one untimed pass.
+#     recording from the page cache (made resident, in huge pages, before every timed run).
 #  2. every Google Benchmark kernel that is built (BUILD/bin/*_bench), medians of 5 runs.
 # Machines are shared and noisy: compare the ratios measured within one run.
 set -euo pipefail
@@ -22,7 +22,12 @@ if [ ! -f "$dir/scan/sequence.yaml" ]; then
   mkdir -p "$dir"
   "$lscan" simulate scan --out "$dir/scan" --speed "$speed_mm_s" --seed 3
 fi
-echo "== lscan bench ($threads threads)"
+# A recording just written (or read through 4 KiB pages) sits in the page cache as small pages;
+# `lscan bench` maps it with huge pages, which the kernel only builds when it reads the file in.
+# So drop the file's cached pages once (dd's nocache with count=0 drops a whole file): the bench's
+# untimed populate step reads it back in 2 MiB pages, and every timed run reads the page cache.
+dd if="$dir/scan/frames.raw" iflag=nocache count=0 status=none || true
+echo "== lscan bench ($threads threads; $(uptime | sed 's/.*load/load/'))"
 "$lscan" bench "$dir/scan" --calib "$dir/scan/truth.yaml" --config config/pipeline.yaml \
   --threads "$threads" --repeat 5
 

@@ -40,11 +40,12 @@ template <class V>
 void visit(V& v, PipelineConfig& c) {
   // "auto" (first) is the widest level this CPU has: the extractor's default. Listing it first
   // makes `config show` print the level it resolved to.
-  const std::array<Choice<SimdLevel>, 4> simd_levels = {{
+  const std::array<Choice<SimdLevel>, 5> simd_levels = {{
       {"auto", detectSimdLevel()},
       {"scalar", SimdLevel::kScalar},
       {"sse2", SimdLevel::kSse2},
       {"avx2", SimdLevel::kAvx2},
+      {"avx512", SimdLevel::kAvx512},
   }};
   StripeExtractorOptions& x = c.frame.extractor;
   v.section("extractor");

@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include <array>
 #include <cmath>
 #include <iostream>
 #include <random>
@@ -54,7 +55,8 @@ void referencePeaks(const ImageView& image, ScanAxis axis, std::vector<std::uint
 
 std::vector<SimdLevel> supportedLevels() {
   std::vector<SimdLevel> levels;
-  for (SimdLevel l : {SimdLevel::kScalar, SimdLevel::kSse2, SimdLevel::kAvx2})
+  for (SimdLevel l :
+       {SimdLevel::kScalar, SimdLevel::kSse2, SimdLevel::kAvx2, SimdLevel::kAvx512})
     if (simdLevelSupported(l)) levels.push_back(l);
   return levels;
 }
@@ -65,6 +67,8 @@ TEST(CoarsePeak, DetectedLevelIsSupported) {
 #if defined(__x86_64__)
   EXPECT_TRUE(simdLevelSupported(SimdLevel::kSse2));
   EXPECT_EQ(simdLevelSupported(SimdLevel::kAvx2), __builtin_cpu_supports("avx2") != 0);
+  EXPECT_EQ(simdLevelSupported(SimdLevel::kAvx512),
+            __builtin_cpu_supports("avx512f") != 0 && __builtin_cpu_supports("avx512bw") != 0);
 #endif
 }
 
@@ -79,7 +83,8 @@ TEST(CoarsePeak, AllLevelsMatchTheRunningArgmaxOnRandomImages) {
                         {16, 33, 1, 256, 8},     {17, 9, 0, 2, 1},      {31, 64, 5, 256, 8},
                         {32, 17, 0, 4, 8},       {33, 100, 7, 256, 16}, {100, 31, 0, 256, 3},
                         {127, 50, 1, 5, 8},      {129, 70, 0, 256, 8},  {200, 3000, 0, 256, 8},
-                        {1280, 1024, 0, 256, 8}, {1280, 64, 64, 2, 8}};
+                        {1280, 1024, 0, 256, 8}, {1280, 64, 64, 2, 8},  {64, 20, 3, 256, 8},
+                        {300, 40, 0, 256, 8},    {1343, 33, 5, 256, 8}, {2600, 17, 0, 256, 4}};
   std::uint32_t seed = 1;
   for (const Case& c : cases) {
     const StridedImage image = randomImage(c.width, c.height, c.padding, c.levels, seed++);
@@ -101,6 +106,24 @@ TEST(CoarsePeak, AllLevelsMatchTheRunningArgmaxOnRandomImages) {
         if (first_block_max.empty()) first_block_max = peaks.block_max;
         ASSERT_EQ(peaks.block_max, first_block_max);  // identical block maxima at every level
         ASSERT_LE(peaks.block_count, 255);
+      }
+    }
+  }
+}
+
+TEST(CoarsePeak, SumBytesIsTheSameAtEveryLevel) {
+  // Odd widths and strides exercise every tail of the vector loops; two-level images (0 or 255)
+  // the widest partial sums.
+  std::uint32_t seed = 11;
+  for (const auto& [w, h, pad] : {std::array<int, 3>{1, 1, 0}, {63, 5, 1}, {64, 3, 0},
+                                   {200, 7, 9}, {1280, 1024, 0}, {1283, 17, 13}}) {
+    for (int levels : {256, 2}) {
+      StridedImage image = randomImage(w, h, pad, levels, seed++);
+      std::uint64_t expected = 0;
+      for (int v = 0; v < h; ++v)
+        for (int u = 0; u < w; ++u) expected += image.view.row(v)[u];
+      for (SimdLevel level : supportedLevels()) {
+        EXPECT_EQ(sumBytes(image.view, level), expected) << w << "x" << h << " " << toString(level);
       }
     }
   }

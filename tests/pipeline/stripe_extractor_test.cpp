@@ -255,7 +255,7 @@ TEST(StripeExtractor, InstructionSetsGiveIdenticalProfiles) {
     options.simd = SimdLevel::kScalar;
     StripeProfile reference;
     StripeExtractor(f.image.width, f.image.height, options).extract(f.image.view(), reference);
-    for (SimdLevel level : {SimdLevel::kSse2, SimdLevel::kAvx2}) {
+    for (SimdLevel level : {SimdLevel::kSse2, SimdLevel::kAvx2, SimdLevel::kAvx512}) {
       if (!simdLevelSupported(level)) continue;
       options.simd = level;
       StripeProfile profile;
