@@ -20,6 +20,9 @@ add_executable(lscan
 target_link_libraries(lscan PRIVATE lscan::calib lscan::pipeline lscan::registration lscan::sim
                                     lscan::version lscan::cli_common CLI11::CLI11)
 lscan_set_warnings(lscan)
+# CLI11 is header-only and every command includes it: parsed once (README, "Build time").
+target_precompile_headers(lscan PRIVATE <CLI/CLI.hpp> <Eigen/Core> <Eigen/Geometry> <filesystem>
+                                        <iostream> <string> <vector>)
 
 # lscan::report — PNG plots (OpenCV drawing, private) and a tiny HTML page builder for reports.
 add_library(lscan_report report/plot.cpp report/html.cpp)

@@ -8,7 +8,9 @@
 #   DURATION_S  default 1800
 #   LSCAN       default build/bin/lscan
 #   LINE_YAML   default config/line.yaml (on-site calibration on the twin, endless cell)
-# Prints one summary line; the parts go to $SOAK_DIR/parts.jsonl (a fresh temp dir by default).
+# Prints one summary line; the parts go to $SOAK_DIR/parts.jsonl (a fresh temp dir by default) and
+# the RSS samples to $SOAK_DIR/rss.csv (seconds since the start, kB). Growth is also given for the
+# second half alone: allocator warm-up shows in the first half, a leak in both.
 set -euo pipefail
 duration=${1:-1800}
 lscan=${2:-build/bin/lscan}
@@ -27,6 +29,8 @@ trap 'kill -TERM $pid 2>/dev/null || true' INT TERM
 while kill -0 "$pid" 2>/dev/null && [ ! -s "$dir/parts.jsonl" ]; do sleep 0.5; done
 start_kb=$(rss_kb "$pid")
 start_s=$SECONDS
+echo "t_s,rss_kb" > "$dir/rss.csv"
+echo "0,${start_kb:-0}" >> "$dir/rss.csv"
 end_kb=$start_kb
 max_kb=${start_kb:-0}
 while kill -0 "$pid" 2>/dev/null; do
@@ -34,6 +38,7 @@ while kill -0 "$pid" 2>/dev/null; do
   if [ -n "$now_kb" ]; then
     end_kb=$now_kb
     [ "$now_kb" -gt "$max_kb" ] && max_kb=$now_kb
+    echo "$((SECONDS - start_s)),$now_kb" >> "$dir/rss.csv"
   fi
   sleep 5
 done
@@ -52,5 +57,10 @@ awk -v d="$duration" -v s="$((SECONDS - start_s))" -v p="$parts" -v ok="${ok:-0}
   printf "soak: %d s requested, %d s sampled, %d parts (%d ok), RSS start %.1f MB, end %.1f MB, " \
          "max %.1f MB, growth %+.1f MB (%+.2f %%), exit %d; parts and log in %s\n",
          d, s, p, ok, a / 1024, b / 1024, m / 1024, (b - a) / 1024, 100 * (b - a) / a, c, dir }'
+# The second half: RSS at the first sample past half the sampled time, and at the end.
+awk -F, 'NR == 1 { next } { t[NR] = $1; r[NR] = $2; n = NR }
+  END { half = t[n] / 2; for (i = 2; i <= n; ++i) if (t[i] >= half) { h = r[i]; ht = t[i]; break }
+        if (h > 0) printf "soak: second half (%d s .. %d s): RSS %.1f MB -> %.1f MB, %+.1f MB\n",
+                          ht, t[n], h / 1024, r[n] / 1024, (r[n] - h) / 1024 }' "$dir/rss.csv"
 tail -n 1 "$dir/stderr.log" >&2
 exit "$code"

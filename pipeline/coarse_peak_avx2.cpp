@@ -163,8 +163,13 @@ LSCAN_AVX512 std::uint64_t sumBytesAvx512(const std::uint8_t* data, std::size_t 
     acc0 = _mm512_add_epi64(acc0, _mm512_sad_epu8(_mm512_loadu_si512(data + i), zero));
     acc1 = _mm512_add_epi64(acc1, _mm512_sad_epu8(_mm512_loadu_si512(data + i + 64), zero));
   }
-  return static_cast<std::uint64_t>(_mm512_reduce_add_epi64(_mm512_add_epi64(acc0, acc1))) +
-         sumBytesAvx2(data + i, n - i);
+  // The horizontal sum through memory: GCC 12's _mm512_reduce_add_epi64 trips -Wuninitialized
+  // inside its own header (_mm256_undefined_si256).
+  alignas(64) std::uint64_t lanes[8];
+  _mm512_store_si512(lanes, _mm512_add_epi64(acc0, acc1));
+  std::uint64_t sum = 0;
+  for (const std::uint64_t lane : lanes) sum += lane;
+  return sum + sumBytesAvx2(data + i, n - i);
 }
 
 #undef LSCAN_AVX512

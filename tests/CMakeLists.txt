@@ -1,9 +1,19 @@
 include(GoogleTest)
 
+# One precompiled header for every test executable: GoogleTest, Eigen and the standard library are
+# parsed once instead of in each of the ~70 test sources (README, "Build time").
+add_library(lscan_test_pch OBJECT ${CMAKE_CURRENT_SOURCE_DIR}/support/precompiled.cpp)
+target_link_libraries(lscan_test_pch PRIVATE GTest::gtest Eigen3::Eigen)
+target_precompile_headers(lscan_test_pch PRIVATE
+  <gtest/gtest.h> <Eigen/Core> <Eigen/Geometry> <algorithm> <cmath> <cstdint> <filesystem>
+  <fstream> <map> <memory> <optional> <sstream> <string> <vector>)
+lscan_set_warnings(lscan_test_pch)
+
 # One test executable per area. lscan_add_test(NAME SOURCES ... LIBS ... [LABELS ...])
 function(lscan_add_test name)
   cmake_parse_arguments(ARG "" "" "SOURCES;LIBS;LABELS" ${ARGN})
   add_executable(${name} ${ARG_SOURCES})
+  target_precompile_headers(${name} REUSE_FROM lscan_test_pch)
   target_link_libraries(${name} PRIVATE ${ARG_LIBS} GTest::gtest GTest::gtest_main)
   target_compile_definitions(${name} PRIVATE LSCAN_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   # Shared test fixtures: #include "support/...".
