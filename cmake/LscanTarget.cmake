@@ -1,8 +1,11 @@
 # One place for the compile settings every lscan target shares.
 function(lscan_set_warnings target)
   # -Wno-restrict: GCC 12's -Wrestrict misfires on std::string concatenation (GCC PR 105651).
+  # -Wno-stringop-overflow: so does its -Wstringop-overflow on std::string's operator+ and
+  # resize inlined through a precompiled header (GCC PR 106199); ASan checks real overflows.
   target_compile_options(${target} PRIVATE -Wall -Wextra -Wpedantic -Wshadow=local
-                                           -Wno-deprecated-enum-enum-conversion -Wno-restrict)
+                                           -Wno-deprecated-enum-enum-conversion -Wno-restrict
+                                           -Wno-stringop-overflow)
   if(LSCAN_WERROR)
     target_compile_options(${target} PRIVATE -Werror)
   endif()

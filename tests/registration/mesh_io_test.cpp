@@ -4,6 +4,8 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+
 #include <cstdint>
 #include <cstring>
 #include <fstream>
@@ -131,7 +133,7 @@ std::string binaryPlyCube(double a, size_t drop_bytes = 0) {
     const int flags = 7;
     s.append(reinterpret_cast<const char*>(&flags), 4);
   }
-  s.resize(s.size() - drop_bytes);
+  s.erase(s.size() - std::min(drop_bytes, s.size()));  // (resize: a GCC 12 stringop false positive)
   return s;
 }
 
