@@ -76,7 +76,11 @@ inline void expectNames(const InputError& e, std::string_view file_suffix, int l
   EXPECT_EQ(e.field(), field) << what;
   EXPECT_NE(what.find(std::string(file_suffix)), std::string::npos) << what;
   if (line > 0) {
-    EXPECT_NE(what.find(":" + std::to_string(line) + ":"), std::string::npos) << what;
+    // Built by appending: GCC 12 misreads `":" + std::to_string(line)` (-Warray-bounds).
+    std::string needle = ":";
+    needle += std::to_string(line);
+    needle += ':';
+    EXPECT_NE(what.find(needle), std::string::npos) << what;
   }
   if (!field.empty()) {
     EXPECT_NE(what.find(std::string(field)), std::string::npos) << what;
