@@ -42,6 +42,7 @@
 #include "registration/mesh.hpp"
 #include "registration/model_sampling.hpp"
 #include "registration/registration_model.hpp"
+#include "registration/icp_fixture.hpp"
 #include "registration/test_shapes.hpp"
 #include "sim/prism_model.hpp"
 
@@ -102,17 +103,14 @@ Eigen::Isometry3d perturbed(const Eigen::Isometry3d& T, std::mt19937_64& rng, do
   return delta * T;
 }
 
-/// Largest displacement between two T_model_scan over the model's box corners (mm).
-double poseErrorMm(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b,
-                   const lscan::registration::BoundingBox& box) {
-  double worst = 0.0;
-  for (int k = 0; k < 8; ++k) {
-    const Eigen::Vector3d p((k & 1) ? box.max_mm.x() : box.min_mm.x(),
-                            (k & 2) ? box.max_mm.y() : box.min_mm.y(),
-                            (k & 4) ? box.max_mm.z() : box.min_mm.z());
-    worst = std::max(worst, (a.inverse() * p - b.inverse() * p).norm());
-  }
-  return worst;
+/// A sensor's view direction from the upper hemisphere of the object (a sensor above a part
+/// standing on its base), tilted up to 45 deg from straight down, uniform over that cap's area.
+Eigen::Vector3d randomViewFromAbove(std::mt19937_64& rng) {
+  std::uniform_real_distribution<double> uniform(0.0, 1.0);
+  const double tilt = 45.0 * kDeg * std::sqrt(uniform(rng));
+  const double azimuth = 2.0 * 3.14159265358979323846 * uniform(rng);
+  return {std::sin(tilt) * std::cos(azimuth), std::sin(tilt) * std::sin(azimuth),
+          -std::cos(tilt)};
 }
 
 /// A noisy scan of the side of the mesh facing a sensor that looks along `view_object`, in the
@@ -213,7 +211,6 @@ int main(int argc, char** argv) {
   setenv("OMP_NUM_THREADS", "2", 0);
 
   const TriangleMesh mesh = prismMesh();
-  const lscan::registration::BoundingBox box = lscan::registration::boundingBox(mesh);
   auto t0 = Clock::now();
   const OrientedCloud model_cloud =
       lscan::registration::sampleSurface(mesh, {.point_count = 50000, .seed = 1});
@@ -318,7 +315,7 @@ int main(int argc, char** argv) {
       ms.push_back(msSince(a));
       row.iterations = std::max(row.iterations, res.iterations);
       row.all_ok = row.all_ok && res.ok;
-      row.worst_error_mm = std::max(row.worst_error_mm, poseErrorMm(res.T, truth, box));
+      row.worst_error_mm = std::max(row.worst_error_mm, lscan::registration::test::maxDisplacementMm(res.T, truth, mesh));
       row.worst_rotation_deg = std::max(
           row.worst_rotation_deg,
           Eigen::AngleAxisd(res.T.linear().transpose() * truth.linear()).angle() / kDeg);
@@ -344,24 +341,19 @@ int main(int argc, char** argv) {
   std::fflush(stdout);
 
   if (global_trials > 0) {
-    // Uniformly random poses; the view comes from the upper hemisphere of the object (a sensor
-    // above a part standing on its base), tilted up to 45 deg.
+    // Uniformly random poses, seen from above (randomViewFromAbove).
     int success = 0, not_registered = 0, wrong = 0;
     std::vector<double> ms;
-    std::uniform_real_distribution<double> uniform(0.0, 1.0);
     for (int k = 0; k < global_trials; ++k) {
       const Eigen::Isometry3d T_true = uniformPose(rng, 300.0);
-      const double tilt = 45.0 * kDeg * std::sqrt(uniform(rng));
-      const double azimuth = 2.0 * 3.14159265358979323846 * uniform(rng);
-      const Eigen::Vector3d view(std::sin(tilt) * std::cos(azimuth),
-                                 std::sin(tilt) * std::sin(azimuth), -std::cos(tilt));
+      const Eigen::Vector3d view = randomViewFromAbove(rng);
       const Scan s =
           visibleScan(mesh, T_true, view, global_points, 1000 + static_cast<std::uint64_t>(k));
       const Eigen::Vector3d viewpoint = T_true.inverse() * (model.centroid_mm() - 500.0 * view);
       const auto a = Clock::now();
       const lscan::registration::GlobalAlignmentResult g = aligner.align(s.points, viewpoint);
       ms.push_back(msSince(a));
-      const double error = poseErrorMm(g.icp.T_model_scan, T_true, box);
+      const double error = lscan::registration::test::maxDisplacementMm(g.icp.T_model_scan, T_true, mesh);
       if (!g.icp.registered) {
         ++not_registered;
         std::printf("  global trial %d: not registered: %s\n", k, g.icp.reason.c_str());
@@ -388,14 +380,10 @@ int main(int argc, char** argv) {
         {"notched prism x0.8", lscan::registration::test::makeNotchedPrism(0.8)}};
     int refused = 0;
     std::vector<double> ms, fitness;
-    std::uniform_real_distribution<double> uniform(0.0, 1.0);
     for (int k = 0; k < other_trials; ++k) {
       const auto& [name, other] = others[static_cast<std::size_t>(k) % others.size()];
       const Eigen::Isometry3d T_true = uniformPose(rng, 300.0);
-      const double tilt = 45.0 * kDeg * std::sqrt(uniform(rng));
-      const double azimuth = 2.0 * 3.14159265358979323846 * uniform(rng);
-      const Eigen::Vector3d view(std::sin(tilt) * std::cos(azimuth),
-                                 std::sin(tilt) * std::sin(azimuth), -std::cos(tilt));
+      const Eigen::Vector3d view = randomViewFromAbove(rng);
       const Scan s =
           visibleScan(other, T_true, view, global_points, 5000 + static_cast<std::uint64_t>(k));
       const Eigen::Vector3d centre =
