@@ -181,6 +181,24 @@ struct Row {
 
 }  // namespace
 
+/// One PCL ICP variant from `guess`, run to convergence within the bench's gate and iteration cap
+/// (PCL reports no iteration count).
+template <class Icp, class CloudPtr>
+RunResult runPclIcp(Icp& icp, const CloudPtr& source, const CloudPtr& target,
+                    const Eigen::Isometry3d& guess, double max_correspondence_mm,
+                    int max_iterations) {
+  icp.setInputSource(source);
+  icp.setInputTarget(target);
+  icp.setMaxCorrespondenceDistance(max_correspondence_mm);
+  icp.setMaximumIterations(max_iterations);
+  icp.setTransformationEpsilon(1e-12);
+  icp.setEuclideanFitnessEpsilon(1e-12);
+  typename Icp::PointCloudSource aligned;
+  icp.align(aligned, guess.matrix().cast<float>());
+  const Eigen::Matrix4f T = icp.getFinalTransformation();
+  return RunResult{fromMatrix(T.cast<double>()), -1, icp.hasConverged()};
+}
+
 int main(int argc, char** argv) {
   int runs = 5;
   int global_trials = 200;
@@ -260,33 +278,16 @@ int main(int argc, char** argv) {
     variants.push_back({"pcl-icp",
                         [&](const Eigen::Isometry3d& guess) {
                           pcl::IterativeClosestPoint<pcl::PointXYZ, pcl::PointXYZ> icp;
-                          icp.setInputSource(source_xyz);
-                          icp.setInputTarget(target_xyz);
-                          icp.setMaxCorrespondenceDistance(kMaxCorrespondenceMm);
-                          icp.setMaximumIterations(kMaxIterations);
-                          icp.setTransformationEpsilon(1e-12);
-                          icp.setEuclideanFitnessEpsilon(1e-12);
-                          pcl::PointCloud<pcl::PointXYZ> aligned;
-                          icp.align(aligned, guess.matrix().cast<float>());
-                          return RunResult{
-                              fromMatrix(icp.getFinalTransformation().cast<double>()), -1,
-                              icp.hasConverged()};
+                          return runPclIcp(icp, source_xyz, target_xyz, guess, kMaxCorrespondenceMm,
+                                           kMaxIterations);
                         },
                         3});
   }
   variants.push_back({"pcl-icp-n", [&](const Eigen::Isometry3d& guess) {
                         pcl::IterativeClosestPointWithNormals<pcl::PointNormal, pcl::PointNormal>
                             icp;
-                        icp.setInputSource(source_n);
-                        icp.setInputTarget(target_n);
-                        icp.setMaxCorrespondenceDistance(kMaxCorrespondenceMm);
-                        icp.setMaximumIterations(kMaxIterations);
-                        icp.setTransformationEpsilon(1e-12);
-                        icp.setEuclideanFitnessEpsilon(1e-12);
-                        pcl::PointCloud<pcl::PointNormal> aligned;
-                        icp.align(aligned, guess.matrix().cast<float>());
-                        return RunResult{fromMatrix(icp.getFinalTransformation().cast<double>()),
-                                         -1, icp.hasConverged()};
+                        return runPclIcp(icp, source_n, target_n, guess, kMaxCorrespondenceMm,
+                                         kMaxIterations);
                       }});
 #ifdef LSCAN_BENCH_OPEN3D
   open3d::geometry::PointCloud o3d_source, o3d_target;
