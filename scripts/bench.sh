@@ -4,7 +4,8 @@
 #     into BUILD/bench/scan: the prism sweep at 5.5 mm/s instead of 50 gives about 2090 frames,
 #     2.7 GB), with the twin's true sensor model, 2 threads, medians of 5 runs. It reads the
 #     recording from the page cache (made resident, in huge pages, before every timed run).
-#  2. every Google Benchmark kernel that is built (BUILD/bin/*_bench), medians of 5 runs.
+#  2. the Google Benchmark kernels (extract_bench, twin_bench), medians of 5 runs;
+#  3. registration_bench: ICP against PCL and Open3D, global alignment (about 4 minutes).
 # Machines are shared and noisy: compare the ratios measured within one run.
 set -euo pipefail
 build=${1:-build}
@@ -31,13 +32,22 @@ echo "== lscan bench ($threads threads; $(uptime | sed 's/.*load/load/'))"
 "$lscan" bench "$dir/scan" --calib "$dir/scan/truth.yaml" --config config/pipeline.yaml \
   --threads "$threads" --repeat 5
 
+# 2. The Google Benchmark kernels (they take Google Benchmark's flags).
 ran=0
-for b in "$build"/bin/*_bench; do
+for name in extract_bench twin_bench; do
+  b="$build/bin/$name"
   [ -x "$b" ] || continue
-  echo "== $(basename "$b")"
+  echo "== $name"
   "$b" --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
   ran=1
 done
+# 3. Registration: lscan's ICP against PCL's and Open3D's on the same clouds and starts, then 200
+#    global alignments from random poses and 30 scans of other objects (flags of its own).
+if [ -x "$build/bin/registration_bench" ]; then
+  echo "== registration_bench"
+  "$build/bin/registration_bench"
+  ran=1
+fi
 if [ "$ran" -eq 0 ]; then
   echo "bench: no benchmarks built in $build/bin" >&2
   exit 1
