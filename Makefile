@@ -6,6 +6,11 @@ BUILD_DIR  ?= build
 BUILD_TYPE ?= Release
 JOBS       ?= $(shell nproc)
 CMAKE_ARGS ?=
+# Ninja schedules every object file of every target as soon as its inputs exist (the Makefile
+# generator builds target after target, leaving a core idle behind each target's slowest file).
+# An existing build tree keeps the generator it was made with.
+GENERATOR  ?= Ninja
+gen_arg = $(if $(wildcard $(1)/CMakeCache.txt),,-G "$(GENERATOR)")
 
 .PHONY: all deps configure build test test-asan test-tsan bench demo clean format
 
@@ -15,10 +20,10 @@ deps:
 	@./scripts/install-deps.sh
 
 $(BUILD_DIR)/CMakeCache.txt: | deps
-	cmake -S . -B $(BUILD_DIR) -DCMAKE_BUILD_TYPE=$(BUILD_TYPE) $(CMAKE_ARGS)
+	cmake -S . -B $(BUILD_DIR) $(call gen_arg,$(BUILD_DIR)) -DCMAKE_BUILD_TYPE=$(BUILD_TYPE) $(CMAKE_ARGS)
 
 configure: deps
-	cmake -S . -B $(BUILD_DIR) -DCMAKE_BUILD_TYPE=$(BUILD_TYPE) $(CMAKE_ARGS)
+	cmake -S . -B $(BUILD_DIR) $(call gen_arg,$(BUILD_DIR)) -DCMAKE_BUILD_TYPE=$(BUILD_TYPE) $(CMAKE_ARGS)
 
 build: deps $(BUILD_DIR)/CMakeCache.txt
 	cmake --build $(BUILD_DIR) -j $(JOBS)
@@ -28,7 +33,7 @@ test: build
 
 # Address + undefined-behaviour sanitizers, in a build tree of their own.
 test-asan: deps
-	cmake -S . -B build-asan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DLSCAN_SANITIZE=address
+	cmake -S . -B build-asan $(call gen_arg,build-asan) -DCMAKE_BUILD_TYPE=RelWithDebInfo -DLSCAN_SANITIZE=address
 	cmake --build build-asan -j $(JOBS)
 	ctest --test-dir build-asan --output-on-failure -j $(JOBS)
 
@@ -38,7 +43,7 @@ test-asan: deps
 # objects built inside libtbb (not instrumented), see the file.
 TSAN_TESTS ?= test_frame_pipeline
 test-tsan: deps
-	cmake -S . -B build-tsan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DLSCAN_SANITIZE=thread \
+	cmake -S . -B build-tsan $(call gen_arg,build-tsan) -DCMAKE_BUILD_TYPE=RelWithDebInfo -DLSCAN_SANITIZE=thread \
 	  -DLSCAN_BUILD_BENCH=OFF
 	cmake --build build-tsan -j $(JOBS) --target $(TSAN_TESTS)
 	TSAN_OPTIONS="halt_on_error=1 second_deadlock_stack=1 suppressions=$(CURDIR)/tests/frame_pipeline/tsan.supp" \

@@ -4,7 +4,7 @@
 set -euo pipefail
 
 packages=(
-  build-essential cmake pkg-config make
+  build-essential cmake ninja-build pkg-config make
   libeigen3-dev libopencv-dev libpcl-dev libtbb-dev libflann-dev libceres-dev
   libcli11-dev libgtest-dev libgmock-dev libbenchmark-dev libyaml-cpp-dev
   libopen3d-dev  # only bench/registration_bench links it: Open3D's ICP side by side with lscan's
