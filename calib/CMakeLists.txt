@@ -27,6 +27,7 @@ target_sources(lscan_calib PRIVATE
   plane_fit.cpp
   camera_calibration.cpp
   joint_refinement.cpp
+  dense_solvers.cpp
 )
 target_include_directories(lscan_calib PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(lscan_calib

@@ -1,4 +1,5 @@
 #include "calib/hand_eye.hpp"
+#include "calib/dense_solvers.hpp"
 
 #include <Eigen/Dense>
 #include <algorithm>
@@ -77,10 +78,10 @@ AxisSpread axisSpread(const std::vector<HandEyeView>& views, const std::vector<H
     ++s.count;
   }
   if (s.count == 0) return s;
-  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(M);  // ascending eigenvalues
-  const Eigen::Vector3d l = eig.eigenvalues().cwiseMax(0.0);
-  s.dominant = eig.eigenvectors().col(2);
-  s.weakest = eig.eigenvectors().col(0);
+  const SymmetricEigen3 eig = symmetricEigen(M);  // ascending eigenvalues
+  const Eigen::Vector3d l = eig.values.cwiseMax(0.0);
+  s.dominant = eig.vectors.col(2);
+  s.weakest = eig.vectors.col(0);
   s.spread_rad = l(2) > 0.0 ? 2.0 * std::atan(std::sqrt(l(1) / l(2))) : 0.0;
   return s;
 }
@@ -109,8 +110,7 @@ void rotationSystemConditioning(const std::vector<HandEyeView>& views,
     const Eigen::Vector3d Pc = modifiedRodrigues(motionB(views, pairs[k].i, pairs[k].j).rotation());
     S.block<3, 3>(3 * k, 0) = skew(Pg + Pc);
   }
-  const Eigen::JacobiSVD<Eigen::MatrixXd> svd(S);
-  const Eigen::VectorXd& sv = svd.singularValues();
+  const Eigen::Vector3d sv = svdOfRows(S).singular_values;
   result.rotation_system_min_singular = sv(2);
   result.rotation_system_condition =
       sv(2) > 0.0 ? sv(0) / sv(2) : std::numeric_limits<double>::infinity();
@@ -131,7 +131,7 @@ Eigen::Isometry3d solveTsaiLenz(const std::vector<HandEyeView>& views,
     S.block<3, 3>(3 * k, 0) = skew(Pg + Pc);
     r.segment<3>(3 * k) = Pc - Pg;
   }
-  const Eigen::Vector3d P_prime = S.jacobiSvd(Eigen::ComputeThinU | Eigen::ComputeThinV).solve(r);
+  const Eigen::Vector3d P_prime = leastSquares3(S, r);
   const Eigen::Quaterniond q(1.0, P_prime.x(), P_prime.y(), P_prime.z());
   const Eigen::Matrix3d R_end_cam = q.normalized().toRotationMatrix();
 
@@ -143,7 +143,7 @@ Eigen::Isometry3d solveTsaiLenz(const std::vector<HandEyeView>& views,
     C.block<3, 3>(3 * k, 0) = A.rotation() - Eigen::Matrix3d::Identity();
     d.segment<3>(3 * k) = R_end_cam * B.translation() - A.translation();
   }
-  const Eigen::Vector3d t_end_cam = C.jacobiSvd(Eigen::ComputeThinU | Eigen::ComputeThinV).solve(d);
+  const Eigen::Vector3d t_end_cam = leastSquares3(C, d);
 
   Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
   X.linear() = R_end_cam;

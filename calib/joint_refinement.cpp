@@ -8,6 +8,7 @@
 #include <ceres/ceres.h>
 #include <ceres/rotation.h>
 
+#include "calib/dense_solvers.hpp"
 #include "calib/detail/joint_residuals.hpp"
 #include "calib/pose.hpp"
 #include "calib/triangulation.hpp"
@@ -389,9 +390,7 @@ JointRefinementResult refineJointly(const JointRefinementInput& input,
     ceres::SphereManifold<3>().PlusJacobian(b.n.data(), J_plus.data());
     s.plane_normal_covariance_cam = J_plus * C_n * J_plus.transpose();
   }
-  s.plane_normal_rad = std::sqrt(Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d>(C_n)
-                                     .eigenvalues()
-                                     .maxCoeff());
+  s.plane_normal_rad = std::sqrt(symmetricEigen(C_n).values.maxCoeff());
   s.plane_distance_mm = std::sqrt(C(offset[4], offset[4]));
 
   // Predicted uncertainty of a measured point at the working distance, image centre column:

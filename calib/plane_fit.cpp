@@ -1,4 +1,5 @@
 #include "calib/plane_fit.hpp"
+#include "calib/dense_solvers.hpp"
 
 #include <Eigen/Dense>
 #include <algorithm>
@@ -38,10 +39,10 @@ TlsPlane fitTls(std::span<const Eigen::Vector3d> points, const std::vector<unsig
     if (mask && !(*mask)[i]) continue;
     Q.row(row++) = (points[i] - centroid).transpose();
   }
-  const Eigen::JacobiSVD<Eigen::MatrixXd> svd(Q, Eigen::ComputeThinV);
+  const Svd3 svd = svdOfRows(Q);
   TlsPlane plane;
-  plane.singular_values = svd.singularValues();
-  plane.V = svd.matrixV();
+  plane.singular_values = svd.singular_values;
+  plane.V = svd.V;
   plane.normal = plane.V.col(2);
   plane.distance_mm = plane.normal.dot(centroid);
   if (plane.distance_mm < 0.0) {
@@ -172,8 +173,8 @@ std::optional<PlaneFit> fitLaserPlane(std::span<const Eigen::Vector3d> points_ca
   if (inliers > 3) {
     const double sigma2 = sum_r2 / (inliers - 3);
     fit.covariance = sigma2 * JtJ.ldlt().solve(Eigen::Matrix3d::Identity());
-    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> tilt(fit.covariance.topLeftCorner<2, 2>());
-    fit.normal_sigma_rad = std::sqrt(std::max(0.0, tilt.eigenvalues()(1)));
+    const SymmetricEigen2 tilt = symmetricEigen(Eigen::Matrix2d(fit.covariance.topLeftCorner<2, 2>()));
+    fit.normal_sigma_rad = std::sqrt(std::max(0.0, tilt.values(1)));
     fit.distance_sigma_mm = std::sqrt(std::max(0.0, fit.covariance(2, 2)));
   }
   return fit;
@@ -230,8 +231,7 @@ std::optional<PaperPlane> fitPaperPlane(std::span<const Eigen::Vector3d> points_
     AtA += row * row.transpose();
     Atb += row * p.z();
   }
-  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(AtA);
-  const Eigen::Vector3d ev = eig.eigenvalues();  // ascending
+  const Eigen::Vector3d ev = symmetricEigen(AtA).values;  // ascending
   if (!AtA.allFinite() || !(ev(0) > 1e-12 * ev(2))) {
     setReason(reason,
               "rank(A) < 3 in eq. (13): the points are collinear or the plane is parallel to z");

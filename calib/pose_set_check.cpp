@@ -1,12 +1,12 @@
 #include "calib/pose_set_check.hpp"
 
-#include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <limits>
 #include <map>
 
+#include "calib/dense_solvers.hpp"
 #include "calib/pose.hpp"
 
 namespace lscan::calib {
@@ -26,14 +26,14 @@ Eigen::Matrix3d pairInformation(const Eigen::Matrix3d& R_A) {
 }
 
 void fillEigen(const Eigen::Matrix3d& H, HandEyeConditioning& c) {
-  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(H);  // ascending
-  c.information_eigenvalues = eig.eigenvalues().cwiseMax(0.0);
+  const SymmetricEigen3 eig = symmetricEigen(H);  // ascending
+  c.information_eigenvalues = eig.values.cwiseMax(0.0);
   const double l_min = c.information_eigenvalues(0), l_max = c.information_eigenvalues(2);
   // Relative threshold: below it the matrix is singular to rounding.
   c.information_condition = l_min > 1e-12 * std::max(l_max, 1e-300) ? l_max / l_min : kInf;
   if (l_max > 0.0) {
-    c.weakest_direction_end = eig.eigenvectors().col(0);
-    c.least_excited_axis_end = eig.eigenvectors().col(2);
+    c.weakest_direction_end = eig.vectors.col(0);
+    c.least_excited_axis_end = eig.vectors.col(2);
   }
 }
 
@@ -185,11 +185,11 @@ PoseSetCheck checkPoseSet(const PoseSetInput& input, const PoseSetCheckOptions& 
   const Eigen::Isometry3d& X = *input.T_end_cam;
   // Candidate axes: eigenvectors of lambda_max and lambda_mid of H (of all pairs when the solver
   // would use none, e.g. rotations below its minimum).
-  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(c.pairs_used == 0 ? H_all : H_used);
+  const SymmetricEigen3 eig = symmetricEigen(c.pairs_used == 0 ? H_all : H_used);
   std::vector<Eigen::Vector3d> candidate_axes;
-  if (eig.eigenvalues()(2) > 1e-12) {
-    candidate_axes.push_back(eig.eigenvectors().col(2));
-    candidate_axes.push_back(eig.eigenvectors().col(1));
+  if (eig.values(2) > 1e-12) {
+    candidate_axes.push_back(eig.vectors.col(2));
+    candidate_axes.push_back(eig.vectors.col(1));
   } else {
     // No rotation at all: any two axes perpendicular to the optical axis of the first view.
     const Eigen::Vector3d z_end = X.linear().col(2);

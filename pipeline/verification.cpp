@@ -2,7 +2,6 @@
 
 #include <tbb/parallel_for.h>
 
-#include <Eigen/Eigenvalues>
 #include <Eigen/SVD>
 #include <algorithm>
 #include <cmath>
@@ -10,6 +9,7 @@
 #include <opencv2/core.hpp>
 #include <string>
 
+#include "calib/dense_solvers.hpp"
 #include "calib/input_error.hpp"
 #include "calib/plane_fit.hpp"
 #include "calib/sensor_model_io.hpp"
@@ -180,9 +180,9 @@ std::vector<GridCrossing> findGridCrossings(const calib::CameraModel& camera,
       mean /= static_cast<double>(local.size());
       Eigen::Matrix2d C = Eigen::Matrix2d::Zero();
       for (const auto& q : local) C += (q - mean) * (q - mean).transpose();
-      Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> eig(C);
-      const Eigen::Vector2d dir = eig.eigenvectors().col(1);
-      const double rms = std::sqrt(std::max(0.0, eig.eigenvalues()(0)) / local.size());
+      const calib::SymmetricEigen2 eig = calib::symmetricEigen(C);
+      const Eigen::Vector2d dir = eig.vectors.col(1);
+      const double rms = std::sqrt(std::max(0.0, eig.values(0)) / local.size());
       if (rms > options.max_fit_rms_mm) continue;
       // Angle between the stripe and the grid line (direction: the `along` axis).
       const double angle = std::acos(std::min(1.0, std::abs(dir(along))));

@@ -4,10 +4,10 @@
 
 #include <gtest/gtest.h>
 
-#include <Eigen/Eigenvalues>
 #include <filesystem>
 #include <random>
 
+#include "calib/dense_solvers.hpp"
 #include "registration/mesh.hpp"
 #include "registration/mesh_io.hpp"
 #include "sim/stl_io.hpp"
@@ -34,8 +34,7 @@ TEST(PrismModel, ClosedOutwardAndAsymmetric) {
   for (auto mat : m.materials) glass += mat == SurfaceMaterial::kGlass;
   EXPECT_EQ(glass, 2);
   // Distinct principal moments: no rotational symmetry that would make the pose ambiguous.
-  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(surfaceInertia(m));
-  const Eigen::Vector3d ev = eig.eigenvalues();
+  const Eigen::Vector3d ev = calib::symmetricEigen(surfaceInertia(m)).values;
   EXPECT_GT((ev[1] - ev[0]) / ev[2], 0.02) << ev.transpose();
   EXPECT_GT((ev[2] - ev[1]) / ev[2], 0.02) << ev.transpose();
   // No mirror symmetry either: the area centroid is off both vertical mid-planes.
