@@ -16,7 +16,10 @@
 // joint refinement's stated uncertainties, and the median compute time.
 //
 //   calibration_accuracy [--seeds N] [--first-seed S] [--threads T] [--fix-k3 0|1]
-//                        [--robot-prior 0|1] [--json] [--keep DIR]
+//                        [--robot-prior 0|1] [--json] [--keep DIR] [--scenario FILE]
+// --scenario renders the datasets from a scenario YAML (config/scenario-paper.yaml's keys) instead
+// of the built-in twin, e.g. bench/scenario-exact-images.yaml: image noise off, robot noise kept,
+// which measures how far the robot's pose error alone limits the hand-eye estimate.
 #include <tbb/global_control.h>
 #include <sys/resource.h>
 #include <unistd.h>
@@ -39,6 +42,7 @@
 
 #include "calib/calibration_dataset.hpp"
 #include "calib/camera_calibration.hpp"
+#include "calib/dense_solvers.hpp"
 #include "calib/laser_plane.hpp"
 #include "calib/pose.hpp"
 #include "calib/sensor_model_io.hpp"
@@ -257,11 +261,11 @@ std::vector<std::pair<std::string, double>> normalisedErrors(const calib::Sensor
   // Normal: the error along the two principal directions of its (rank-2) covariance.
   Eigen::Vector3d n_true = truth.laser_plane.normal_cam.normalized();
   const Eigen::Vector3d dn = m.laser_plane.normal_cam.normalized() - n_true;
-  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(s.plane_normal_covariance_cam);
+  const calib::SymmetricEigen3 eig = calib::symmetricEigen(s.plane_normal_covariance_cam);
   for (int k = 1; k < 3; ++k) {  // eigenvalue 0 (along n) first
-    const double sigma = std::sqrt(std::max(eig.eigenvalues()[k], 0.0));
+    const double sigma = std::sqrt(std::max(eig.values[k], 0.0));
     z.emplace_back(k == 1 ? "normal_a" : "normal_b",
-                   std::abs(dn.dot(eig.eigenvectors().col(k))) / sigma);
+                   std::abs(dn.dot(eig.vectors.col(k))) / sigma);
   }
   z.emplace_back("d", std::abs(m.laser_plane.distance_mm - truth.laser_plane.distance_mm) /
                           s.plane_distance_mm);
@@ -300,6 +304,7 @@ struct Args {
   int robot_prior = -1;  // -1: lscan's default
   bool json = false;
   std::string keep;
+  std::string scenario;  // empty: the built-in twin of the paper's rig
 };
 
 SeedResult runSeed(std::uint64_t seed, const Args& args) {
@@ -317,7 +322,8 @@ SeedResult runSeed(std::uint64_t seed, const Args& args) {
     g.directory = dir;
     g.seed = seed;
     const sim::GenerateSummary summary =
-        sim::generateCalibrationDataset(sim::defaultScenario(), g);
+        sim::generateCalibrationDataset(
+            args.scenario.empty() ? sim::defaultScenario() : sim::readScenario(args.scenario), g);
     if (!summary.valid) {
       r.reason = "twin: " + summary.reason;
       return r;
@@ -395,11 +401,13 @@ Args parseArgs(int argc, char** argv) {
     else if (s == "--fix-k3") a.fix_k3 = std::stoi(next());
     else if (s == "--robot-prior") a.robot_prior = std::stoi(next());
     else if (s == "--keep") a.keep = next();
+    else if (s == "--scenario") a.scenario = next();
     else if (s == "--json") a.json = true;
     else {
       std::fprintf(stderr,
                    "usage: calibration_accuracy [--seeds N] [--first-seed S] [--threads T] "
-                   "[--fix-k3 0|1] [--robot-prior 0|1] [--json] [--keep DIR]\n");
+                   "[--fix-k3 0|1] [--robot-prior 0|1] [--json] [--keep DIR] "
+                   "[--scenario FILE]\n");
       std::exit(s == "--help" || s == "-h" ? 0 : 2);
     }
   }
