@@ -28,6 +28,9 @@ constexpr double kGateFactor = 3.0;
 // once kStallIterations successive steps are each below kStallFactor x the tolerances.
 constexpr double kStallFactor = 20.0;
 constexpr int kStallIterations = 4;
+// The grid-seed stage only steers the pose into the exact stages' basin; it uses this share of
+// the subset's size (coarse_point_count / kGridSubsetDivisor points, spread evenly).
+constexpr int kGridSubsetDivisor = 4;
 
 /// Sums of one pass over (a subset of) the scan at a fixed pose.
 struct Accumulator {
@@ -75,10 +78,54 @@ struct PassSettings {
   double kernel_scale;
   RobustKernel kernel;
   bool exact;  // closest points by descent (else the grid seed alone)
+  /// Bound on how far any scan point has moved (summed over the steps) since the first pass.
+  double moved_mm;
 };
 
-/// Last exact answer per scan point (-1: none yet), the start of the next descent.
-using CorrespondenceCache = std::vector<int32_t>;
+/// Last exact answer per scan point (index -1: none yet), the start of the next descent, and
+/// the value of moved_mm up to which it provably stays the descent's answer (its margin).
+struct CachedNearest {
+  int32_t index = -1;
+  double valid_until_mm = 0.0;
+};
+using CorrespondenceCache = std::vector<CachedNearest>;
+
+/// order[k] = input index of the k-th point in a cache-friendly order: bucketed by cells of
+/// about cell_mm over the bounding box (x fastest; a counting sort, so O(n)). Successive queries
+/// then touch nearby model memory, where an unordered scan (random samples) misses the cache.
+std::vector<std::size_t> spatialOrder(std::span<const Eigen::Vector3d> points, double cell_mm) {
+  Eigen::Vector3d lo = points.front(), hi = points.front();
+  for (const Eigen::Vector3d& p : points) {
+    lo = lo.cwiseMin(p);
+    hi = hi.cwiseMax(p);
+  }
+  // At most ~n cells: a scan spread wide (clutter far off) gets larger cells.
+  const double max_cells = std::max(1024.0, static_cast<double>(points.size()));
+  Eigen::Array3d dims;
+  for (;;) {
+    dims = ((hi - lo).array() / cell_mm).floor() + 1.0;
+    const double cells = dims.prod();
+    if (cells <= max_cells) break;
+    cell_mm *= 1.05 * std::cbrt(cells / max_cells);
+  }
+  const auto nx = static_cast<std::size_t>(dims.x()), ny = static_cast<std::size_t>(dims.y());
+  const double inv_cell = 1.0 / cell_mm;
+  std::vector<uint32_t> cell(points.size());
+  std::vector<std::size_t> start(static_cast<std::size_t>(dims.prod()) + 1, 0);
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    const Eigen::Vector3d g = (points[i] - lo) * inv_cell;
+    const auto x = std::min(static_cast<std::size_t>(g.x()), nx - 1);
+    const auto y = std::min(static_cast<std::size_t>(g.y()), ny - 1);
+    const auto z =
+        std::min(static_cast<std::size_t>(g.z()), static_cast<std::size_t>(dims.z()) - 1);
+    cell[i] = static_cast<uint32_t>(x + nx * (y + ny * z));
+    ++start[cell[i] + 1];
+  }
+  for (std::size_t k = 1; k < start.size(); ++k) start[k] += start[k - 1];
+  std::vector<std::size_t> order(points.size());
+  for (std::size_t i = 0; i < points.size(); ++i) order[start[cell[i]]++] = i;
+  return order;
+}
 
 /// Accumulates points[idx] for idx in [begin, end) of `indices` (or of all points if empty).
 void accumulateRange(const RegistrationModel& model, std::span<const Eigen::Vector3d> points,
@@ -87,13 +134,24 @@ void accumulateRange(const RegistrationModel& model, std::span<const Eigen::Vect
                      const PassSettings& s, CorrespondenceCache& cache, Accumulator& acc) {
   const auto& model_points = model.points_mm();
   const auto& model_normals = model.normals();
+  // Grid seeds are the pass's cache misses: their loads start this many points ahead.
+  constexpr std::size_t kAhead = 12;
   for (std::size_t k = begin; k < end; ++k) {
+    if (k + kAhead < end) {
+      const std::size_t ahead = indices.empty() ? k + kAhead : indices[k + kAhead];
+      if (!s.exact || cache[ahead].index < 0) model.prefetchSeed(R * points[ahead] + t);
+    }
     const std::size_t i = indices.empty() ? k : indices[k];
     const Eigen::Vector3d p = R * points[i] + t;
     int j;
     if (s.exact) {
-      j = model.closestPointFrom(p, cache[i]);
-      cache[i] = j;
+      CachedNearest& cached = cache[i];
+      if (cached.index < 0 || !(s.moved_mm < cached.valid_until_mm)) {
+        const NearestPoint nearest = model.closestPointWithMargin(p, cached.index);
+        // The small allowance covers rounding in the distances and in the pose products.
+        cached = {nearest.index, s.moved_mm + nearest.margin_mm - 1e-9};
+      }
+      j = cached.index;
     } else {
       j = model.approximateClosestPoint(p);
     }
@@ -180,19 +238,46 @@ IcpResult alignScanToModel(const RegistrationModel& model,
   double gate = std::min(std::max(options.max_correspondence_mm, gate_floor), model.band_mm());
   const Eigen::Vector3d c = model.centroid_mm();
 
-  std::vector<std::size_t> coarse;
+  // The scan, copied in a spatial order; `coarse` lists the positions (in that copy) of the
+  // stride subset of the input order.
   const auto n = points_scan_mm.size();
+  const std::vector<std::size_t> order = spatialOrder(points_scan_mm, 8.0 * model.voxel_mm());
+  std::vector<Eigen::Vector3d> scan(n);
+  for (std::size_t k = 0; k < n; ++k) scan[k] = points_scan_mm[order[k]];
+  std::vector<std::size_t> coarse;
   if (options.coarse_point_count > 0 && n > static_cast<std::size_t>(options.coarse_point_count)) {
     const std::size_t stride = (n + static_cast<std::size_t>(options.coarse_point_count) - 1) /
                                static_cast<std::size_t>(options.coarse_point_count);
     coarse.reserve(n / stride + 1);
-    for (std::size_t i = 0; i < n; i += stride) coarse.push_back(i);
+    for (std::size_t k = 0; k < n; ++k)
+      if (order[k] % stride == 0) coarse.push_back(k);
+  }
+  std::vector<std::size_t> grid_subset;  // positions; empty: the coarse subset
+  if (options.coarse_point_count >= kGridSubsetDivisor) {
+    const std::size_t have = coarse.empty() ? n : coarse.size();
+    const auto want = static_cast<std::size_t>(options.coarse_point_count / kGridSubsetDivisor);
+    if (have > want) {
+      const std::size_t stride = (have + want - 1) / want;
+      grid_subset.reserve(have / stride + 1);
+      for (std::size_t k = 0; k < have; k += stride)
+        grid_subset.push_back(coarse.empty() ? k : coarse[k]);
+    }
   }
   // Stages: subset with grid seeds -> subset with exact closest points -> every point, exact.
   enum class Stage { kSubsetGrid, kSubsetExact, kFull };
   Stage stage = Stage::kSubsetGrid;
   static const std::vector<std::size_t> kAll;  // empty = every point
-  CorrespondenceCache cache(n, -1);
+  CorrespondenceCache cache(n);
+  // Any scan point's motion in one step is at most angle x its distance from c plus |v| (see the
+  // update below); that distance is at most |p - s| + |T s - c| with s the scan's centroid.
+  Eigen::Vector3d scan_centroid = Eigen::Vector3d::Zero();
+  for (const Eigen::Vector3d& p : points_scan_mm) scan_centroid += p;
+  scan_centroid /= static_cast<double>(n);
+  double scan_radius_mm = 0.0;
+  for (const Eigen::Vector3d& p : points_scan_mm)
+    scan_radius_mm = std::max(scan_radius_mm, (p - scan_centroid).squaredNorm());
+  scan_radius_mm = std::sqrt(scan_radius_mm);
+  double moved_mm = 0.0;
 
   Eigen::Isometry3d T = T_model_scan_guess;
   Accumulator last;
@@ -204,11 +289,16 @@ IcpResult alignScanToModel(const RegistrationModel& model,
     const bool exact = stage != Stage::kSubsetGrid;
     const bool at_floor = gate <= gate_floor * (1.0 + 1e-12);
     const PassSettings settings{
-        gate * gate, options.inlier_distance_mm * options.inlier_distance_mm,
+        gate * gate,
+        options.inlier_distance_mm * options.inlier_distance_mm,
         at_floor ? options.kernel_scale_mm : std::max(options.kernel_scale_mm, gate),
-        options.kernel, exact};
-    const Accumulator acc = accumulate(model, points_scan_mm, full ? kAll : coarse, T, c, settings,
-                                       options.execution, cache);
+        options.kernel,
+        exact,
+        moved_mm};
+    const std::vector<std::size_t>& points =
+        full ? kAll : (exact || grid_subset.empty() ? coarse : grid_subset);
+    const Accumulator acc =
+        accumulate(model, scan, points, T, c, settings, options.execution, cache);
     result.iterations = it + 1;
     ++stage_iterations;
     if (acc.gated < 6) {
@@ -242,6 +332,8 @@ IcpResult alignScanToModel(const RegistrationModel& model,
     T_new.translation() = dR * (T.translation() - c) + c + v;
     // Keep R orthonormal over many products.
     T_new.linear() = Eigen::Quaterniond(T_new.linear()).normalized().toRotationMatrix();
+    moved_mm += (1.0 + 1e-9) *
+                (angle * (scan_radius_mm + (T * scan_centroid - c).norm()) + v.norm() + 1e-9);
     T = T_new;
 
     const double rms_d = std::sqrt(acc.sum_d2 / static_cast<double>(acc.gated));
@@ -272,8 +364,11 @@ IcpResult alignScanToModel(const RegistrationModel& model,
   if (!have_last_full) {
     const PassSettings settings{gate * gate,
                                 options.inlier_distance_mm * options.inlier_distance_mm,
-                                options.kernel_scale_mm, options.kernel, true};
-    last = accumulate(model, points_scan_mm, kAll, T, c, settings, options.execution, cache);
+                                options.kernel_scale_mm,
+                                options.kernel,
+                                true,
+                                moved_mm};
+    last = accumulate(model, scan, kAll, T, c, settings, options.execution, cache);
   }
   // Statistics of the last full pass (taken before its step, which was below the tolerances).
   result.inlier_count = static_cast<int>(last.inliers);
@@ -314,11 +409,10 @@ IcpResult alignScanToModel(const RegistrationModel& model,
     const Eigen::Vector3d axis = (rotation ? d.head<3>() : d.tail<3>()).normalized();
     why.precision(3);
     why << (result.condition_ratio < options.min_condition_ratio ? "ill-conditioned: " : "")
-        << "weak direction: " << (rotation ? "rotation about (" : "translation along (")
-        << axis.x() << ", " << axis.y() << ", " << axis.z() << ") [model frame] held by "
-        << result.weak_share << " of the points (min " << options.min_weak_share
-        << "), information eigenvalue ratio " << result.condition_ratio << " (min "
-        << options.min_condition_ratio
+        << "weak direction: " << (rotation ? "rotation about (" : "translation along (") << axis.x()
+        << ", " << axis.y() << ", " << axis.z() << ") [model frame] held by " << result.weak_share
+        << " of the points (min " << options.min_weak_share << "), information eigenvalue ratio "
+        << result.condition_ratio << " (min " << options.min_condition_ratio
         << "): the scanned surface does not constrain all 6 degrees of freedom";
   } else if (result.inlier_rmse_mm > options.max_inlier_rmse_mm)
     why << "inlier RMSE " << result.inlier_rmse_mm << " mm above " << options.max_inlier_rmse_mm

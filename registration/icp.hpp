@@ -9,9 +9,11 @@
 /// Each iteration: correspondences q_i = closest model point to T p_i within a gate that shrinks
 /// from max_correspondence_mm to its floor; residual r_i = n_i . (T p_i - q_i); robust weights
 /// (IRLS); Gauss-Newton step on a left perturbation, solved from a 6x6 system reduced in parallel.
-/// Stages: a stride subset of the scan with grid-seed correspondences until the step is small, the
-/// subset with exact closest points until the step is below the tolerances, then every point
-/// (each descent starting from that point's previous answer) until the step is below them again.
+/// Stages: a quarter of a stride subset of the scan with grid-seed correspondences until the step
+/// is small, the subset with exact closest points until the step is below the tolerances, then
+/// every point (each descent starting from that point's previous answer, skipped while the pose
+/// has moved the point less than that answer's margin) until the step is below them again. The
+/// scan is visited in a spatial order (a copy bucketed by cells), which keeps model memory cached.
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
@@ -36,7 +38,8 @@ struct IcpOptions {
   /// Huber threshold / Tukey width on the point-to-plane residual (mm) once the gate is at its
   /// floor; while the gate is wider the width is max(kernel_scale_mm, gate).
   double kernel_scale_mm = 1.0;
-  /// Scan points used for the coarse iterations (a stride subset); 0 = always all points.
+  /// Scan points used for the coarse iterations (a stride subset; its grid-seed stage uses a
+  /// quarter of them); 0 = always all points.
   int coarse_point_count = 15000;
   /// Converged when one step moves less than both (translation measured at the model centroid),
   /// or when 4 successive steps each move less than 20 x both (a noisy scan whose closest points

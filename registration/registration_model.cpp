@@ -8,6 +8,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <stdexcept>
 #include <string>
 
@@ -222,6 +223,17 @@ int RegistrationModel::SeedGrid::lookup(const Eigen::Vector3d& query_mm) const {
                     static_cast<std::size_t>(dims[1]) * static_cast<std::size_t>(z))];
 }
 
+void RegistrationModel::prefetchSeed(const Eigen::Vector3d& query_mm) const {
+  const Eigen::Vector3d g = (query_mm - fine_.origin_mm) * fine_.inv_voxel;
+  if (!(g.x() >= 0.0 && g.y() >= 0.0 && g.z() >= 0.0)) return;
+  if (!(g.x() < fine_.dims[0] && g.y() < fine_.dims[1] && g.z() < fine_.dims[2])) return;
+  const auto x = static_cast<std::size_t>(g.x()), y = static_cast<std::size_t>(g.y()),
+             z = static_cast<std::size_t>(g.z());
+  __builtin_prefetch(fine_.cells.data() + x +
+                     static_cast<std::size_t>(fine_.dims[0]) *
+                         (y + static_cast<std::size_t>(fine_.dims[1]) * z));
+}
+
 int RegistrationModel::approximateClosestPoint(const Eigen::Vector3d& query_mm) const {
   const int seed = fine_.lookup(query_mm);
   return seed >= 0 ? seed : coarse_.lookup(query_mm);
@@ -232,23 +244,34 @@ int RegistrationModel::closestPoint(const Eigen::Vector3d& query_mm) const {
 }
 
 int RegistrationModel::closestPointFrom(const Eigen::Vector3d& query_mm, int start) const {
+  return closestPointWithMargin(query_mm, start).index;
+}
+
+NearestPoint RegistrationModel::closestPointWithMargin(const Eigen::Vector3d& query_mm,
+                                                       int start) const {
   int best = start >= 0 ? start : approximateClosestPoint(query_mm);
-  if (best < 0) return -1;
-  double best_d2 = (cloud_.points_mm[static_cast<std::size_t>(best)] - query_mm).squaredNorm();
+  if (best < 0) return {};
+  const Eigen::Vector3d* points = cloud_.points_mm.data();
+  double best_d2 = (points[best] - query_mm).squaredNorm();
   for (;;) {
+    // Move to the nearest graph neighbour while it is closer (ties: the first listed).
     const int32_t* nb =
         neighbours_.data() + static_cast<std::size_t>(best) * static_cast<std::size_t>(k_);
-    int next = best;
+    double nearest_d2 = std::numeric_limits<double>::infinity();
+    int nearest = best;
     for (int j = 0; j < k_; ++j) {
-      const double d2 =
-          (cloud_.points_mm[static_cast<std::size_t>(nb[j])] - query_mm).squaredNorm();
-      if (d2 < best_d2) {
-        best_d2 = d2;
-        next = nb[j];
+      const double d2 = (points[nb[j]] - query_mm).squaredNorm();
+      if (d2 < nearest_d2) {
+        nearest_d2 = d2;
+        nearest = nb[j];
       }
     }
-    if (next == best) return best;
-    best = next;
+    if (!(nearest_d2 < best_d2)) {
+      // A self-loop (nearest == best) gives margin 0: no guarantee, the next query descends.
+      return {best, 0.5 * (std::sqrt(nearest_d2) - std::sqrt(best_d2))};
+    }
+    best = nearest;
+    best_d2 = nearest_d2;
   }
 }
 

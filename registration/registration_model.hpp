@@ -34,6 +34,13 @@ struct RegistrationModelOptions {
   std::size_t max_cells = std::size_t{1} << 24;
 };
 
+/// A closest-point answer that knows how long it stays valid: a query moved by less than
+/// margin_mm from the one answered still gets `index` from a descent started at `index`.
+struct NearestPoint {
+  int index = -1;  ///< into points_mm(), -1 outside the band
+  double margin_mm = 0.0;
+};
+
 class RegistrationModel {
  public:
   /// Builds the grid and the neighbour graph (a KD-tree is used once, here).
@@ -49,9 +56,16 @@ class RegistrationModel {
   /// moved little since `start` was its answer (ICP's last iterations). -1 start = closestPoint.
   int closestPointFrom(const Eigen::Vector3d& query_mm, int start) const;
 
+  /// closestPointFrom with its margin: half the gap between the answer's distance and that of
+  /// its nearest graph neighbour (triangle inequality: no neighbour can overtake it sooner).
+  NearestPoint closestPointWithMargin(const Eigen::Vector3d& query_mm, int start) const;
+
   /// The grid seed alone, without the descent: the model point nearest to the centre of the
   /// query's cell (within ~1.7 voxels of the true nearest). -1 outside the band.
   int approximateClosestPoint(const Eigen::Vector3d& query_mm) const;
+
+  /// Starts loading the memory approximateClosestPoint(query_mm) will read (results unchanged).
+  void prefetchSeed(const Eigen::Vector3d& query_mm) const;
 
   /// The model cloud, reordered along a Z-order curve (cache locality): not the input order.
   const std::vector<Eigen::Vector3d>& points_mm() const { return cloud_.points_mm; }

@@ -92,6 +92,50 @@ TEST(RegistrationModel, ClosestPointMatchesBruteForce) {
   EXPECT_EQ(a, b);
 }
 
+// The margin is a guarantee: a query moved by less than it (in any direction) gets the same
+// answer from a descent started there. It is not vacuous: near the surface nearly all margins
+// exceed the micron-sized moves of ICP's last iterations, and it is as large as it can be: half
+// the gap to the nearest other model point (whenever that is a graph neighbour: nearly always).
+TEST(RegistrationModel, MarginBoundsHowFarAQueryCanMoveBeforeItsAnswerChanges) {
+  const OrientedCloud cloud =
+      sampleSurface(test::makeNotchedPrism(), {.point_count = 8000, .seed = 5});
+  const RegistrationModel model(cloud);
+  const std::vector<Eigen::Vector3d>& points = model.points_mm();
+  std::mt19937_64 rng(13);
+  std::uniform_int_distribution<size_t> pick(0, points.size() - 1);
+  std::uniform_real_distribution<double> offset(-0.5, 0.5);
+  std::normal_distribution<double> normal(0.0, 1.0);
+  int above_micron = 0, within_half_gap = 0;
+  const int queries = 1000;
+  for (int k = 0; k < queries; ++k) {
+    const Eigen::Vector3d q =
+        points[pick(rng)] + Eigen::Vector3d(offset(rng), offset(rng), offset(rng));
+    const NearestPoint a = model.closestPointWithMargin(q, -1);
+    ASSERT_GE(a.index, 0);
+    EXPECT_EQ(a.index, model.closestPoint(q));
+    EXPECT_GE(a.margin_mm, 0.0);
+    if (a.margin_mm > 1e-3) ++above_micron;
+    for (int m = 0; m < 8; ++m) {
+      const Eigen::Vector3d dir =
+          Eigen::Vector3d(normal(rng), normal(rng), normal(rng)).normalized();
+      const Eigen::Vector3d moved = q + 0.999 * a.margin_mm * dir;
+      EXPECT_EQ(model.closestPointFrom(moved, a.index), a.index) << "query " << k;
+    }
+    const int want = bruteForceClosest(points, q);
+    double rival_d = 1e300;
+    for (size_t i = 0; i < points.size(); ++i)
+      if (i != static_cast<size_t>(want)) rival_d = std::min(rival_d, (points[i] - q).norm());
+    const double half_gap = 0.5 * (rival_d - (points[static_cast<size_t>(want)] - q).norm());
+    if (a.index == want && a.margin_mm <= half_gap + 1e-12) ++within_half_gap;
+  }
+  std::printf(
+      "[ margin ] %.3f of the margins above 1 micron, %.3f within half the gap to the "
+      "nearest rival\n",
+      static_cast<double>(above_micron) / queries, static_cast<double>(within_half_gap) / queries);
+  EXPECT_GT(above_micron, queries * 9 / 10);
+  EXPECT_GE(within_half_gap, queries * 99 / 100);
+}
+
 TEST(RegistrationModel, QueriesOutsideTheBandHaveNoAnswer) {
   const OrientedCloud cloud =
       sampleSurface(test::makeNotchedPrism(), {.point_count = 2000, .seed = 5});
