@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <iostream>
 #include <vector>
@@ -243,6 +244,43 @@ TEST(StripeExtractor, VectorPathAgreesWithScalarPath) {
       EXPECT_GT(valid, 950);
       EXPECT_LT(worst_position, 1e-4);
       EXPECT_LT(worst_width, 1e-4);
+    }
+  }
+}
+
+// Smooth stripes: neighbouring columns' windows start within a few rows, so the vector path reads
+// them together and moves each lane by its offset (spreads 0..7 and above, all move steps).
+TEST(StripeExtractor, VectorPathAgreesWithScalarPathOnSmoothStripes) {
+  const int w = 1000, h = 260;
+  std::vector<double> centre(w);
+  for (int u = 0; u < w; ++u) {
+    centre[u] = 130.0 + 90.0 * std::sin(u * 0.006) + 0.2 * std::sin(u * 0.9);  // <= 0.72 px/column
+  }
+  test::Canvas canvas(w, h, 10.0);
+  test::addStripeAcrossColumns(canvas, centre, 1.6, 200.0);
+  const GrayImage image = test::quantize(canvas, 2.0, 77);
+  for (SubpixelMethod method : {SubpixelMethod::kGrayCentroid, SubpixelMethod::kSteger}) {
+    for (SimdLevel level : {SimdLevel::kSse2, SimdLevel::kAvx2}) {
+      if (!simdLevelSupported(level)) continue;
+      SCOPED_TRACE(::testing::Message() << name(method) << " " << toString(level));
+      StripeExtractorOptions options;
+      options.method = method;
+      options.simd = level;
+      StripeProfile vector_path, scalar_path;
+      StripeExtractor(w, h, options).extract(image.view(), vector_path);
+      options.policy = PeakPolicy::kKeepAll;
+      options.max_candidates = 1;
+      StripeExtractor(w, h, options).extract(image.view(), scalar_path);
+      double worst = 0.0;
+      for (int u = 0; u < w; ++u) {
+        ASSERT_EQ(vector_path.status[u], scalar_path.status[u]) << u;
+        ASSERT_TRUE(vector_path.valid(u)) << u;
+        EXPECT_EQ(vector_path.peak_intensity[u], scalar_path.peak_intensity[u]) << u;
+        worst = std::max(worst, std::abs(vector_path.position_px[u] - scalar_path.position_px[u]));
+        EXPECT_LT(std::abs(vector_path.width_px[u] - scalar_path.width_px[u]), 1e-4) << u;
+        EXPECT_LT(std::abs(vector_path.position_px[u] - centre[u]), 0.1) << u;
+      }
+      EXPECT_LT(worst, 1e-4);
     }
   }
 }

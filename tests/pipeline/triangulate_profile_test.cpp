@@ -88,6 +88,58 @@ TEST(TriangulateProfile, MatchesExactTriangulationOfEachPixel) {
   EXPECT_LT(worst, 5e-8);  // measured 1.2e-8
 }
 
+// Per column the table is read along v only: bit for bit RayTable::interpolate followed by
+// calib::intersectRayWithPlane, including the last row and column and integer rows, and the
+// grazing verdicts near the angle threshold (decided without a square root when clear).
+TEST(TriangulateProfile, PerColumnPathIsBitIdenticalToTheBilinearTable) {
+  const calib::CameraModel camera = testCamera();
+  const calib::RayTable& rays = testRays();
+  const calib::LaserPlane plane = paperPlane();
+  StripeProfile profile;
+  profile.reset(ScanAxis::kPerColumn, camera.width, 1);
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> row(0.0, camera.height - 1.0);
+  for (int u = 0; u < camera.width; ++u) {
+    const int kind = u % 5;
+    profile.position_px[u] = kind == 0 ? camera.height - 1.0           // last row
+                             : kind == 1 ? std::floor(row(rng))       // an integer row
+                             : kind == 2 ? 0.0                        // first row
+                                         : row(rng);
+    profile.status[u] = PointStatus::kValid;
+  }
+  for (double min_angle_deg : {0.0, 10.0, 60.0, 80.0}) {
+    SCOPED_TRACE(::testing::Message() << "min angle " << min_angle_deg << " deg");
+    calib::TriangulationOptions options;
+    options.min_ray_plane_angle_rad = min_angle_deg * M_PI / 180.0;
+    ProfilePoints points;
+    points.reserve(profile.line_count);
+    const ProfileTriangulationStats stats =
+        triangulateProfile(profile, rays, plane, points, options);
+    std::array<int, calib::kTriangulationStatusCount> expected{};
+    int k = 0;
+    for (int u = 0; u < camera.width; ++u) {
+      const Eigen::Vector2d xy = rays.interpolate(u, profile.position_px[u]);
+      const calib::Triangulated t =
+          calib::intersectRayWithPlane(Eigen::Vector3d(xy.x(), xy.y(), 1.0), plane, options);
+      ++expected[static_cast<int>(t.status)];
+      if (t.status != calib::TriangulationStatus::kOk) continue;
+      ASSERT_LT(k, points.count);
+      EXPECT_EQ(points.line[k], u);
+      EXPECT_EQ(points.points_mm[k], t.p_cam_mm) << u;  // bitwise
+      ++k;
+    }
+    EXPECT_EQ(k, points.count);
+    EXPECT_EQ(stats.by_status, expected);
+    const int grazing = stats.by_status[static_cast<int>(calib::TriangulationStatus::kGrazing)];
+    if (min_angle_deg == 0.0) {
+      EXPECT_GT(points.count, 300);
+    }
+    if (min_angle_deg == 80.0) {
+      EXPECT_GT(grazing, 0);
+    }
+  }
+}
+
 TEST(TriangulateProfile, PerRowProfilesUseTheSwappedPixel) {
   const calib::CameraModel camera = testCamera();
   const calib::RayTable& rays = testRays();
