@@ -1,5 +1,13 @@
 include(GoogleTest)
 
+# Test sources compile at -O1 in Release builds. They drive the libraries, which stay at -O3, and
+# hold little hot code of their own. At -O1 they compile about 16 % faster (measured on
+# tests/calibration/hand_eye_test.cpp: 7.1 s -> 6.0 s of CPU). The precompiled header must be
+# built with the same level. GCC 12 at -O1 reports -Warray-bounds false positives inside
+# libstdc++'s std::string copies (char_traits.h, as at -O3 in cmake/LscanTarget.cmake notes), so
+# that warning is off for test sources in Release.
+set(lscan_test_optimization $<$<CONFIG:Release>:-O1 -Wno-array-bounds>)
+
 # One precompiled header for every test executable: GoogleTest, Eigen and the standard library are
 # parsed once instead of in each of the ~70 test sources (README, "Build time").
 add_library(lscan_test_pch OBJECT ${CMAKE_CURRENT_SOURCE_DIR}/support/precompiled.cpp)
@@ -7,6 +15,7 @@ target_link_libraries(lscan_test_pch PRIVATE GTest::gtest Eigen3::Eigen)
 target_precompile_headers(lscan_test_pch PRIVATE
   <gtest/gtest.h> <Eigen/Core> <Eigen/Geometry> <algorithm> <cmath> <cstdint> <filesystem>
   <fstream> <map> <memory> <optional> <sstream> <string> <vector>)
+target_compile_options(lscan_test_pch PRIVATE ${lscan_test_optimization})
 lscan_set_warnings(lscan_test_pch)
 
 # One test executable per area. lscan_add_test(NAME SOURCES ... LIBS ... [LABELS ...])
@@ -14,6 +23,7 @@ function(lscan_add_test name)
   cmake_parse_arguments(ARG "" "" "SOURCES;LIBS;LABELS" ${ARGN})
   add_executable(${name} ${ARG_SOURCES})
   target_precompile_headers(${name} REUSE_FROM lscan_test_pch)
+  target_compile_options(${name} PRIVATE ${lscan_test_optimization})
   target_link_libraries(${name} PRIVATE ${ARG_LIBS} GTest::gtest GTest::gtest_main)
   target_compile_definitions(${name} PRIVATE LSCAN_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   # Shared test fixtures: #include "support/...".
