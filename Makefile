@@ -46,7 +46,7 @@ test-tsan: deps
 	cmake -S . -B build-tsan $(call gen_arg,build-tsan) -DCMAKE_BUILD_TYPE=RelWithDebInfo -DLSCAN_SANITIZE=thread \
 	  -DLSCAN_BUILD_BENCH=OFF
 	cmake --build build-tsan -j $(JOBS) --target $(TSAN_TESTS)
-	TSAN_OPTIONS="halt_on_error=1 second_deadlock_stack=1 suppressions=$(CURDIR)/tests/frame_pipeline/tsan.supp" \
+	TSAN_OPTIONS="halt_on_error=1 second_deadlock_stack=1 history_size=7 suppressions=$(CURDIR)/tests/frame_pipeline/tsan.supp" \
 	  ctest --test-dir build-tsan --output-on-failure -j $(JOBS) -L tsan
 
 bench: build
