@@ -211,27 +211,25 @@ RegistrationModel::RegistrationModel(OrientedCloud model_mm,
                                         options.max_cells);
 }
 
-int RegistrationModel::SeedGrid::lookup(const Eigen::Vector3d& query_mm) const {
+const int32_t* RegistrationModel::SeedGrid::cellOf(const Eigen::Vector3d& query_mm) const {
   const Eigen::Vector3d g = (query_mm - origin_mm) * inv_voxel;
   // Compared before the cast (a far or NaN query must not overflow the int conversion).
-  if (!(g.x() >= 0.0 && g.y() >= 0.0 && g.z() >= 0.0)) return -1;  // also rejects NaN
-  if (!(g.x() < dims[0] && g.y() < dims[1] && g.z() < dims[2])) return -1;
+  if (!(g.x() >= 0.0 && g.y() >= 0.0 && g.z() >= 0.0)) return nullptr;  // also rejects NaN
+  if (!(g.x() < dims[0] && g.y() < dims[1] && g.z() < dims[2])) return nullptr;
   const int x = static_cast<int>(g.x()), y = static_cast<int>(g.y()), z = static_cast<int>(g.z());
-  return cells[static_cast<std::size_t>(x) +
-               static_cast<std::size_t>(dims[0]) *
-                   (static_cast<std::size_t>(y) +
-                    static_cast<std::size_t>(dims[1]) * static_cast<std::size_t>(z))];
+  return cells.data() + static_cast<std::size_t>(x) +
+         static_cast<std::size_t>(dims[0]) *
+             (static_cast<std::size_t>(y) +
+              static_cast<std::size_t>(dims[1]) * static_cast<std::size_t>(z));
+}
+
+int RegistrationModel::SeedGrid::lookup(const Eigen::Vector3d& query_mm) const {
+  const int32_t* cell = cellOf(query_mm);
+  return cell ? *cell : -1;
 }
 
 void RegistrationModel::prefetchSeed(const Eigen::Vector3d& query_mm) const {
-  const Eigen::Vector3d g = (query_mm - fine_.origin_mm) * fine_.inv_voxel;
-  if (!(g.x() >= 0.0 && g.y() >= 0.0 && g.z() >= 0.0)) return;
-  if (!(g.x() < fine_.dims[0] && g.y() < fine_.dims[1] && g.z() < fine_.dims[2])) return;
-  const auto x = static_cast<std::size_t>(g.x()), y = static_cast<std::size_t>(g.y()),
-             z = static_cast<std::size_t>(g.z());
-  __builtin_prefetch(fine_.cells.data() + x +
-                     static_cast<std::size_t>(fine_.dims[0]) *
-                         (y + static_cast<std::size_t>(fine_.dims[1]) * z));
+  if (const int32_t* cell = fine_.cellOf(query_mm)) __builtin_prefetch(cell);
 }
 
 int RegistrationModel::approximateClosestPoint(const Eigen::Vector3d& query_mm) const {

@@ -90,7 +90,9 @@ class RegistrationModel {
     Eigen::Vector3i dims = Eigen::Vector3i::Zero();
     double voxel_mm = 0.0;
     double inv_voxel = 0.0;
-    int lookup(const Eigen::Vector3d& query_mm) const;
+    /// The cell holding query_mm; nullptr outside the grid (or for NaN).
+    const int32_t* cellOf(const Eigen::Vector3d& query_mm) const;
+    int lookup(const Eigen::Vector3d& query_mm) const;  ///< *cellOf, -1 outside
   };
   SeedGrid fine_;
   SeedGrid coarse_;
