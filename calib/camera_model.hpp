@@ -11,6 +11,7 @@
 ///   yd = y * radial + p1 (r^2 + 2 y^2) + 2 p2 x y
 /// OpenCV's own functions ignore `skew`; lscan keeps it (paper eq. 3) and writes it into K(0,1).
 
+#include <algorithm>
 #include <array>
 #include <optional>
 #include <span>
@@ -94,6 +95,15 @@ class RayTable {
   }
   /// Bilinear interpolation at a sub-pixel position; precondition: inside [0, w-1] x [0, h-1].
   Eigen::Vector2d interpolate(double u, double v) const;
+  /// interpolate(u, v) in a whole pixel column u (a per-column stripe's points): the weight along
+  /// u is then exactly 0 or 1, so the linear interpolation along v alone gives the same bits for
+  /// less work. Preconditions: interpolate's, and complete() (a NaN neighbour would not cancel).
+  Eigen::Vector2d interpolateInColumn(int u, double v) const {
+    const int v0 = std::min(static_cast<int>(v), std::max(height_ - 2, 0));  // floor: v >= 0
+    const int v1 = std::min(v0 + 1, height_ - 1);
+    const double tv = v - v0;
+    return (1.0 - tv) * at(u, v0) + tv * at(u, v1);
+  }
   /// Whether every pixel undistorted (false entries hold NaN).
   bool complete() const { return complete_; }
   /// Interleaved x, y per pixel, row-major.

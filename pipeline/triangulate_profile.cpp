@@ -1,9 +1,7 @@
 #include "pipeline/triangulate_profile.hpp"
 
-#include <algorithm>
 #include <cassert>
 #include <cmath>
-#include <cstddef>
 
 namespace lscan::pipeline {
 
@@ -45,14 +43,8 @@ ProfileTriangulationStats triangulateProfile(const StripeProfile& profile,
   const double min_angle = options.min_ray_plane_angle_rad;
   const bool all_grazing = !(d > 0.0) || min_angle > 0.5 * M_PI;
   const double sin_min_angle = std::sin(min_angle);
-  // Per column with a complete table, u is an integer pixel column: RayTable::interpolate's weight
-  // along u is exactly 0 or 1, so its bilinear value is exactly the linear one along v of column u,
-  // (1 - tv) at(u, v0) + tv at(u, v1), computed here inline (same operations, same bits).
-  const bool along_v = profile.axis == ScanAxis::kPerColumn && rays.complete();
-  const double* table = rays.data().data();
-  const std::ptrdiff_t row_doubles = 2 * static_cast<std::ptrdiff_t>(rays.width());
-  const int v0_max = std::max(rays.height() - 2, 0);
-  const int v1_max = rays.height() - 1;
+  // Per column, u is a whole pixel column: the table interpolates along v only (same bits).
+  const bool in_column = profile.axis == ScanAxis::kPerColumn && rays.complete();
   for (int l = 0; l < profile.line_count; ++l) {
     const int i = profile.index(l);
     if (!profile.valid(i)) continue;
@@ -62,19 +54,8 @@ ProfileTriangulationStats triangulateProfile(const StripeProfile& profile,
       ++stats.outside_table;
       continue;
     }
-    Eigen::Vector2d xy;
-    if (along_v) {
-      const double v = uv.y();
-      const int v0 = std::min(static_cast<int>(v), v0_max);  // floor: v >= 0
-      const int v1 = std::min(v0 + 1, v1_max);
-      const double tv = v - v0;
-      const double* top = table + v0 * row_doubles + 2 * l;
-      const double* bottom = table + v1 * row_doubles + 2 * l;
-      xy = (1.0 - tv) * Eigen::Vector2d(top[0], top[1]) +
-           tv * Eigen::Vector2d(bottom[0], bottom[1]);
-    } else {
-      xy = rays.interpolate(uv.x(), uv.y());
-    }
+    const Eigen::Vector2d xy = in_column ? rays.interpolateInColumn(l, uv.y())
+                                         : rays.interpolate(uv.x(), uv.y());
     using calib::TriangulationStatus;
     TriangulationStatus status = TriangulationStatus::kOk;
     const Eigen::Vector3d ray(xy.x(), xy.y(), 1.0);

@@ -3,10 +3,10 @@
 /// precomputed calib::RayTable (bilinear, no per-point undistortion) and intersected with the laser
 /// plane (the paper's eq. 15, with calib::intersectRayWithPlane's verdicts and arithmetic; its
 /// angle test is done without an asin, and usually without a square root). Per column the pixel
-/// column is an integer, so the table is interpolated along v only, inline (the same bits as
-/// RayTable::interpolate). Then, optionally, the points are moved
-/// to the robot base with T_base_cam = T_base_end * T_end_cam. Outputs go into caller-owned
-/// buffers sized once (no allocation per frame).
+/// column is an integer, so the table is interpolated along v only (RayTable::interpolateInColumn,
+/// the same bits as RayTable::interpolate). Then, optionally, the points are moved to the robot
+/// base with T_base_cam = T_base_end * T_end_cam. Outputs go into caller-owned buffers sized once
+/// (no allocation per frame).
 
 #include <Eigen/Geometry>
 #include <array>
