@@ -30,6 +30,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <exception>
 #include <filesystem>
 #include <map>
 #include <optional>
@@ -304,7 +305,7 @@ struct Args {
   int robot_prior = -1;  // -1: lscan's default
   bool json = false;
   std::string keep;
-  std::string scenario;  // empty: the built-in twin of the paper's rig
+  sim::Scenario scenario = sim::defaultScenario();  // --scenario FILE, read once
 };
 
 SeedResult runSeed(std::uint64_t seed, const Args& args) {
@@ -322,8 +323,7 @@ SeedResult runSeed(std::uint64_t seed, const Args& args) {
     g.directory = dir;
     g.seed = seed;
     const sim::GenerateSummary summary =
-        sim::generateCalibrationDataset(
-            args.scenario.empty() ? sim::defaultScenario() : sim::readScenario(args.scenario), g);
+        sim::generateCalibrationDataset(args.scenario, g);
     if (!summary.valid) {
       r.reason = "twin: " + summary.reason;
       return r;
@@ -401,7 +401,15 @@ Args parseArgs(int argc, char** argv) {
     else if (s == "--fix-k3") a.fix_k3 = std::stoi(next());
     else if (s == "--robot-prior") a.robot_prior = std::stoi(next());
     else if (s == "--keep") a.keep = next();
-    else if (s == "--scenario") a.scenario = next();
+    else if (s == "--scenario") {
+      const std::string file = next();
+      try {
+        a.scenario = sim::readScenario(file);
+      } catch (const std::exception& e) {  // lscan::InputError names file, line and key
+        std::fprintf(stderr, "calibration_accuracy: error: %s\n", e.what());
+        std::exit(1);
+      }
+    }
     else if (s == "--json") a.json = true;
     else {
       std::fprintf(stderr,
