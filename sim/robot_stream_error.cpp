@@ -29,14 +29,14 @@ RobotStreamError::RobotStreamError(const ScanSpec& scan, std::uint64_t seed, boo
 }
 
 Eigen::Isometry3d RobotStreamError::reported(const Eigen::Isometry3d& T_base_end_true,
-                                             std::int64_t t_robot_ns,
-                                             std::uint64_t index) const {
+                                             std::int64_t t_robot_ns, std::uint64_t index) const {
   if (!enabled_) return T_base_end_true;
   const double ts = static_cast<double>(t_robot_ns) * 1e-9;
   Rng jitter(deriveSeed(seed_, kStreamJitter, index));
   Eigen::Vector3d error_mm, error_rad;
   for (int a = 0; a < 3; ++a) {
-    error_mm[a] = drift_mm_ * std::sin(omega_rad_s_[a] * ts + phase_[a]) + jitter_mm_ * jitter.normal();
+    error_mm[a] =
+        drift_mm_ * std::sin(omega_rad_s_[a] * ts + phase_[a]) + jitter_mm_ * jitter.normal();
     error_rad[a] = drift_rad_ * std::sin(omega_rad_s_[a + 3] * ts + phase_[a + 3]) +
                    jitter_rad_ * jitter.normal();
   }
