@@ -23,6 +23,7 @@ lscan_set_warnings(lscan)
 # CLI11 is header-only and every command includes it: parsed once (README, "Build time").
 target_precompile_headers(lscan PRIVATE <CLI/CLI.hpp> <Eigen/Core> <Eigen/Geometry> <filesystem>
                                         <iostream> <string> <vector>)
+set_target_properties(lscan PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 9)
 
 # lscan::report — PNG plots (OpenCV drawing, private) and a tiny HTML page builder for reports.
 add_library(lscan_report report/plot.cpp report/html.cpp)

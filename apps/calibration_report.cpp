@@ -23,16 +23,13 @@ namespace {
 namespace fs = std::filesystem;
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
-std::string num(double v, int precision) {
-  if (!std::isfinite(v)) return std::isnan(v) ? "-" : (v > 0 ? "inf" : "-inf");
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%.*f", precision, v);
-  return buf;
+std::string tableNumber(double v, int precision) {  // a table cell: "-" when missing (NaN)
+  return std::isnan(v) ? "-" : formatFixed(v, precision);
 }
 
 std::string vec3(const Eigen::Vector3d& v, int precision) {
-  return "(" + num(v.x(), precision) + ", " + num(v.y(), precision) + ", " + num(v.z(), precision) +
-         ")";
+  return "(" + tableNumber(v.x(), precision) + ", " + tableNumber(v.y(), precision) + ", " +
+         tableNumber(v.z(), precision) + ")";
 }
 
 std::string status(const pipeline::StageStatus& s) {
@@ -63,8 +60,12 @@ class ReportDoc {
     md << "# " << title << "\n\n";
     for (const Block& b : blocks_) {
       switch (b.kind) {
-        case Kind::kHeading: md << "## " << b.text << "\n\n"; break;
-        case Kind::kParagraph: md << b.text << "\n\n"; break;
+        case Kind::kHeading:
+          md << "## " << b.text << "\n\n";
+          break;
+        case Kind::kParagraph:
+          md << b.text << "\n\n";
+          break;
         case Kind::kList:
           for (const std::string& item : b.items) md << "- " << item << "\n";
           md << "\n";
@@ -83,7 +84,9 @@ class ReportDoc {
           md << "\n";
           break;
         }
-        case Kind::kImage: md << "![" << b.text << "](" << b.file << ")\n\n"; break;
+        case Kind::kImage:
+          md << "![" << b.text << "](" << b.file << ")\n\n";
+          break;
       }
     }
     return md.str();
@@ -93,11 +96,21 @@ class ReportDoc {
     report::HtmlPage page(title);
     for (const Block& b : blocks_) {
       switch (b.kind) {
-        case Kind::kHeading: page.heading(b.text); break;
-        case Kind::kParagraph: page.paragraph(b.text); break;
-        case Kind::kList: page.list(b.items); break;
-        case Kind::kTable: page.table(b.items, b.rows); break;
-        case Kind::kImage: page.image(b.file, b.text, b.text); break;
+        case Kind::kHeading:
+          page.heading(b.text);
+          break;
+        case Kind::kParagraph:
+          page.paragraph(b.text);
+          break;
+        case Kind::kList:
+          page.list(b.items);
+          break;
+        case Kind::kTable:
+          page.table(b.items, b.rows);
+          break;
+        case Kind::kImage:
+          page.image(b.file, b.text, b.text);
+          break;
       }
     }
     return page.str();
@@ -201,7 +214,8 @@ ReportData computeData(const CalibrationReportInput& in) {
     d.view_ids.push_back(v.view);
     d.closed.push_back(reprojection(r.closed_form.camera, v.T_cam_target, board, v.features_px));
     if (d.have_refined) {
-      d.refined.push_back(reprojection(jr->model.camera, jr->T_cam_target[k], board, v.features_px));
+      d.refined.push_back(
+          reprojection(jr->model.camera, jr->T_cam_target[k], board, v.features_px));
     }
   }
   // Plane: the fit's inliers (as the joint refinement uses them), in the order of the stage.
@@ -301,10 +315,9 @@ std::vector<std::pair<std::string, std::string>> writeFigures(const fs::path& di
     }
     std::vector<report::Series> series{closed};
     if (d.have_refined) series.push_back(refined);
-    report::writeScatterPlot((dir / "corner_residuals.png").string(),
-                             spec("Board feature residuals (measured - projected)", "du [px]",
-                                  "dv [px]"),
-                             series);
+    report::writeScatterPlot(
+        (dir / "corner_residuals.png").string(),
+        spec("Board feature residuals (measured - projected)", "du [px]", "dv [px]"), series);
     figures.emplace_back("corner_residuals.png",
                          "Residual vector of every board feature in every used view.");
   }
@@ -347,10 +360,8 @@ std::vector<std::pair<std::string, std::string>> writeFigures(const fs::path& di
     }
     report::PlotSpec ps =
         spec("Hand-eye pose pairs: flange rotation", "pair (views)", "rotation [deg]");
-    ps.y_references = {{radToDeg(in.options->hand_eye.min_pair_rotation_rad),
-                        "solver minimum"}};
-    report::writeBarChart((dir / "hand_eye_pairs.png").string(), ps, categories,
-                          {used, dropped});
+    ps.y_references = {{radToDeg(in.options->hand_eye.min_pair_rotation_rad), "solver minimum"}};
+    report::writeBarChart((dir / "hand_eye_pairs.png").string(), ps, categories, {used, dropped});
     figures.emplace_back("hand_eye_pairs.png",
                          "Relative flange rotation of every pose pair of one placement; the solver "
                          "keeps the " +
@@ -369,8 +380,9 @@ void addParameters(ReportDoc& doc, const CalibrationReportInput& in) {
   const calib::JointSigmas sg = cov ? r.refined->sigmas : calib::JointSigmas{};
   std::vector<std::vector<std::string>> rows;
   auto row = [&](const std::string& name, double v0, double s0, double v1, double s1, int prec) {
-    rows.push_back({name, num(v0, prec), num(s0, prec), refined ? num(v1, prec) : "-",
-                    cov ? num(s1, prec) : "-", refined ? num(v1 - v0, prec) : "-"});
+    rows.push_back({name, tableNumber(v0, prec), tableNumber(s0, prec),
+                    refined ? tableNumber(v1, prec) : "-", cov ? tableNumber(s1, prec) : "-",
+                    refined ? tableNumber(v1 - v0, prec) : "-"});
   };
   if (r.camera_status.ok) {
     row("fx [px]", c0.fx, r.camera.fx_sigma_px, m1 ? m1->camera.fx : kNaN, sg.fx_px, 3);
@@ -390,10 +402,10 @@ void addParameters(ReportDoc& doc, const CalibrationReportInput& in) {
       row(std::string("plane normal n") + axes[a], p0.normal_cam[a], kNaN,
           m1 ? m1->laser_plane.normal_cam[a] : kNaN, kNaN, 6);
     }
-    rows.push_back({"plane normal tilt [deg]", "-", num(radToDeg(r.plane->normal_sigma_rad), 4),
-                    "-", cov ? num(radToDeg(sg.plane_normal_rad), 4) : "-",
-                    refined ? num(radToDeg(calib::angleBetweenRad(p0, m1->laser_plane)), 4)
-                            : "-"});
+    rows.push_back(
+        {"plane normal tilt [deg]", "-", tableNumber(radToDeg(r.plane->normal_sigma_rad), 4), "-",
+         cov ? tableNumber(radToDeg(sg.plane_normal_rad), 4) : "-",
+         refined ? tableNumber(radToDeg(calib::angleBetweenRad(p0, m1->laser_plane)), 4) : "-"});
     row("plane distance d [mm]", p0.distance_mm, r.plane->distance_sigma_mm,
         m1 ? m1->laser_plane.distance_mm : kNaN, sg.plane_distance_mm, 4);
     const auto paper0 = calib::paperFormFromPlane(p0);
@@ -421,10 +433,10 @@ void addParameters(ReportDoc& doc, const CalibrationReportInput& in) {
           radToDeg(w1[a]), radToDeg(sg.T_end_cam_rotation_rad[a]), 4);
     }
     if (refined) {
-      rows.push_back({"T_end_cam rotation change [deg]", "-", "-", "-", "-",
-                      num(radToDeg(poseDifference(r.closed_form.T_end_cam, m1->T_end_cam)
-                                       .rotation_rad),
-                          4)});
+      rows.push_back(
+          {"T_end_cam rotation change [deg]", "-", "-", "-", "-",
+           tableNumber(
+               radToDeg(poseDifference(r.closed_form.T_end_cam, m1->T_end_cam).rotation_rad), 4)});
     }
   }
   doc.table({"parameter", "closed form", "1 sigma", "refined", "1 sigma", "refined - closed"},
@@ -441,27 +453,27 @@ void addResiduals(ReportDoc& doc, const CalibrationReportInput& in, const Report
   const pipeline::CalibrationStageResult& r = *in.result;
   const bool refined = r.refined && r.refined->converged;
   std::vector<std::vector<std::string>> rows;
-  rows.push_back({"reprojection RMS [px]", num(r.camera.rms_px, 4),
-                  refined ? num(r.refined->feature_rms_px, 4) : "-"});
+  rows.push_back({"reprojection RMS [px]", tableNumber(r.camera.rms_px, 4),
+                  refined ? tableNumber(r.refined->feature_rms_px, 4) : "-"});
   if (r.plane) {
-    rows.push_back({"stripe-to-plane RMS [mm] (inliers)", num(d.plane_closed.rms(), 4),
-                    refined ? num(r.refined->stripe_rms_mm, 4) : "-"});
+    rows.push_back({"stripe-to-plane RMS [mm] (inliers)", tableNumber(d.plane_closed.rms(), 4),
+                    refined ? tableNumber(r.refined->stripe_rms_mm, 4) : "-"});
   }
   if (r.hand_eye_status.ok) {
     double rot = kNaN, trans = kNaN;
     pairRms(d.pairs_refined, rot, trans);
     rows.push_back({"hand-eye pair residual RMS, rotation [deg]",
-                    num(radToDeg(r.hand_eye.rms_rotation_rad), 4),
-                    d.pairs_refined.empty() ? "-" : num(radToDeg(rot), 4)});
+                    tableNumber(radToDeg(r.hand_eye.rms_rotation_rad), 4),
+                    d.pairs_refined.empty() ? "-" : tableNumber(radToDeg(rot), 4)});
     rows.push_back({"hand-eye pair residual RMS, translation [mm]",
-                    num(r.hand_eye.rms_translation_mm, 4),
-                    d.pairs_refined.empty() ? "-" : num(trans, 4)});
+                    tableNumber(r.hand_eye.rms_translation_mm, 4),
+                    d.pairs_refined.empty() ? "-" : tableNumber(trans, 4)});
   }
   doc.table({"residual", "closed form", "refined"}, rows);
   if (refined && r.refined->has_covariance) {
     const calib::JointSigmas& sg = r.refined->sigmas;
     doc.paragraph("Predicted 1-sigma of a measured point at the working distance (" +
-                  num(in.options->refinement.working_distance_mm, 0) +
+                  tableNumber(in.options->refinement.working_distance_mm, 0) +
                   " mm, image centre column): camera frame (camera + plane) " +
                   vec3(sg.point_cam_mm, 4) + " mm; end frame (with T_end_cam) " +
                   vec3(sg.point_end_mm, 4) + " mm.");
@@ -484,18 +496,20 @@ void addPoseCheck(ReportDoc& doc, const CalibrationReportInput& in, const Report
       {"pairs (used by the solver)",
        std::to_string(c.pairs.size()) + " (" + std::to_string(h.pairs_used) + ")"},
       {"pair rotation min / median / max [deg]",
-       num(radToDeg(c.min_rotation_rad), 1) + " / " + num(radToDeg(c.median_rotation_rad), 1) +
-           " / " + num(radToDeg(c.max_rotation_rad), 1)},
-      {"rotation-axis spread [deg]", num(radToDeg(h.axis_spread_rad), 1)},
+       tableNumber(radToDeg(c.min_rotation_rad), 1) + " / " +
+           tableNumber(radToDeg(c.median_rotation_rad), 1) + " / " +
+           tableNumber(radToDeg(c.max_rotation_rad), 1)},
+      {"rotation-axis spread [deg]", tableNumber(radToDeg(h.axis_spread_rad), 1)},
       {"hand-eye information eigenvalues", vec3(h.information_eigenvalues, 4)},
-      {"information condition (lambda_max / lambda_min)", num(h.information_condition, 2)},
-      {"Tsai-Lenz rotation system condition", num(h.tsai_rotation_condition, 2)},
+      {"information condition (lambda_max / lambda_min)", tableNumber(h.information_condition, 2)},
+      {"Tsai-Lenz rotation system condition", tableNumber(h.tsai_rotation_condition, 2)},
       {"least-determined direction (end frame)", vec3(h.weakest_direction_end, 3)},
       {"least-excited rotation axis (end frame)", vec3(h.least_excited_axis_end, 3)},
-      {"stripe depth range [mm]", c.depth_points > 0 ? num(c.depth_min_mm, 1) + " .. " +
-                                                           num(c.depth_max_mm, 1) + " (span " +
-                                                           num(c.depth_span_mm, 1) + ")"
-                                                     : "no stripe points"}};
+      {"stripe depth range [mm]", c.depth_points > 0
+                                      ? tableNumber(c.depth_min_mm, 1) + " .. " +
+                                            tableNumber(c.depth_max_mm, 1) + " (span " +
+                                            tableNumber(c.depth_span_mm, 1) + ")"
+                                      : "no stripe points"}};
   doc.table({"quantity", "value"}, rows);
   doc.paragraph(
       "Information H = sum over used pairs of (R_A - I)^T (R_A - I): its smallest eigenvalue "
@@ -512,13 +526,15 @@ void addPoseCheck(ReportDoc& doc, const CalibrationReportInput& in, const Report
     const Eigen::Vector3d w = rotationVector(s.T_base_end.linear());
     doc.paragraph("Suggested extra robot pose (UR form: x y z [mm], rx ry rz [rad]): " +
                   vec3(t, 2) + ", " + vec3(w, 5) + ". It rotates the flange of view " +
-                  std::to_string(d.posed.view_ids[s.reference_view]) + " by " + num(radToDeg(s.rotation_rad), 1) +
-                  " deg about end-frame axis " + vec3(s.rotation_axis_end, 3) +
+                  std::to_string(d.posed.view_ids[s.reference_view]) + " by " +
+                  tableNumber(radToDeg(s.rotation_rad), 1) + " deg about end-frame axis " +
+                  vec3(s.rotation_axis_end, 3) +
                   " through the board centre, which stays where the camera saw it (board tilt " +
-                  num(radToDeg(s.view_tilt_rad), 1) + " deg to the optical axis); with it the "
+                  tableNumber(radToDeg(s.view_tilt_rad), 1) +
+                  " deg to the optical axis); with it the "
                   "information condition becomes " +
-                  num(s.after.information_condition, 2) + " and lambda_min " +
-                  num(s.after.information_eigenvalues(0), 4) +
+                  tableNumber(s.after.information_condition, 2) + " and lambda_min " +
+                  tableNumber(s.after.information_eigenvalues(0), 4) +
                   ". Reachability by the robot is not checked.");
   }
 }
@@ -534,23 +550,22 @@ void writeAll(const fs::path& dir, const CalibrationReportInput& in) {
 
   ReportDoc doc;
   doc.heading("Summary");
-  doc.table({"item", "value"},
-            {{"dataset", in.dataset->directory.string()},
-             {"sensor model written to", in.model_path},
-             {"command", in.command_line},
-             {"calibration time [s]", num(in.seconds, 2)},
-             {"camera", status(r.camera_status)},
-             {"laser plane", status(r.plane_status)},
-             {"hand-eye", status(r.hand_eye_status)},
-             {"joint refinement",
-              r.refined ? (r.refined->converged ? "converged, " +
-                                                      std::to_string(r.refined->iterations) +
-                                                      " iterations, " +
-                                                      std::to_string(r.refined->residual_count) +
-                                                      " residuals"
-                                                : "failed: " + r.refined->reason)
-                        : "not run"},
-             {"written model", r.refined && r.refined->converged ? "refined" : "closed form"}});
+  doc.table(
+      {"item", "value"},
+      {{"dataset", in.dataset->directory.string()},
+       {"sensor model written to", in.model_path},
+       {"command", in.command_line},
+       {"calibration time [s]", tableNumber(in.seconds, 2)},
+       {"camera", status(r.camera_status)},
+       {"laser plane", status(r.plane_status)},
+       {"hand-eye", status(r.hand_eye_status)},
+       {"joint refinement",
+        r.refined ? (r.refined->converged
+                         ? "converged, " + std::to_string(r.refined->iterations) + " iterations, " +
+                               std::to_string(r.refined->residual_count) + " residuals"
+                         : "failed: " + r.refined->reason)
+                  : "not run"},
+       {"written model", r.refined && r.refined->converged ? "refined" : "closed form"}});
   doc.heading("Warnings");
   std::vector<std::string> warnings = r.warnings;
   for (const std::string& w : in.pose_check->warnings) warnings.push_back("pose set: " + w);
@@ -571,8 +586,8 @@ void writeAll(const fs::path& dir, const CalibrationReportInput& in) {
     for (std::size_t k = 0; k < r.camera.views.size(); ++k) {
       const calib::CalibratedView& v = r.camera.views[k];
       rows.push_back({std::to_string(v.view), std::to_string(v.target),
-                      std::to_string(v.features_px.size()), num(d.closed[k].rms_px, 4),
-                      d.have_refined ? num(d.refined[k].rms_px, 4) : "-",
+                      std::to_string(v.features_px.size()), tableNumber(d.closed[k].rms_px, 4),
+                      d.have_refined ? tableNumber(d.refined[k].rms_px, 4) : "-",
                       v.half_turned ? "yes" : "no"});
     }
     for (const calib::SkippedView& s : r.camera.skipped) {
@@ -588,7 +603,7 @@ void writeAll(const fs::path& dir, const CalibrationReportInput& in) {
     for (const pipeline::LaserViewReport& lv : r.laser_views) {
       rows.push_back({std::to_string(lv.view), std::to_string(lv.stripe_points),
                       std::to_string(lv.on_board), std::to_string(lv.inliers),
-                      num(lv.rms_mm, 4), lv.skipped.empty() ? "" : lv.skipped});
+                      tableNumber(lv.rms_mm, 4), lv.skipped.empty() ? "" : lv.skipped});
     }
     doc.paragraph("Laser plane: stripe points per laser view.");
     doc.table({"view", "stripe points", "on board", "inliers", "RMS [mm]", "note"}, rows);
@@ -603,16 +618,16 @@ void writeAll(const fs::path& dir, const CalibrationReportInput& in) {
       const auto c1 = refined_pair.find({p.i, p.j});
       const bool res0 = r.hand_eye_status.ok && c0 != closed_pair.end();
       const bool res1 = c1 != refined_pair.end();
-      rows.push_back({std::to_string(d.posed.view_ids[p.i]) + "-" +
-                          std::to_string(d.posed.view_ids[p.j]),
-                      num(radToDeg(p.rotation_rad), 2), vec3(p.axis_end, 3),
-                      p.used ? "used" : "dropped",
-                      res0 ? num(radToDeg(c0->second->residual_rotation_rad), 4) + " / " +
-                                 num(c0->second->residual_translation_mm, 3)
-                           : "-",
-                      res1 ? num(radToDeg(c1->second->residual_rotation_rad), 4) + " / " +
-                                 num(c1->second->residual_translation_mm, 3)
-                           : "-"});
+      rows.push_back(
+          {std::to_string(d.posed.view_ids[p.i]) + "-" + std::to_string(d.posed.view_ids[p.j]),
+           tableNumber(radToDeg(p.rotation_rad), 2), vec3(p.axis_end, 3),
+           p.used ? "used" : "dropped",
+           res0 ? tableNumber(radToDeg(c0->second->residual_rotation_rad), 4) + " / " +
+                      tableNumber(c0->second->residual_translation_mm, 3)
+                : "-",
+           res1 ? tableNumber(radToDeg(c1->second->residual_rotation_rad), 4) + " / " +
+                      tableNumber(c1->second->residual_translation_mm, 3)
+                : "-"});
     }
     doc.paragraph("Hand-eye: pose pairs (flange rotation A of eq. 17).");
     doc.table({"pair (views)", "rotation [deg]", "axis (end)", "solver",

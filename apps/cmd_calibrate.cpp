@@ -1,10 +1,8 @@
 // `lscan calibrate DATASET --out calib.yaml`: the paper's simultaneous calibration (camera, laser
 // plane, hand-eye) from one calibration dataset, via pipeline::runCalibrationStage.
 #include <CLI/CLI.hpp>
-
 #include <chrono>
 #include <cmath>
-#include <cstdio>
 #include <ctime>
 #include <filesystem>
 #include <iostream>
@@ -41,12 +39,6 @@ std::string utcNow() {
   return buf;
 }
 
-std::string num(double v, int precision = 4) {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%.*f", precision, v);
-  return buf;
-}
-
 calib::HandEyeMethod methodOrThrow(const std::string& name) {
   if (name == "tsai") return calib::HandEyeMethod::kTsaiLenz;
   if (name == "opencv-tsai") return calib::HandEyeMethod::kOpenCvTsai;
@@ -63,12 +55,12 @@ std::string statusText(const pipeline::StageStatus& s) {
 }
 
 std::string vec3(const Eigen::Vector3d& v, int precision) {
-  return "(" + num(v.x(), precision) + ", " + num(v.y(), precision) + ", " + num(v.z(), precision) +
-         ")";
+  return "(" + formatFixed(v.x(), precision) + ", " + formatFixed(v.y(), precision) + ", " +
+         formatFixed(v.z(), precision) + ")";
 }
 
 std::string finiteOr(double v, int precision, const std::string& otherwise) {
-  return std::isfinite(v) ? num(v, precision) : otherwise;
+  return std::isfinite(v) ? formatFixed(v, precision) : otherwise;
 }
 
 void printPoseCheck(const calib::PoseSetCheck& c, const std::vector<int>& view_ids) {
@@ -76,20 +68,21 @@ void printPoseCheck(const calib::PoseSetCheck& c, const std::vector<int>& view_i
   std::cout << "pose-set check: " << c.posed_views << " posed views, " << c.pairs.size()
             << " pairs (" << h.pairs_used << " used)";
   if (!c.pairs.empty()) {
-    std::cout << ", pair rotation " << num(radToDeg(c.min_rotation_rad), 1) << " .. "
-              << num(radToDeg(c.max_rotation_rad), 1) << " deg (median "
-              << num(radToDeg(c.median_rotation_rad), 1) << ")";
+    std::cout << ", pair rotation " << formatFixed(radToDeg(c.min_rotation_rad), 1) << " .. "
+              << formatFixed(radToDeg(c.max_rotation_rad), 1) << " deg (median "
+              << formatFixed(radToDeg(c.median_rotation_rad), 1) << ")";
   }
   std::cout << "\n";
   if (h.pairs_used > 0) {
-    std::cout << "  axis spread " << num(radToDeg(h.axis_spread_rad), 1)
+    std::cout << "  axis spread " << formatFixed(radToDeg(h.axis_spread_rad), 1)
               << " deg, information condition " << finiteOr(h.information_condition, 2, "infinite")
               << " (lambda " << vec3(h.information_eigenvalues, 4) << "), Tsai rotation system "
               << finiteOr(h.tsai_rotation_condition, 2, "infinite") << "\n";
   }
   if (c.depth_points > 0) {
-    std::cout << "  stripe depth " << num(c.depth_min_mm, 1) << " .. " << num(c.depth_max_mm, 1)
-              << " mm (span " << num(c.depth_span_mm, 1) << " mm)\n";
+    std::cout << "  stripe depth " << formatFixed(c.depth_min_mm, 1) << " .. "
+              << formatFixed(c.depth_max_mm, 1) << " mm (span " << formatFixed(c.depth_span_mm, 1)
+              << " mm)\n";
   }
   for (const auto& w : c.warnings) std::cout << "  warning: " << w << "\n";
   if (c.suggestion) {
@@ -98,7 +91,7 @@ void printPoseCheck(const calib::PoseSetCheck& c, const std::vector<int>& view_i
               << vec3(s.T_base_end.translation(), 2) << ", "
               << vec3(rotationVector(s.T_base_end.linear()), 5) << "\n"
               << "    = view " << view_ids[s.reference_view] << "'s flange rotated "
-              << num(radToDeg(s.rotation_rad), 1) << " deg about end axis "
+              << formatFixed(radToDeg(s.rotation_rad), 1) << " deg about end axis "
               << vec3(s.rotation_axis_end, 3) << " through the board centre; information "
               << "condition -> " << finiteOr(s.after.information_condition, 2, "infinite") << "\n";
   }
@@ -111,12 +104,14 @@ void printText(const pipeline::CalibrationStageResult& r, const calib::Calibrati
   std::cout << "camera:    " << statusText(r.camera_status) << "\n";
   if (r.camera_status.ok) {
     std::cout << "  views used " << r.camera.views.size() << " of " << d.captures.size()
-              << ", reprojection RMS " << num(r.camera.rms_px, 3) << " px\n"
-              << "  fx " << num(cam.fx, 2) << " +- " << num(r.camera.fx_sigma_px, 2) << "  fy "
-              << num(cam.fy, 2) << " +- " << num(r.camera.fy_sigma_px, 2) << "  cx "
-              << num(cam.cx, 2) << " +- " << num(r.camera.cx_sigma_px, 2) << "  cy "
-              << num(cam.cy, 2) << " +- " << num(r.camera.cy_sigma_px, 2) << " px\n  distortion";
-    for (int i = 0; i < cam.distortionCount(); ++i) std::cout << " " << num(cam.distortion[i], 5);
+              << ", reprojection RMS " << formatFixed(r.camera.rms_px, 3) << " px\n"
+              << "  fx " << formatFixed(cam.fx, 2) << " +- " << formatFixed(r.camera.fx_sigma_px, 2)
+              << "  fy " << formatFixed(cam.fy, 2) << " +- " << formatFixed(r.camera.fy_sigma_px, 2)
+              << "  cx " << formatFixed(cam.cx, 2) << " +- " << formatFixed(r.camera.cx_sigma_px, 2)
+              << "  cy " << formatFixed(cam.cy, 2) << " +- " << formatFixed(r.camera.cy_sigma_px, 2)
+              << " px\n  distortion";
+    for (int i = 0; i < cam.distortionCount(); ++i)
+      std::cout << " " << formatFixed(cam.distortion[i], 5);
     std::cout << "\n";
     for (const auto& s : r.camera.skipped) {
       std::cout << "  skipped view " << s.view << ": " << s.reason << "\n";
@@ -125,33 +120,34 @@ void printText(const pipeline::CalibrationStageResult& r, const calib::Calibrati
   std::cout << "laser plane: " << statusText(r.plane_status) << "\n";
   if (r.plane) {
     const auto& p = r.plane->plane;
-    std::cout << "  n = (" << num(p.normal_cam.x(), 6) << ", " << num(p.normal_cam.y(), 6) << ", "
-              << num(p.normal_cam.z(), 6) << "), d = " << num(p.distance_mm, 3) << " mm"
-              << "  (1 sigma: " << num(radToDeg(r.plane->normal_sigma_rad), 4) << " deg, "
-              << num(r.plane->distance_sigma_mm, 4) << " mm)\n";
+    std::cout << "  n = (" << formatFixed(p.normal_cam.x(), 6) << ", "
+              << formatFixed(p.normal_cam.y(), 6) << ", " << formatFixed(p.normal_cam.z(), 6)
+              << "), d = " << formatFixed(p.distance_mm, 3) << " mm"
+              << "  (1 sigma: " << formatFixed(radToDeg(r.plane->normal_sigma_rad), 4) << " deg, "
+              << formatFixed(r.plane->distance_sigma_mm, 4) << " mm)\n";
     if (const auto paper = calib::paperFormFromPlane(p)) {
-      std::cout << "  paper form: z = " << num(paper->l1, 4) << " x + " << num(paper->l2, 4)
-                << " y + " << num(paper->l3_mm, 3) << "\n";
+      std::cout << "  paper form: z = " << formatFixed(paper->l1, 4) << " x + "
+                << formatFixed(paper->l2, 4) << " y + " << formatFixed(paper->l3_mm, 3) << "\n";
     }
-    std::cout << "  points " << r.plane->inliers << " inliers of "
-              << r.plane_points_cam_mm.size() << ", RMS " << num(r.plane->rms_mm, 4) << " mm\n";
+    std::cout << "  points " << r.plane->inliers << " inliers of " << r.plane_points_cam_mm.size()
+              << ", RMS " << formatFixed(r.plane->rms_mm, 4) << " mm\n";
   }
   for (const auto& lv : r.laser_views) {
     std::cout << "  view " << lv.view << ": " << lv.stripe_points << " stripe points, "
-              << lv.on_board << " on the board, RMS " << num(lv.rms_mm, 4) << " mm"
+              << lv.on_board << " on the board, RMS " << formatFixed(lv.rms_mm, 4) << " mm"
               << (lv.skipped.empty() ? "" : " (" + lv.skipped + ")") << "\n";
   }
   std::cout << "hand-eye:  " << statusText(r.hand_eye_status) << "\n";
   if (r.hand_eye_status.ok) {
     const Eigen::Vector3d t = r.closed_form.T_end_cam.translation();
     const Eigen::Vector3d w = rotationVector(r.closed_form.T_end_cam.linear());
-    std::cout << "  T_end_cam t = (" << num(t.x(), 3) << ", " << num(t.y(), 3) << ", "
-              << num(t.z(), 3) << ") mm, rotvec (" << num(w.x(), 5) << ", " << num(w.y(), 5)
-              << ", " << num(w.z(), 5) << ") rad\n"
+    std::cout << "  T_end_cam t = (" << formatFixed(t.x(), 3) << ", " << formatFixed(t.y(), 3)
+              << ", " << formatFixed(t.z(), 3) << ") mm, rotvec (" << formatFixed(w.x(), 5) << ", "
+              << formatFixed(w.y(), 5) << ", " << formatFixed(w.z(), 5) << ") rad\n"
               << "  pairs " << r.hand_eye.pairs_used.size() << ", residual RMS "
-              << num(radToDeg(r.hand_eye.rms_rotation_rad), 4) << " deg / "
-              << num(r.hand_eye.rms_translation_mm, 3) << " mm, axis spread "
-              << num(radToDeg(r.hand_eye.axis_spread_rad), 1) << " deg\n";
+              << formatFixed(radToDeg(r.hand_eye.rms_rotation_rad), 4) << " deg / "
+              << formatFixed(r.hand_eye.rms_translation_mm, 3) << " mm, axis spread "
+              << formatFixed(radToDeg(r.hand_eye.axis_spread_rad), 1) << " deg\n";
   }
   if (r.refined) {
     const calib::JointRefinementResult& j = *r.refined;
@@ -163,41 +159,46 @@ void printText(const pipeline::CalibrationStageResult& r, const calib::Calibrati
       const Eigen::Vector3d t1 = j.model.T_end_cam.translation();
       const calib::JointSigmas& sg = j.sigmas;
       std::cout << "  " << j.iterations << " iterations, " << j.residual_count << " residuals; "
-                << "reprojection RMS " << num(j.feature_rms_px, 3) << " px, stripe-to-plane RMS "
-                << num(j.stripe_rms_mm, 4) << " mm\n"
+                << "reprojection RMS " << formatFixed(j.feature_rms_px, 3)
+                << " px, stripe-to-plane RMS " << formatFixed(j.stripe_rms_mm, 4) << " mm\n"
                 << "                 closed form -> refined (1 sigma)\n"
-                << "  fx [px]      " << num(c0.fx, 2) << " -> " << num(c1.fx, 2) << " ("
-                << num(sg.fx_px, 2) << ")\n"
-                << "  fy [px]      " << num(c0.fy, 2) << " -> " << num(c1.fy, 2) << " ("
-                << num(sg.fy_px, 2) << ")\n"
-                << "  cx [px]      " << num(c0.cx, 2) << " -> " << num(c1.cx, 2) << " ("
-                << num(sg.cx_px, 2) << ")\n"
-                << "  cy [px]      " << num(c0.cy, 2) << " -> " << num(c1.cy, 2) << " ("
-                << num(sg.cy_px, 2) << ")\n"
-                << "  plane d [mm] " << num(r.closed_form.laser_plane.distance_mm, 4) << " -> "
-                << num(j.model.laser_plane.distance_mm, 4) << " (" << num(sg.plane_distance_mm, 4)
-                << "), normal moved "
-                << num(radToDeg(calib::angleBetweenRad(r.closed_form.laser_plane,
-                                                       j.model.laser_plane)), 4)
-                << " deg (" << num(radToDeg(sg.plane_normal_rad), 4) << ")\n";
+                << "  fx [px]      " << formatFixed(c0.fx, 2) << " -> " << formatFixed(c1.fx, 2)
+                << " (" << formatFixed(sg.fx_px, 2) << ")\n"
+                << "  fy [px]      " << formatFixed(c0.fy, 2) << " -> " << formatFixed(c1.fy, 2)
+                << " (" << formatFixed(sg.fy_px, 2) << ")\n"
+                << "  cx [px]      " << formatFixed(c0.cx, 2) << " -> " << formatFixed(c1.cx, 2)
+                << " (" << formatFixed(sg.cx_px, 2) << ")\n"
+                << "  cy [px]      " << formatFixed(c0.cy, 2) << " -> " << formatFixed(c1.cy, 2)
+                << " (" << formatFixed(sg.cy_px, 2) << ")\n"
+                << "  plane d [mm] " << formatFixed(r.closed_form.laser_plane.distance_mm, 4)
+                << " -> " << formatFixed(j.model.laser_plane.distance_mm, 4) << " ("
+                << formatFixed(sg.plane_distance_mm, 4) << "), normal moved "
+                << formatFixed(radToDeg(calib::angleBetweenRad(r.closed_form.laser_plane,
+                                                               j.model.laser_plane)),
+                               4)
+                << " deg (" << formatFixed(radToDeg(sg.plane_normal_rad), 4) << ")\n";
       const char* axes = "xyz";
       for (int a = 0; a < 3; ++a) {
-        std::cout << "  T_end_cam t" << axes[a] << " [mm] " << num(t0[a], 3) << " -> "
-                  << num(t1[a], 3) << " (" << num(sg.T_end_cam_translation_mm[a], 3) << ")\n";
+        std::cout << "  T_end_cam t" << axes[a] << " [mm] " << formatFixed(t0[a], 3) << " -> "
+                  << formatFixed(t1[a], 3) << " (" << formatFixed(sg.T_end_cam_translation_mm[a], 3)
+                  << ")\n";
       }
       std::cout << "  T_end_cam rotation moved "
-                << num(radToDeg(poseDifference(r.closed_form.T_end_cam, j.model.T_end_cam)
-                                    .rotation_rad), 4)
-                << " deg (1 sigma " << num(radToDeg(sg.T_end_cam_rotation_rad.x()), 4) << ", "
-                << num(radToDeg(sg.T_end_cam_rotation_rad.y()), 4) << ", "
-                << num(radToDeg(sg.T_end_cam_rotation_rad.z()), 4) << " deg)\n"
+                << formatFixed(
+                       radToDeg(
+                           poseDifference(r.closed_form.T_end_cam, j.model.T_end_cam).rotation_rad),
+                       4)
+                << " deg (1 sigma " << formatFixed(radToDeg(sg.T_end_cam_rotation_rad.x()), 4)
+                << ", " << formatFixed(radToDeg(sg.T_end_cam_rotation_rad.y()), 4) << ", "
+                << formatFixed(radToDeg(sg.T_end_cam_rotation_rad.z()), 4) << " deg)\n"
                 << "  predicted 1 sigma of a point at the working distance (end frame): "
-                << num(sg.point_end_mm.x(), 3) << ", " << num(sg.point_end_mm.y(), 3) << ", "
-                << num(sg.point_end_mm.z(), 3) << " mm\n";
+                << formatFixed(sg.point_end_mm.x(), 3) << ", "
+                << formatFixed(sg.point_end_mm.y(), 3) << ", "
+                << formatFixed(sg.point_end_mm.z(), 3) << " mm\n";
     }
   }
   for (const auto& w : r.warnings) std::cout << "warning: " << w << "\n";
-  std::cout << "time: " << num(seconds, 3) << " s\n";
+  std::cout << "time: " << formatFixed(seconds, 3) << " s\n";
 }
 
 std::string jsonNumber(double v) {
@@ -254,9 +255,9 @@ std::string poseCheckJson(const calib::PoseSetCheck& c, const std::vector<int>& 
   return j.str();
 }
 
-void printJson(const pipeline::CalibrationStageResult& r, double seconds,
-               const std::string& out, const calib::PoseSetCheck& pose_check,
-               const std::vector<int>& pose_view_ids, const std::string& report) {
+void printJson(const pipeline::CalibrationStageResult& r, double seconds, const std::string& out,
+               const calib::PoseSetCheck& pose_check, const std::vector<int>& pose_view_ids,
+               const std::string& report) {
   std::ostringstream j;
   j.precision(12);
   const auto& cam = r.closed_form.camera;
@@ -270,10 +271,10 @@ void printJson(const pipeline::CalibrationStageResult& r, double seconds,
   if (r.camera_status.ok) {
     j << ", \"fx_px\": " << cam.fx << ", \"fy_px\": " << cam.fy << ", \"cx_px\": " << cam.cx
       << ", \"cy_px\": " << cam.cy << ", \"fx_sigma_px\": " << r.camera.fx_sigma_px
-      << ", \"fy_sigma_px\": " << r.camera.fy_sigma_px << ", \"cx_sigma_px\": "
-      << r.camera.cx_sigma_px << ", \"cy_sigma_px\": " << r.camera.cy_sigma_px
-      << ", \"rms_px\": " << r.camera.rms_px << ", \"views_used\": " << r.camera.views.size()
-      << ", \"distortion\": [";
+      << ", \"fy_sigma_px\": " << r.camera.fy_sigma_px
+      << ", \"cx_sigma_px\": " << r.camera.cx_sigma_px
+      << ", \"cy_sigma_px\": " << r.camera.cy_sigma_px << ", \"rms_px\": " << r.camera.rms_px
+      << ", \"views_used\": " << r.camera.views.size() << ", \"distortion\": [";
     for (int i = 0; i < cam.distortionCount(); ++i) j << (i ? ", " : "") << cam.distortion[i];
     j << "]";
   }
@@ -312,8 +313,8 @@ void printJson(const pipeline::CalibrationStageResult& r, double seconds,
       << sg.T_end_cam_rotation_rad.x() << ", " << sg.T_end_cam_rotation_rad.y() << ", "
       << sg.T_end_cam_rotation_rad.z() << "], \"T_end_cam_translation_mm\": ["
       << sg.T_end_cam_translation_mm.x() << ", " << sg.T_end_cam_translation_mm.y() << ", "
-      << sg.T_end_cam_translation_mm.z() << "], \"point_end_mm\": [" << sg.point_end_mm.x()
-      << ", " << sg.point_end_mm.y() << ", " << sg.point_end_mm.z() << "]}}";
+      << sg.T_end_cam_translation_mm.z() << "], \"point_end_mm\": [" << sg.point_end_mm.x() << ", "
+      << sg.point_end_mm.y() << ", " << sg.point_end_mm.z() << "]}}";
   }
   {
     const auto& m = r.model;

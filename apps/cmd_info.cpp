@@ -2,7 +2,6 @@
 // YAML) with the same validating readers the other commands use, and summarises it. The quickest
 // way to check data from a real rig before calibrating or scanning.
 #include <CLI/CLI.hpp>
-
 #include <filesystem>
 #include <iomanip>
 #include <iostream>
@@ -27,44 +26,19 @@ struct InfoOptions {
   bool json = false;
 };
 
-// A flat list of (key, value-as-JSON) pairs printed either as "key: value" or one JSON object.
-class Summary {
- public:
-  void add(const std::string& key, const std::string& text) {
-    items_.emplace_back(key, "\"" + jsonEscape(text) + "\"", text);
-  }
-  void add(const std::string& key, double v) {
-    std::ostringstream s;
-    s << std::setprecision(10) << v;
-    items_.emplace_back(key, s.str(), s.str());
-  }
-  void print(bool json) const {
-    if (json) {
-      std::cout << "{";
-      for (std::size_t i = 0; i < items_.size(); ++i) {
-        std::cout << (i ? ", " : "") << "\"" << std::get<0>(items_[i]) << "\": "
-                  << std::get<1>(items_[i]);
-      }
-      std::cout << "}\n";
-      return;
-    }
-    for (const auto& [key, json_value, text] : items_) std::cout << key << ": " << text << "\n";
-  }
-
- private:
-  std::vector<std::tuple<std::string, std::string, std::string>> items_;
-};
-
 std::string boardName(calib::BoardType t) {
   switch (t) {
-    case calib::BoardType::kChessboard: return "chessboard";
-    case calib::BoardType::kCircles: return "circles";
-    case calib::BoardType::kAsymmetricCircles: return "asymmetric_circles";
+    case calib::BoardType::kChessboard:
+      return "chessboard";
+    case calib::BoardType::kCircles:
+      return "circles";
+    case calib::BoardType::kAsymmetricCircles:
+      return "asymmetric_circles";
   }
   return "?";
 }
 
-void summariseDataset(const fs::path& dir, Summary& s) {
+void summariseDataset(const fs::path& dir, KeyValueSummary& s) {
   const calib::CalibrationDataset d = calib::readCalibrationDataset(dir);
   s.add("kind", "calibration_dataset");
   s.add("path", dir.string());
@@ -96,7 +70,7 @@ void summariseDataset(const fs::path& dir, Summary& s) {
   s.add("distinct_robot_poses", static_cast<double>(distinct_poses.size()));
 }
 
-void summariseRecording(const fs::path& dir, Summary& s) {
+void summariseRecording(const fs::path& dir, KeyValueSummary& s) {
   const calib::ScanRecording r = calib::readScanRecording(dir);
   s.add("kind", "scan_recording");
   s.add("path", dir.string());
@@ -116,14 +90,14 @@ void summariseRecording(const fs::path& dir, Summary& s) {
     s.add("robot_rate_hz", (r.robot.size() - 1) / span_s);
     double path_mm = 0.0;
     for (std::size_t i = 1; i < r.robot.size(); ++i) {
-      path_mm += (r.robot[i].T_base_end.translation() - r.robot[i - 1].T_base_end.translation())
-                     .norm();
+      path_mm +=
+          (r.robot[i].T_base_end.translation() - r.robot[i - 1].T_base_end.translation()).norm();
     }
     s.add("robot_path_mm", path_mm);
   }
 }
 
-void summariseModel(const fs::path& file, Summary& s) {
+void summariseModel(const fs::path& file, KeyValueSummary& s) {
   const calib::LoadedSensorModel m =
       calib::readSensorModel(file, calib::SensorModelRequirement{false, false});
   const auto& c = m.model.camera;
@@ -152,8 +126,8 @@ void summariseModel(const fs::path& file, Summary& s) {
     const Eigen::Vector3d t = m.model.T_end_cam.translation();
     const Eigen::Vector3d w = rotationVector(m.model.T_end_cam.linear());
     std::ostringstream he;
-    he << std::setprecision(6) << t.x() << " " << t.y() << " " << t.z() << " mm, rotvec "
-       << w.x() << " " << w.y() << " " << w.z() << " rad";
+    he << std::setprecision(6) << t.x() << " " << t.y() << " " << t.z() << " mm, rotvec " << w.x()
+       << " " << w.y() << " " << w.z() << " rad";
     s.add("T_end_cam", he.str());
   }
   if (!m.info.date_utc.empty()) s.add("calibration_date", m.info.date_utc);
@@ -175,7 +149,7 @@ void registerInfoCommand(CLI::App& app) {
   cmd->add_flag("--json", opts->json, "print one JSON object instead of text");
   cmd->callback([opts]() {
     const fs::path p = opts->path;
-    Summary s;
+    KeyValueSummary s;
     if (fs::is_directory(p) && fs::exists(p / "dataset.yaml")) {
       summariseDataset(p, s);
     } else if (fs::is_directory(p) && fs::exists(p / "sequence.yaml")) {

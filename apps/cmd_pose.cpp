@@ -2,7 +2,6 @@
 // from no initial guess; `lscan pose --relative A B ...`: the transforms between consecutive
 // measured poses and, with twin truth, their errors as in the paper's Tables III-IV.
 #include <CLI/CLI.hpp>
-
 #include <chrono>
 #include <cmath>
 #include <cstdint>
@@ -61,22 +60,16 @@ std::int64_t nsSince(std::chrono::steady_clock::time_point t) {
       .count();
 }
 
-std::string num(double v, int precision = 6) {
-  std::ostringstream s;
-  s << std::setprecision(precision) << v;
-  return s.str();
-}
-
 std::string jsonVector(const Eigen::Vector3d& v, int precision = 9) {
-  return "[" + num(v.x(), precision) + ", " + num(v.y(), precision) + ", " +
-         num(v.z(), precision) + "]";
+  return "[" + formatSignificant(v.x(), precision) + ", " + formatSignificant(v.y(), precision) +
+         ", " + formatSignificant(v.z(), precision) + "]";
 }
 
 std::string jsonMatrix(const Eigen::Matrix4d& M) {
   std::string s = "[";
   for (int r = 0; r < 4; ++r) {
     s += r ? ", [" : "[";
-    for (int c = 0; c < 4; ++c) s += (c ? ", " : "") + num(M(r, c), 12);
+    for (int c = 0; c < 4; ++c) s += (c ? ", " : "") + formatSignificant(M(r, c), 12);
     s += "]";
   }
   return s + "]";
@@ -91,7 +84,8 @@ Eigen::Vector3d eulerDeg(const Eigen::Matrix3d& R) {
 void printPoseText(std::ostream& os, const std::string& name, const Eigen::Isometry3d& T) {
   const Eigen::Vector3d rotvec = rotationVector(T.linear());
   const double angle = rotvec.norm();
-  const Eigen::Vector3d axis = angle > 0 ? Eigen::Vector3d(rotvec / angle) : Eigen::Vector3d::UnitZ();
+  const Eigen::Vector3d axis =
+      angle > 0 ? Eigen::Vector3d(rotvec / angle) : Eigen::Vector3d::UnitZ();
   os << name << " (4x4, mm):\n" << std::fixed;
   for (int r = 0; r < 4; ++r) {
     os << "  ";
@@ -100,13 +94,16 @@ void printPoseText(std::ostream& os, const std::string& name, const Eigen::Isome
   }
   os << std::defaultfloat;
   const Eigen::Vector3d e = eulerDeg(T.linear());
-  os << "translation_mm: " << num(T.translation().x(), 8) << " " << num(T.translation().y(), 8)
-     << " " << num(T.translation().z(), 8) << "\n";
-  os << "euler_zyx_deg (rx ry rz, R = Rz(rz) Ry(ry) Rx(rx)): " << num(e.x(), 8) << " "
-     << num(e.y(), 8) << " " << num(e.z(), 8) << "\n";
-  os << "axis_angle: axis " << num(axis.x()) << " " << num(axis.y()) << " " << num(axis.z())
-     << ", angle " << num(radToDeg(angle), 8) << " deg (rotation vector " << num(rotvec.x(), 8)
-     << " " << num(rotvec.y(), 8) << " " << num(rotvec.z(), 8) << " rad)\n";
+  os << "translation_mm: " << formatSignificant(T.translation().x(), 8) << " "
+     << formatSignificant(T.translation().y(), 8) << " "
+     << formatSignificant(T.translation().z(), 8) << "\n";
+  os << "euler_zyx_deg (rx ry rz, R = Rz(rz) Ry(ry) Rx(rx)): " << formatSignificant(e.x(), 8) << " "
+     << formatSignificant(e.y(), 8) << " " << formatSignificant(e.z(), 8) << "\n";
+  os << "axis_angle: axis " << formatSignificant(axis.x(), 6) << " "
+     << formatSignificant(axis.y(), 6) << " " << formatSignificant(axis.z(), 6) << ", angle "
+     << formatSignificant(radToDeg(angle), 8) << " deg (rotation vector "
+     << formatSignificant(rotvec.x(), 8) << " " << formatSignificant(rotvec.y(), 8) << " "
+     << formatSignificant(rotvec.z(), 8) << " rad)\n";
 }
 
 std::string jsonPose(const Eigen::Isometry3d& T) {
@@ -115,7 +112,7 @@ std::string jsonPose(const Eigen::Isometry3d& T) {
          ", \"translation_mm\": " + jsonVector(T.translation()) +
          ", \"euler_zyx_deg\": " + jsonVector(eulerDeg(T.linear())) +
          ", \"rotation_vector_rad\": " + jsonVector(rotvec) +
-         ", \"angle_deg\": " + num(radToDeg(rotvec.norm()), 10) + "}";
+         ", \"angle_deg\": " + formatSignificant(radToDeg(rotvec.norm()), 10) + "}";
 }
 
 bool isPoseFile(const std::string& input) {
@@ -286,24 +283,27 @@ void runSingle(const PoseOptions& o) {
       << "\", \"registered\": " << (m.registered ? "true" : "false");
     if (!m.registered) j << ", \"reason\": \"" << jsonEscape(m.reason) << "\"";
     if (m.registered) j << ", \"T_base_object\": " << jsonPose(m.T_base_object);
-    j << ", \"fitness\": " << num(icp.fitness, 8) << ", \"inlier_rmse_mm\": "
-      << num(icp.inlier_rmse_mm, 8) << ", \"inlier_count\": " << icp.inlier_count
-      << ", \"iterations\": " << icp.iterations << ", \"converged\": "
-      << (icp.converged ? "true" : "false") << ", \"condition_ratio\": "
-      << num(icp.condition_ratio, 6) << ", \"global\": " << (pm.global ? "true" : "false")
+    j << ", \"fitness\": " << formatSignificant(icp.fitness, 8)
+      << ", \"inlier_rmse_mm\": " << formatSignificant(icp.inlier_rmse_mm, 8)
+      << ", \"inlier_count\": " << icp.inlier_count << ", \"iterations\": " << icp.iterations
+      << ", \"converged\": " << (icp.converged ? "true" : "false")
+      << ", \"condition_ratio\": " << formatSignificant(icp.condition_ratio, 6)
+      << ", \"global\": " << (pm.global ? "true" : "false")
       << ", \"hypotheses_scored\": " << pm.hypotheses_scored
-      << ", \"runner_up_fitness\": " << num(pm.runner_up_fitness, 6)
+      << ", \"runner_up_fitness\": " << formatSignificant(pm.runner_up_fitness, 6)
       << ", \"points_in_file\": " << m.points_in_file << ", \"points_used\": " << pm.points_used
       << ", \"support_plane_removed\": " << pm.support.removed;
-    j << ", \"time_ms\": {\"load\": " << num(msFrom(m.load_ns)) << ", \"model\": "
-      << num(msFrom(models.preparation_ns())) << ", \"crop\": " << num(msFrom(pm.crop_ns))
-      << ", \"global\": " << num(msFrom(pm.global_ns)) << ", \"icp\": " << num(msFrom(pm.icp_ns))
-      << "}";
+    j << ", \"time_ms\": {\"load\": " << formatSignificant(msFrom(m.load_ns), 6)
+      << ", \"model\": " << formatSignificant(msFrom(models.preparation_ns()), 6)
+      << ", \"crop\": " << formatSignificant(msFrom(pm.crop_ns), 6)
+      << ", \"global\": " << formatSignificant(msFrom(pm.global_ns), 6)
+      << ", \"icp\": " << formatSignificant(msFrom(pm.icp_ns), 6) << "}";
     if (m.truth) {
       j << ", \"truth_file\": \"" << jsonEscape(m.truth_file) << "\"";
       if (truth_error) {
-        j << ", \"truth_translation_error_mm\": " << num(truth_error->translation_mm, 8)
-          << ", \"truth_rotation_error_deg\": " << num(radToDeg(truth_error->rotation_rad), 8);
+        j << ", \"truth_translation_error_mm\": "
+          << formatSignificant(truth_error->translation_mm, 8) << ", \"truth_rotation_error_deg\": "
+          << formatSignificant(radToDeg(truth_error->rotation_rad), 8);
       }
     }
     if (m.registered && !o.out.empty()) j << ", \"output\": \"" << jsonEscape(o.out) << "\"";
@@ -324,22 +324,24 @@ void runSingle(const PoseOptions& o) {
     } else {
       os << "registered: no (" << m.reason << ")\n";
     }
-    os << "fitness: " << num(icp.fitness) << "  inlier_rmse_mm: " << num(icp.inlier_rmse_mm)
+    os << "fitness: " << formatSignificant(icp.fitness, 6)
+       << "  inlier_rmse_mm: " << formatSignificant(icp.inlier_rmse_mm, 6)
        << "  inliers: " << icp.inlier_count << "  iterations: " << icp.iterations
-       << "  condition_ratio: " << num(icp.condition_ratio, 3) << "\n";
+       << "  condition_ratio: " << formatSignificant(icp.condition_ratio, 3) << "\n";
     if (pm.global) {
       os << "global alignment: " << pm.hypotheses_scored << " pose clusters, "
          << pm.hypotheses_refined << " screened, runner-up fitness "
-         << num(pm.runner_up_fitness, 3) << "\n";
+         << formatSignificant(pm.runner_up_fitness, 3) << "\n";
     }
-    os << "time_ms: load " << num(msFrom(m.load_ns), 4) << ", model "
-       << num(msFrom(models.preparation_ns()), 4) << ", crop " << num(msFrom(pm.crop_ns), 4)
-       << ", global " << num(msFrom(pm.global_ns), 4) << ", icp " << num(msFrom(pm.icp_ns), 4)
-       << "\n";
+    os << "time_ms: load " << formatSignificant(msFrom(m.load_ns), 4) << ", model "
+       << formatSignificant(msFrom(models.preparation_ns()), 4) << ", crop "
+       << formatSignificant(msFrom(pm.crop_ns), 4) << ", global "
+       << formatSignificant(msFrom(pm.global_ns), 4) << ", icp "
+       << formatSignificant(msFrom(pm.icp_ns), 4) << "\n";
     if (truth_error) {
       os << "against truth (" << m.truth_file << "): translation error "
-         << num(truth_error->translation_mm, 4) << " mm, rotation error "
-         << num(radToDeg(truth_error->rotation_rad), 4) << " deg\n";
+         << formatSignificant(truth_error->translation_mm, 4) << " mm, rotation error "
+         << formatSignificant(radToDeg(truth_error->rotation_rad), 4) << " deg\n";
     }
   }
   if (!m.registered) {
@@ -358,8 +360,8 @@ void runRelative(const PoseOptions& o) {
                                             std::to_string(o.inputs.size()) + ")");
   }
   if (!o.truth.empty()) {
-    throw CLI::ValidationError("--truth",
-                               "not with --relative (truth comes from each pose.yaml or recording)");
+    throw CLI::ValidationError(
+        "--truth", "not with --relative (truth comes from each pose.yaml or recording)");
   }
   if (!o.out.empty()) throw CLI::ValidationError("--out", "not with --relative");
   ModelCache models(o);
@@ -396,7 +398,7 @@ void runRelative(const PoseOptions& o) {
       if (error) {
         j << ", \"T_a_b_true\": " << jsonPose(*T_a_b_true)
           << ", \"trans_error_mm\": " << jsonVector(error->translation_mm)
-          << ", \"trans_error_e_mm\": " << num(error->translation_norm_mm, 9)
+          << ", \"trans_error_e_mm\": " << formatSignificant(error->translation_norm_mm, 9)
           << ", \"rot_error_zyx_deg\": " << jsonVector(error->rotation_zyx_rad * radToDeg(1.0));
       }
       j << "}";
@@ -406,26 +408,29 @@ void runRelative(const PoseOptions& o) {
       if (error) {
         const Eigen::Vector3d rot = error->rotation_zyx_rad * radToDeg(1.0);
         const Eigen::Vector3d e_true = eulerDeg(T_a_b_true->linear());
-        std::cout << "true: translation_mm " << num(T_a_b_true->translation().x()) << " "
-                  << num(T_a_b_true->translation().y()) << " "
-                  << num(T_a_b_true->translation().z()) << ", euler_zyx_deg " << num(e_true.x())
-                  << " " << num(e_true.y()) << " " << num(e_true.z()) << "\n";
-        std::cout << "error: Trans-X " << num(error->translation_mm.x(), 4) << " Trans-Y "
-                  << num(error->translation_mm.y(), 4) << " Trans-Z "
-                  << num(error->translation_mm.z(), 4) << " Trans-E "
-                  << num(error->translation_norm_mm, 4) << " mm; Rot-X " << num(rot.x(), 4)
-                  << " Rot-Y " << num(rot.y(), 4) << " Rot-Z " << num(rot.z(), 4) << " deg\n";
+        std::cout << "true: translation_mm " << formatSignificant(T_a_b_true->translation().x(), 6)
+                  << " " << formatSignificant(T_a_b_true->translation().y(), 6) << " "
+                  << formatSignificant(T_a_b_true->translation().z(), 6) << ", euler_zyx_deg "
+                  << formatSignificant(e_true.x(), 6) << " " << formatSignificant(e_true.y(), 6)
+                  << " " << formatSignificant(e_true.z(), 6) << "\n";
+        std::cout << "error: Trans-X " << formatSignificant(error->translation_mm.x(), 4)
+                  << " Trans-Y " << formatSignificant(error->translation_mm.y(), 4) << " Trans-Z "
+                  << formatSignificant(error->translation_mm.z(), 4) << " Trans-E "
+                  << formatSignificant(error->translation_norm_mm, 4) << " mm; Rot-X "
+                  << formatSignificant(rot.x(), 4) << " Rot-Y " << formatSignificant(rot.y(), 4)
+                  << " Rot-Z " << formatSignificant(rot.z(), 4) << " deg\n";
       } else {
         std::cout << "(no truth for both: errors not computed)\n";
       }
     }
   }
   j << "]";
-  const registration::RelativePoseErrorSummary s = registration::summarizeRelativePoseErrors(errors);
+  const registration::RelativePoseErrorSummary s =
+      registration::summarizeRelativePoseErrors(errors);
   if (o.json) {
     if (s.trials > 0) {
       j << ", \"mean_abs_trans_error_mm\": " << jsonVector(s.mean_abs_translation_mm)
-        << ", \"mean_trans_error_e_mm\": " << num(s.mean_translation_norm_mm, 9)
+        << ", \"mean_trans_error_e_mm\": " << formatSignificant(s.mean_translation_norm_mm, 9)
         << ", \"mean_abs_rot_error_zyx_deg\": "
         << jsonVector(s.mean_abs_rotation_zyx_rad * radToDeg(1.0))
         << ", \"pairs_with_truth\": " << s.trials;
@@ -436,12 +441,13 @@ void runRelative(const PoseOptions& o) {
     const Eigen::Vector3d rot = s.mean_abs_rotation_zyx_rad * radToDeg(1.0);
     std::cout << "mean absolute errors over " << s.trials << " pair(s) (paper Tables III-IV: "
               << "1.334 0.511 0.925 1.855 mm; 0.639 0.244 0.310 deg):\n"
-              << "  Trans-X " << num(s.mean_abs_translation_mm.x(), 4) << " Trans-Y "
-              << num(s.mean_abs_translation_mm.y(), 4) << " Trans-Z "
-              << num(s.mean_abs_translation_mm.z(), 4) << " Trans-E "
-              << num(s.mean_translation_norm_mm, 4) << " mm\n"
-              << "  Rot-X " << num(rot.x(), 4) << " Rot-Y " << num(rot.y(), 4) << " Rot-Z "
-              << num(rot.z(), 4) << " deg\n";
+              << "  Trans-X " << formatSignificant(s.mean_abs_translation_mm.x(), 4) << " Trans-Y "
+              << formatSignificant(s.mean_abs_translation_mm.y(), 4) << " Trans-Z "
+              << formatSignificant(s.mean_abs_translation_mm.z(), 4) << " Trans-E "
+              << formatSignificant(s.mean_translation_norm_mm, 4) << " mm\n"
+              << "  Rot-X " << formatSignificant(rot.x(), 4) << " Rot-Y "
+              << formatSignificant(rot.y(), 4) << " Rot-Z " << formatSignificant(rot.z(), 4)
+              << " deg\n";
   }
 }
 
@@ -471,7 +477,8 @@ void registerPoseCommand(CLI::App& app) {
       "prints for each consecutive pair T_a_b = T_base_object_a^-1 * T_base_object_b (where the\n"
       "object frame of b lies in that of a: a turn of the platform by theta about the object's\n"
       "vertical axis gives Rz(theta)). Where both carry twin truth (a recording's truth.yaml, or\n"
-      "truth_T_base_object in pose.yaml), the errors as in Tables III-IV: Trans-X/Y/Z = t(T_a_b) -\n"
+      "truth_T_base_object in pose.yaml), the errors as in Tables III-IV: Trans-X/Y/Z = t(T_a_b) "
+      "-\n"
       "t(T_a_b true) (mm, frame a), Trans-E its length, Rot-X/Y/Z the Z-Y-X Euler angles of\n"
       "R_true^T * R_measured (deg), and their mean absolute values over all pairs.");
   cmd->add_option("inputs", opts->inputs,
@@ -482,8 +489,9 @@ void registerPoseCommand(CLI::App& app) {
       ->check(CLI::IsMember({"mm", "m"}))
       ->capture_default_str();
   cmd->add_option("--calib", opts->calib, "sensor model YAML, for a scan recording input");
-  cmd->add_option("--config", opts->config,
-                  "registration configuration YAML (config/registration.yaml; `lscan config show`)");
+  cmd->add_option(
+      "--config", opts->config,
+      "registration configuration YAML (config/registration.yaml; `lscan config show`)");
   cmd->add_option("--pipeline-config", opts->pipeline_config,
                   "pipeline configuration YAML for a recording input (as `lscan scan --config`)");
   cmd->add_option("--truth", opts->truth,

@@ -3,13 +3,11 @@
 // (pipeline/frame_pipeline.hpp) and the cloud filters (pipeline/cloud_filter.hpp), and prints
 // what became of every frame and point.
 #include <CLI/CLI.hpp>
-
 #include <array>
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
 #include <memory>
-#include <sstream>
 #include <string>
 #include <utility>
 #include <vector>
@@ -44,39 +42,29 @@ struct ScanOptions {
   bool frames_in_flight_given = false;
 };
 
-// Ordered (key, number) pairs printed as "key: value" lines or one JSON object.
-using Summary = std::vector<std::pair<std::string, std::string>>;
-
-template <typename T>
-void add(Summary& s, const std::string& key, T value) {
-  std::ostringstream v;
-  v.precision(10);
-  v << value;
-  s.emplace_back(key, v.str());
-}
-
-Summary summarise(const pipeline::FramePipelineStats& st, const pipeline::CloudFilterStats& cf,
-                  const std::string& out, std::size_t cloud_points) {
+KeyValueSummary summarise(const pipeline::FramePipelineStats& st,
+                          const pipeline::CloudFilterStats& cf, const std::string& out,
+                          std::size_t cloud_points) {
   using pipeline::PoseQueryStatus;
   const auto rejected = [&](PoseQueryStatus r) { return st.frames_rejected[static_cast<int>(r)]; };
-  Summary s;
-  add(s, "frames", st.frames);
-  add(s, "frames_used", st.frames_used);
-  add(s, "frames_rejected", st.framesRejected());
-  add(s, "frames_rejected.before_robot_start", rejected(PoseQueryStatus::kBeforeStart));
-  add(s, "frames_rejected.after_robot_end", rejected(PoseQueryStatus::kAfterEnd));
-  add(s, "frames_rejected.in_robot_gap", rejected(PoseQueryStatus::kInGap));
-  add(s, "frames_rejected.empty_robot_stream", rejected(PoseQueryStatus::kEmptyStream));
-  add(s, "points", static_cast<long>(cloud_points));
-  add(s, "lines", st.lines);
-  add(s, "points_rejected.no_peak", st.no_peak);
-  add(s, "points_rejected.refine_failed", st.refine_failed);
-  add(s, "points_rejected.low_intensity", st.low_intensity);
-  add(s, "points_rejected.saturated", st.saturated);
-  add(s, "points_rejected.bad_width", st.bad_width);
-  add(s, "points_rejected.discontinuous", st.discontinuous);
-  add(s, "points_rejected.isolated", st.isolated);
-  add(s, "points_rejected.outside_ray_table", st.outside_table);
+  KeyValueSummary s;
+  s.add("frames", st.frames);
+  s.add("frames_used", st.frames_used);
+  s.add("frames_rejected", st.framesRejected());
+  s.add("frames_rejected.before_robot_start", rejected(PoseQueryStatus::kBeforeStart));
+  s.add("frames_rejected.after_robot_end", rejected(PoseQueryStatus::kAfterEnd));
+  s.add("frames_rejected.in_robot_gap", rejected(PoseQueryStatus::kInGap));
+  s.add("frames_rejected.empty_robot_stream", rejected(PoseQueryStatus::kEmptyStream));
+  s.add("points", static_cast<long>(cloud_points));
+  s.add("lines", st.lines);
+  s.add("points_rejected.no_peak", st.no_peak);
+  s.add("points_rejected.refine_failed", st.refine_failed);
+  s.add("points_rejected.low_intensity", st.low_intensity);
+  s.add("points_rejected.saturated", st.saturated);
+  s.add("points_rejected.bad_width", st.bad_width);
+  s.add("points_rejected.discontinuous", st.discontinuous);
+  s.add("points_rejected.isolated", st.isolated);
+  s.add("points_rejected.outside_ray_table", st.outside_table);
   using calib::TriangulationStatus;
   const std::array<std::pair<const char*, TriangulationStatus>, 4> tri = {{
       {"points_rejected.undistort_failed", TriangulationStatus::kUndistortFailed},
@@ -84,41 +72,29 @@ Summary summarise(const pipeline::FramePipelineStats& st, const pipeline::CloudF
       {"points_rejected.behind_camera", TriangulationStatus::kBehindCamera},
       {"points_rejected.too_far", TriangulationStatus::kTooFar},
   }};
-  for (const auto& [key, status] : tri) add(s, key, st.triangulation[static_cast<int>(status)]);
-  add(s, "points_rescued", st.rescued);
-  add(s, "points_before_cloud_filter", cf.input);
-  add(s, "points_rejected.cloud_outlier", cf.outliers);
-  add(s, "points_merged.voxel", cf.merged);
-  add(s, "cloud_filter_ms.outlier", cf.outlier_ns * 1e-6);
-  add(s, "cloud_filter_ms.voxel", cf.voxel_ns * 1e-6);
-  add(s, "threads", st.threads);
-  add(s, "frames_in_flight", st.tokens);
-  add(s, "seconds", st.wall_ns * 1e-9);
-  add(s, "frames_per_s", st.framesPerSecond());
-  add(s, "latency_p50_ms", st.latency_p50_ns * 1e-6);
-  add(s, "latency_p99_ms", st.latency_p99_ns * 1e-6);
-  add(s, "latency_max_ms", st.latency_max_ns * 1e-6);
-  add(s, "stage_ms.source", st.times.source_ns * 1e-6);
-  add(s, "stage_ms.pose", st.times.pose_ns * 1e-6);
-  add(s, "stage_ms.extract", st.times.extract_ns * 1e-6);
-  add(s, "stage_ms.filter", st.times.filter_ns * 1e-6);
-  add(s, "stage_ms.triangulate", st.times.triangulate_ns * 1e-6);
-  add(s, "stage_ms.transform", st.times.transform_ns * 1e-6);
-  add(s, "stage_ms.append", st.times.append_ns * 1e-6);
-  s.emplace_back("output", "\"" + jsonEscape(out) + "\"");
+  for (const auto& [key, status] : tri) s.add(key, st.triangulation[static_cast<int>(status)]);
+  s.add("points_rescued", st.rescued);
+  s.add("points_before_cloud_filter", cf.input);
+  s.add("points_rejected.cloud_outlier", cf.outliers);
+  s.add("points_merged.voxel", cf.merged);
+  s.add("cloud_filter_ms.outlier", cf.outlier_ns * 1e-6);
+  s.add("cloud_filter_ms.voxel", cf.voxel_ns * 1e-6);
+  s.add("threads", st.threads);
+  s.add("frames_in_flight", st.tokens);
+  s.add("seconds", st.wall_ns * 1e-9);
+  s.add("frames_per_s", st.framesPerSecond());
+  s.add("latency_p50_ms", st.latency_p50_ns * 1e-6);
+  s.add("latency_p99_ms", st.latency_p99_ns * 1e-6);
+  s.add("latency_max_ms", st.latency_max_ns * 1e-6);
+  s.add("stage_ms.source", st.times.source_ns * 1e-6);
+  s.add("stage_ms.pose", st.times.pose_ns * 1e-6);
+  s.add("stage_ms.extract", st.times.extract_ns * 1e-6);
+  s.add("stage_ms.filter", st.times.filter_ns * 1e-6);
+  s.add("stage_ms.triangulate", st.times.triangulate_ns * 1e-6);
+  s.add("stage_ms.transform", st.times.transform_ns * 1e-6);
+  s.add("stage_ms.append", st.times.append_ns * 1e-6);
+  s.add("output", out);
   return s;
-}
-
-void print(const Summary& s, bool json) {
-  if (json) {
-    std::cout << "{";
-    for (std::size_t i = 0; i < s.size(); ++i) {
-      std::cout << (i ? ", " : "") << "\"" << s[i].first << "\": " << s[i].second;
-    }
-    std::cout << "}\n";
-    return;
-  }
-  for (const auto& [key, value] : s) std::cout << key << ": " << value << "\n";
 }
 
 void runScan(const ScanOptions& o) {
@@ -146,7 +122,7 @@ void runScan(const ScanOptions& o) {
   const pipeline::PointCloud& cloud = result.cloud;
 
   pipeline::writePointCloud(o.out, cloud, *format);
-  print(summarise(result.stats, result.cloud_filter, o.out, cloud.size()), o.json);
+  summarise(result.stats, result.cloud_filter, o.out, cloud.size()).print(o.json);
   if (cloud.empty() && !o.json) {
     std::cerr << "lscan scan: warning: the cloud is empty (see the rejection counts)\n";
   }

@@ -2,7 +2,6 @@
 // Table II) on a verification dataset, via pipeline::runVerification.
 #include <CLI/CLI.hpp>
 #include <chrono>
-#include <cstdio>
 #include <iostream>
 #include <memory>
 #include <sstream>
@@ -27,12 +26,6 @@ struct VerifyOptions {
   bool classic_detector = false;
 };
 
-std::string num(double v, int precision = 4) {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%.*f", precision, v);
-  return buf;
-}
-
 const char* sourceName(pipeline::BoardPoseSource s) {
   switch (s) {
     case pipeline::BoardPoseSource::kClearImage:
@@ -50,8 +43,8 @@ const char* sourceName(pipeline::BoardPoseSource s) {
 const char* familyName(pipeline::GridFamily f) { return f == pipeline::GridFamily::kX ? "x" : "y"; }
 
 std::string stats(const pipeline::ErrorStats& s) {
-  return "mean " + num(s.mean_mm) + " mm, std " + num(s.std_mm) + " mm, max " + num(s.max_mm) +
-         " mm (" + std::to_string(s.count) + ")";
+  return "mean " + formatFixed(s.mean_mm, 4) + " mm, std " + formatFixed(s.std_mm, 4) +
+         " mm, max " + formatFixed(s.max_mm, 4) + " mm (" + std::to_string(s.count) + ")";
 }
 
 void printText(const pipeline::VerificationResult& r, bool points, double seconds) {
@@ -64,18 +57,20 @@ void printText(const pipeline::VerificationResult& r, bool points, double second
   if (points) {
     for (const auto& p : r.points) {
       std::cout << "  view " << p.view << " line " << familyName(p.family) << "=" << p.index
-                << " uv (" << num(p.uv.x(), 3) << ", " << num(p.uv.y(), 3) << ") base ("
-                << num(p.p_base_mm.x(), 3) << ", " << num(p.p_base_mm.y(), 3) << ", "
-                << num(p.p_base_mm.z(), 3) << ")";
+                << " uv (" << formatFixed(p.uv.x(), 3) << ", " << formatFixed(p.uv.y(), 3)
+                << ") base (" << formatFixed(p.p_base_mm.x(), 3) << ", "
+                << formatFixed(p.p_base_mm.y(), 3) << ", " << formatFixed(p.p_base_mm.z(), 3)
+                << ")";
       if (p.p_base_true_mm) {
-        std::cout << " error " << num((p.p_base_mm - *p.p_base_true_mm).norm()) << " mm";
+        std::cout << " error " << formatFixed((p.p_base_mm - *p.p_base_true_mm).norm(), 4) << " mm";
       }
       std::cout << "\n";
     }
     for (const auto& m : r.intervals) {
       std::cout << "  interval views " << m.view_a << "-" << m.view_b << " line "
-                << familyName(m.family) << "=" << m.index << ": measured " << num(m.measured_mm)
-                << " nominal " << num(m.nominal_mm) << " error " << num(m.error_mm) << " mm\n";
+                << familyName(m.family) << "=" << m.index << ": measured "
+                << formatFixed(m.measured_mm, 4) << " nominal " << formatFixed(m.nominal_mm, 4)
+                << " error " << formatFixed(m.error_mm, 4) << " mm\n";
     }
   }
   std::cout << "interval measurement error (nominal from "
@@ -83,14 +78,15 @@ void printText(const pipeline::VerificationResult& r, bool points, double second
             << "): " << stats(r.interval_error) << "   [paper: 0.125 / 0.093 mm]\n";
   std::cout << "plane fitting error: " << stats(r.plane_error) << "   [paper: 0.210 / 0.190 mm]\n";
   if (r.plane_error.count > 0) {
-    std::cout << "  plane (base): n = (" << num(r.plane_normal_base.x(), 6) << ", "
-              << num(r.plane_normal_base.y(), 6) << ", " << num(r.plane_normal_base.z(), 6)
-              << "), d = " << num(r.plane_distance_mm, 3) << " mm\n";
+    std::cout << "  plane (base): n = (" << formatFixed(r.plane_normal_base.x(), 6) << ", "
+              << formatFixed(r.plane_normal_base.y(), 6) << ", "
+              << formatFixed(r.plane_normal_base.z(), 6)
+              << "), d = " << formatFixed(r.plane_distance_mm, 3) << " mm\n";
   }
   if (r.absolute_error) std::cout << "absolute 3-D error: " << stats(*r.absolute_error) << "\n";
   if (!r.valid) std::cout << "not valid: " << r.reason << "\n";
   for (const auto& w : r.warnings) std::cout << "warning: " << w << "\n";
-  std::cout << "time: " << num(seconds, 3) << " s\n";
+  std::cout << "time: " << formatFixed(seconds, 3) << " s\n";
 }
 
 std::string jsonStats(const pipeline::ErrorStats& s) {

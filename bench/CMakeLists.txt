@@ -20,18 +20,13 @@ lscan_set_warnings(calibration_accuracy)
 # Open3D is installed (libopen3d-dev), its point-to-plane ICP, on the same clouds and starts; then
 # 200 global alignments from uniformly random poses and scans of other objects. Run:
 #   build/bin/registration_bench [--runs N] [--global-trials N] [--other-trials N]
-set(CMAKE_DISABLE_FIND_PACKAGE_VTK TRUE)
-find_package(PCL 1.13 REQUIRED COMPONENTS common kdtree search registration)
 find_package(Open3D QUIET)
 add_executable(registration_bench registration_bench.cpp)
 target_include_directories(registration_bench PRIVATE ${PROJECT_SOURCE_DIR}/tests)
-target_include_directories(registration_bench SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
-target_compile_definitions(registration_bench PRIVATE ${PCL_DEFINITIONS})
-target_link_libraries(registration_bench PRIVATE lscan::registration lscan::sim ${PCL_LIBRARIES} TBB::tbb)
+target_link_libraries(registration_bench PRIVATE lscan::registration lscan::pcl_icp_reference
+                                                 lscan::sim TBB::tbb)
 if(Open3D_FOUND)
   target_compile_definitions(registration_bench PRIVATE LSCAN_BENCH_OPEN3D)
   target_link_libraries(registration_bench PRIVATE Open3D::Open3D)
 endif()
-# PCL's registration templates: GCC 12 false -Warray-bounds inside Eigen (as in tests/registration).
-target_compile_options(registration_bench PRIVATE -Wno-array-bounds)
 lscan_set_warnings(registration_bench)

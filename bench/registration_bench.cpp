@@ -15,9 +15,6 @@
 //
 //   registration_bench [--runs N] [--global-trials N] [--global-points N] [--other-trials N]
 //                      [--no-pcl-icp]
-#include <pcl/point_cloud.h>
-#include <pcl/point_types.h>
-#include <pcl/registration/icp.h>
 #include <tbb/global_control.h>
 
 #ifdef LSCAN_BENCH_OPEN3D
@@ -39,10 +36,11 @@
 
 #include "registration/global_alignment.hpp"
 #include "registration/icp.hpp"
+#include "registration/icp_fixture.hpp"
 #include "registration/mesh.hpp"
 #include "registration/model_sampling.hpp"
+#include "registration/pcl_icp_reference.hpp"
 #include "registration/registration_model.hpp"
-#include "registration/icp_fixture.hpp"
 #include "registration/test_shapes.hpp"
 #include "sim/prism_model.hpp"
 
@@ -109,8 +107,7 @@ Eigen::Vector3d randomViewFromAbove(std::mt19937_64& rng) {
   std::uniform_real_distribution<double> uniform(0.0, 1.0);
   const double tilt = 45.0 * kDeg * std::sqrt(uniform(rng));
   const double azimuth = 2.0 * 3.14159265358979323846 * uniform(rng);
-  return {std::sin(tilt) * std::cos(azimuth), std::sin(tilt) * std::sin(azimuth),
-          -std::cos(tilt)};
+  return {std::sin(tilt) * std::cos(azimuth), std::sin(tilt) * std::sin(azimuth), -std::cos(tilt)};
 }
 
 /// A noisy scan of the side of the mesh facing a sensor that looks along `view_object`, in the
@@ -137,25 +134,13 @@ Scan visibleScan(const TriangleMesh& mesh, const Eigen::Isometry3d& T_model_scan
   return scan;
 }
 
-template <typename Point>
-typename pcl::PointCloud<Point>::Ptr toPcl(const std::vector<Eigen::Vector3d>& points,
-                                           const std::vector<Eigen::Vector3d>& normals) {
-  auto cloud = pcl::make_shared<pcl::PointCloud<Point>>();
-  cloud->resize(points.size());
-  for (std::size_t i = 0; i < points.size(); ++i) {
-    (*cloud)[i].getVector3fMap() = points[i].cast<float>();
-    if constexpr (std::is_same_v<Point, pcl::PointNormal>) {
-      (*cloud)[i].getNormalVector3fMap() = normals[i].cast<float>();
-    }
-  }
-  return cloud;
-}
-
+#ifdef LSCAN_BENCH_OPEN3D
 Eigen::Isometry3d fromMatrix(const Eigen::Matrix4d& M) {
   Eigen::Isometry3d T(M);
   T.linear() = Eigen::Quaterniond(T.linear()).normalized().toRotationMatrix();
   return T;
 }
+#endif
 
 struct RunResult {
   Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
@@ -180,24 +165,6 @@ struct Row {
 };
 
 }  // namespace
-
-/// One PCL ICP variant from `guess`, run to convergence within the bench's gate and iteration cap
-/// (PCL reports no iteration count).
-template <class Icp, class CloudPtr>
-RunResult runPclIcp(Icp& icp, const CloudPtr& source, const CloudPtr& target,
-                    const Eigen::Isometry3d& guess, double max_correspondence_mm,
-                    int max_iterations) {
-  icp.setInputSource(source);
-  icp.setInputTarget(target);
-  icp.setMaxCorrespondenceDistance(max_correspondence_mm);
-  icp.setMaximumIterations(max_iterations);
-  icp.setTransformationEpsilon(1e-12);
-  icp.setEuclideanFitnessEpsilon(1e-12);
-  typename Icp::PointCloudSource aligned;
-  icp.align(aligned, guess.matrix().cast<float>());
-  const Eigen::Matrix4f T = icp.getFinalTransformation();
-  return RunResult{fromMatrix(T.cast<double>()), -1, icp.hasConverged()};
-}
 
 int main(int argc, char** argv) {
   int runs = 5;
@@ -270,25 +237,24 @@ int main(int argc, char** argv) {
                             lscan::registration::alignScanToModel(model, scan.points, guess, o);
                         return RunResult{r.T_model_scan, r.iterations, r.registered};
                       }});
-  const auto target_xyz = toPcl<pcl::PointXYZ>(model_cloud.points_mm, model_cloud.normals);
-  const auto source_xyz = toPcl<pcl::PointXYZ>(scan.points, scan.normals);
-  const auto target_n = toPcl<pcl::PointNormal>(model_cloud.points_mm, model_cloud.normals);
-  const auto source_n = toPcl<pcl::PointNormal>(scan.points, scan.normals);
+  namespace reg = lscan::registration;
+  const reg::PclIcpReference pcl_point(reg::PclIcpMetric::kPointToPoint, scan.points, scan.normals,
+                                       model_cloud.points_mm, model_cloud.normals);
+  const reg::PclIcpReference pcl_plane(reg::PclIcpMetric::kPointToPlane, scan.points, scan.normals,
+                                       model_cloud.points_mm, model_cloud.normals);
+  reg::PclIcpOptions pcl_options;
+  pcl_options.max_correspondence_mm = kMaxCorrespondenceMm;
+  pcl_options.max_iterations = kMaxIterations;
+  const auto runPcl = [&](const reg::PclIcpReference& icp, const Eigen::Isometry3d& guess) {
+    const reg::PclIcpResult r = icp.align(guess, pcl_options);
+    return RunResult{r.T_target_source, -1, r.converged};  // PCL reports no iteration count
+  };
   if (with_pcl_icp) {
-    variants.push_back({"pcl-icp",
-                        [&](const Eigen::Isometry3d& guess) {
-                          pcl::IterativeClosestPoint<pcl::PointXYZ, pcl::PointXYZ> icp;
-                          return runPclIcp(icp, source_xyz, target_xyz, guess, kMaxCorrespondenceMm,
-                                           kMaxIterations);
-                        },
-                        3});
+    variants.push_back(
+        {"pcl-icp", [&](const Eigen::Isometry3d& guess) { return runPcl(pcl_point, guess); }, 3});
   }
-  variants.push_back({"pcl-icp-n", [&](const Eigen::Isometry3d& guess) {
-                        pcl::IterativeClosestPointWithNormals<pcl::PointNormal, pcl::PointNormal>
-                            icp;
-                        return runPclIcp(icp, source_n, target_n, guess, kMaxCorrespondenceMm,
-                                         kMaxIterations);
-                      }});
+  variants.push_back(
+      {"pcl-icp-n", [&](const Eigen::Isometry3d& guess) { return runPcl(pcl_plane, guess); }});
 #ifdef LSCAN_BENCH_OPEN3D
   open3d::geometry::PointCloud o3d_source, o3d_target;
   o3d_source.points_ = scan.points;
@@ -316,10 +282,11 @@ int main(int argc, char** argv) {
       ms.push_back(msSince(a));
       row.iterations = std::max(row.iterations, res.iterations);
       row.all_ok = row.all_ok && res.ok;
-      row.worst_error_mm = std::max(row.worst_error_mm, lscan::registration::test::maxDisplacementMm(res.T, truth, mesh));
-      row.worst_rotation_deg = std::max(
-          row.worst_rotation_deg,
-          Eigen::AngleAxisd(res.T.linear().transpose() * truth.linear()).angle() / kDeg);
+      row.worst_error_mm = std::max(
+          row.worst_error_mm, lscan::registration::test::maxDisplacementMm(res.T, truth, mesh));
+      row.worst_rotation_deg =
+          std::max(row.worst_rotation_deg,
+                   Eigen::AngleAxisd(res.T.linear().transpose() * truth.linear()).angle() / kDeg);
     }
     row.median_ms = median(ms);
     row.runs = n;
@@ -337,8 +304,7 @@ int main(int argc, char** argv) {
                 r.worst_error_mm, r.worst_rotation_deg, r.median_ms / lscan_ms,
                 r.all_ok ? "yes" : "NO");
   }
-  std::printf("(iterations n/a: the library does not report them; capped at %d)\n",
-              kMaxIterations);
+  std::printf("(iterations n/a: the library does not report them; capped at %d)\n", kMaxIterations);
   std::fflush(stdout);
 
   if (global_trials > 0) {
@@ -354,7 +320,8 @@ int main(int argc, char** argv) {
       const auto a = Clock::now();
       const lscan::registration::GlobalAlignmentResult g = aligner.align(s.points, viewpoint);
       ms.push_back(msSince(a));
-      const double error = lscan::registration::test::maxDisplacementMm(g.icp.T_model_scan, T_true, mesh);
+      const double error =
+          lscan::registration::test::maxDisplacementMm(g.icp.T_model_scan, T_true, mesh);
       if (!g.icp.registered) {
         ++not_registered;
         std::printf("  global trial %d: not registered: %s\n", k, g.icp.reason.c_str());
@@ -387,9 +354,8 @@ int main(int argc, char** argv) {
       const Eigen::Vector3d view = randomViewFromAbove(rng);
       const Scan s =
           visibleScan(other, T_true, view, global_points, 5000 + static_cast<std::uint64_t>(k));
-      const Eigen::Vector3d centre =
-          0.5 * (lscan::registration::boundingBox(other).min_mm +
-                 lscan::registration::boundingBox(other).max_mm);
+      const Eigen::Vector3d centre = 0.5 * (lscan::registration::boundingBox(other).min_mm +
+                                            lscan::registration::boundingBox(other).max_mm);
       const auto a = Clock::now();
       const lscan::registration::GlobalAlignmentResult g =
           aligner.align(s.points, T_true.inverse() * (centre - 500.0 * view));

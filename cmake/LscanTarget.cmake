@@ -20,3 +20,8 @@ elseif(LSCAN_SANITIZE STREQUAL "thread")
 elseif(NOT LSCAN_SANITIZE STREQUAL "")
   message(FATAL_ERROR "LSCAN_SANITIZE must be empty, 'address' or 'thread', not '${LSCAN_SANITIZE}'")
 endif()
+
+# Link only the shared libraries a binary really uses. PCL and OpenCV's CMake files name many
+# (VTK, Boost, FLANN...); without this every test executable loads about 160 of them at start-up,
+# and gtest_discover_tests starts each one during the build.
+add_link_options(LINKER:--as-needed)

@@ -25,3 +25,18 @@ target_link_libraries(lscan_registration
   PUBLIC Eigen3::Eigen lscan::errors
   PRIVATE ${PCL_LIBRARIES} TBB::tbb)
 lscan_set_warnings(lscan_registration)
+
+# lscan::pcl_icp_reference — PCL's ICP behind a plain interface (pcl_icp_reference.hpp): the
+# independent implementation the cross-check test and the registration benchmark compare with.
+# Built only when one of them is (EXCLUDE_FROM_ALL).
+find_package(PCL 1.13 REQUIRED COMPONENTS common kdtree search registration)
+add_library(lscan_pcl_icp_reference STATIC EXCLUDE_FROM_ALL pcl_icp_reference.cpp)
+add_library(lscan::pcl_icp_reference ALIAS lscan_pcl_icp_reference)
+target_include_directories(lscan_pcl_icp_reference PUBLIC ${PROJECT_SOURCE_DIR})
+target_include_directories(lscan_pcl_icp_reference SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
+target_compile_definitions(lscan_pcl_icp_reference PRIVATE ${PCL_DEFINITIONS})
+target_link_libraries(lscan_pcl_icp_reference PUBLIC Eigen3::Eigen PRIVATE ${PCL_LIBRARIES})
+# GCC 12 reports false -Warray-bounds positives inside Eigen's SSE loads instantiated by PCL's
+# registration templates (float Matrix<3,1>); not our code.
+target_compile_options(lscan_pcl_icp_reference PRIVATE -Wno-array-bounds)
+lscan_set_warnings(lscan_pcl_icp_reference)

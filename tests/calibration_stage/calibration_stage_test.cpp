@@ -16,29 +16,22 @@
 #include "calib/sensor_model_io.hpp"
 #include "sim/dataset_generator.hpp"
 #include "sim/scenario.hpp"
+#include "support/temp_dir.hpp"
 
 namespace lscan::pipeline {
 namespace {
 
 namespace fs = std::filesystem;
 
-fs::path freshDir(const std::string& name) {
-  const fs::path dir = fs::temp_directory_path() /
-                       ("lscan_calstage_" + name + "_" + std::to_string(std::random_device{}()));
-  fs::remove_all(dir);
-  return dir;
-}
-
 /// One twin dataset shared by the tests of this file (rendering takes a few seconds).
 class CalibrationStageTest : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
-    dir_ = new fs::path(freshDir("paper"));
+    dir_ = new fs::path(test::freshTempPath("paper"));
     sim::GenerateOptions g;
     g.directory = *dir_;
     g.seed = 7;
-    const sim::GenerateSummary summary =
-        sim::generateCalibrationDataset(sim::defaultScenario(), g);
+    const sim::GenerateSummary summary = sim::generateCalibrationDataset(sim::defaultScenario(), g);
     ASSERT_TRUE(summary.valid) << summary.reason;
   }
   static void TearDownTestSuite() {
@@ -120,7 +113,7 @@ TEST_F(CalibrationStageTest, TooFewRobotPosesIsAClearHandEyeFailure) {
 }
 
 TEST_F(CalibrationStageTest, AnImageOfTheWrongSizeNamesItsCsvLine) {
-  const fs::path copy = freshDir("wrongsize");
+  const fs::path copy = test::freshTempPath("wrongsize");
   fs::copy(*dir_, copy, fs::copy_options::recursive);
   calib::CalibrationDataset dataset = calib::readCalibrationDataset(copy);
   // Overwrite one image with a smaller one.
@@ -138,7 +131,7 @@ TEST_F(CalibrationStageTest, AnImageOfTheWrongSizeNamesItsCsvLine) {
 }
 
 TEST_F(CalibrationStageTest, BlankImagesAreSkippedAndNamed) {
-  const fs::path copy = freshDir("blank");
+  const fs::path copy = test::freshTempPath("blank");
   fs::copy(*dir_, copy, fs::copy_options::recursive);
   calib::CalibrationDataset dataset = calib::readCalibrationDataset(copy);
   GrayImage blank(dataset.image_width, dataset.image_height, 30);
@@ -158,7 +151,7 @@ TEST_F(CalibrationStageTest, BlankImagesAreSkippedAndNamed) {
 }
 
 TEST_F(CalibrationStageTest, ALaserImageWithoutStripeIsSkippedAndNamed) {
-  const fs::path copy = freshDir("nostripe");
+  const fs::path copy = test::freshTempPath("nostripe");
   fs::copy(*dir_, copy, fs::copy_options::recursive);
   calib::CalibrationDataset dataset = calib::readCalibrationDataset(copy);
   // The laser image of the first laser view becomes its clear twin: no stripe in the difference.
@@ -188,7 +181,7 @@ TEST_F(CalibrationStageTest, ALaserImageWithoutStripeIsSkippedAndNamed) {
 }
 
 TEST_F(CalibrationStageTest, NaNInTheDatasetFileNamesFileLineAndField) {
-  const fs::path copy = freshDir("nanyaml");
+  const fs::path copy = test::freshTempPath("nanyaml");
   fs::copy(*dir_, copy, fs::copy_options::recursive);
   std::ifstream in(copy / "dataset.yaml");
   std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());

@@ -13,16 +13,12 @@
 #include "apps/experiment/paper_figures.hpp"
 #include "calib/input_error.hpp"
 #include "calib/sensor_model_io.hpp"
+#include "support/temp_dir.hpp"
 
 namespace lscan::experiment {
 namespace {
 
 namespace fs = std::filesystem;
-
-fs::path freshDirectory(const std::string& name) {
-  return fs::temp_directory_path() /
-         ("lscan_paper_" + name + "_" + std::to_string(std::random_device{}()));
-}
 
 std::string readText(const fs::path& path) {
   std::ifstream in(path);
@@ -40,7 +36,7 @@ const PaperTableRow* findRow(const std::vector<PaperTableRow>& table, const std:
 
 TEST(PaperExperiment, ShortStudyWritesTheWholeReport) {
   PaperExperimentOptions options;
-  options.out = freshDirectory("short");
+  options.out = test::freshTempPath("short");
   options.model = fs::path(LSCAN_SOURCE_DIR) / "models/prism.stl";
   options.trials = 1;
   options.sweep_speed_mm_s = 200.0;
@@ -61,9 +57,9 @@ TEST(PaperExperiment, ShortStudyWritesTheWholeReport) {
   }
   // The page shows every plot.
   const std::string html = readText(out / "index.html");
-  for (const char* png : {"reprojection_errors.png", "laser_plane_residuals.png",
-                          "interval_errors.png", "pose_translation_errors.png",
-                          "pose_rotation_errors.png", "registered_cloud.png"}) {
+  for (const char* png :
+       {"reprojection_errors.png", "laser_plane_residuals.png", "interval_errors.png",
+        "pose_translation_errors.png", "pose_rotation_errors.png", "registered_cloud.png"}) {
     EXPECT_NE(html.find(std::string("src=\"") + png + "\""), std::string::npos) << png;
   }
   // calib.yaml is the calibration the table reports, and it reads back.
@@ -100,7 +96,7 @@ TEST(PaperExperiment, ShortStudyWritesTheWholeReport) {
 
 TEST(PaperExperiment, AMissingModelIsAnInputErrorBeforeAnyWork) {
   PaperExperimentOptions options;
-  options.out = freshDirectory("nomodel");
+  options.out = test::freshTempPath("nomodel");
   options.model = options.out / "missing.stl";
   try {
     runPaperExperiment(options);
@@ -113,7 +109,7 @@ TEST(PaperExperiment, AMissingModelIsAnInputErrorBeforeAnyWork) {
 
 TEST(PaperExperiment, AFailingCalibrationStageStopsWithItsReason) {
   PaperExperimentOptions options;
-  options.out = freshDirectory("nolaser");
+  options.out = test::freshTempPath("nolaser");
   options.model = fs::path(LSCAN_SOURCE_DIR) / "models/prism.stl";
   sim::Scenario scenario = sim::defaultScenario();
   scenario.laser.peak_white_dn_at_250mm = 0.0;  // the laser is off: no stripe to fit a plane to

@@ -12,6 +12,7 @@
 #include "registration/mesh_io.hpp"
 #include "registration/test_shapes.hpp"
 #include "sim/scenario.hpp"
+#include "support/temp_dir.hpp"
 
 namespace lscan::experiment {
 namespace {
@@ -102,14 +103,6 @@ calib::SensorModel trueSensor(const sim::Scenario& s) {
   return m;
 }
 
-fs::path freshDirectory(const std::string& name) {
-  const fs::path dir = fs::temp_directory_path() /
-                       ("lscan_experiment_" + name + "_" + std::to_string(std::random_device{}()));
-  fs::remove_all(dir);
-  fs::create_directories(dir);
-  return dir;
-}
-
 TEST(PoseExperiment, ShortRunOnTheTwinMeasuresTheTurns) {
   const sim::Scenario scenario = sim::defaultScenario();
   const registration::TriangleMesh mesh =
@@ -118,7 +111,7 @@ TEST(PoseExperiment, ShortRunOnTheTwinMeasuresTheTurns) {
   options.trials = 2;
   options.sweep_speed_mm_s = 200.0;  // ~60 frames a position
   options.seed = 3;
-  const fs::path dir = freshDirectory("pose");
+  const fs::path dir = test::freshTempDir("pose");
   options.clouds_directory = dir;
   int calls = 0;
   const PoseExperimentResult r =
@@ -161,8 +154,8 @@ TEST(PoseExperiment, AScanOfAnotherObjectIsReportedNotRegistered) {
   PoseExperimentOptions options;
   options.trials = 1;
   options.sweep_speed_mm_s = 200.0;
-  const PoseExperimentResult r = runPoseExperiment(
-      scenario, trueSensor(scenario), registration::test::makeNotchedPrism(), options);
+  const PoseExperimentResult r = runPoseExperiment(scenario, trueSensor(scenario),
+                                                   registration::test::makeNotchedPrism(), options);
   EXPECT_FALSE(r.complete);
   EXPECT_TRUE(r.trials.empty());
   for (const PositionMeasurement& p : r.positions) {

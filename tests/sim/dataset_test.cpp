@@ -16,18 +16,12 @@
 #include "sim/dataset_generator.hpp"
 #include "sim/procedure.hpp"
 #include "sim/ur5_kinematics.hpp"
+#include "support/temp_dir.hpp"
 
 namespace lscan::sim {
 namespace {
 
 namespace fs = std::filesystem;
-
-fs::path freshDir(const std::string& name) {
-  const fs::path dir =
-      fs::temp_directory_path() / ("lscan_sim_test_" + name + "_" + std::to_string(::getpid()));
-  fs::remove_all(dir);
-  return dir;
-}
 
 std::string fileBytes(const fs::path& p) {
   std::ifstream in(p, std::ios::binary);
@@ -49,8 +43,8 @@ Eigen::Matrix4d readMatrix(const cv::FileNode& n) {
 class Datasets : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
-    dir_a_ = new fs::path(freshDir("a"));
-    dir_b_ = new fs::path(freshDir("b"));
+    dir_a_ = new fs::path(lscan::test::freshTempPath("a"));
+    dir_b_ = new fs::path(lscan::test::freshTempPath("b"));
     GenerateOptions o;
     o.seed = 9;
     o.directory = *dir_a_;
@@ -201,7 +195,7 @@ TEST_F(Datasets, SameSeedSameBytes) {
 }
 
 TEST(DatasetsVerification, FourViewsReadBack) {
-  const fs::path dir = freshDir("verification");
+  const fs::path dir = lscan::test::freshTempPath("verification");
   GenerateOptions o;
   o.seed = 3;
   o.directory = dir;

@@ -11,17 +11,10 @@
 #include "registration/mesh.hpp"
 #include "registration/mesh_io.hpp"
 #include "sim/stl_io.hpp"
+#include "support/temp_dir.hpp"
 
 namespace lscan::sim {
 namespace {
-
-std::filesystem::path freshDir(const std::string& name) {
-  const auto dir = std::filesystem::temp_directory_path() /
-                   (name + "-" + std::to_string(std::random_device{}()));
-  std::filesystem::remove_all(dir);
-  std::filesystem::create_directories(dir);
-  return dir;
-}
 
 TEST(PrismModel, ClosedOutwardAndAsymmetric) {
   const Mesh m = prismTargetMesh();
@@ -52,7 +45,7 @@ TEST(PrismModel, ClosedOutwardAndAsymmetric) {
 }
 
 TEST(PrismModel, BinaryStlRoundTrip) {
-  const auto dir = freshDir("lscan-stl");
+  const auto dir = test::freshTempDir("stl");
   const Mesh m = prismTargetMesh();
   const auto path = dir / "prism.stl";
   writeBinaryStl(path, m);
@@ -78,7 +71,7 @@ TEST(PrismModel, BinaryStlRoundTrip) {
 }
 
 TEST(PrismModel, ShortStlIsRejected) {
-  const auto dir = freshDir("lscan-stl-bad");
+  const auto dir = test::freshTempDir("stl-bad");
   const auto path = dir / "bad.stl";
   writeBinaryStl(path, prismTargetMesh());
   std::filesystem::resize_file(path, 84 + 50 * 3 + 7);

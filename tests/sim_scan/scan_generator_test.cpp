@@ -12,16 +12,10 @@
 #include "calib/camera_model.hpp"
 #include "calib/input_error.hpp"
 #include "calib/scan_recording.hpp"
+#include "support/temp_dir.hpp"
 
 namespace lscan::sim {
 namespace {
-
-std::filesystem::path freshDir(const std::string& name) {
-  const auto dir = std::filesystem::temp_directory_path() /
-                   (name + "-" + std::to_string(std::random_device{}()));
-  std::filesystem::remove_all(dir);
-  return dir;
-}
 
 Scenario noiseFree() {
   Scenario s = defaultScenario();
@@ -94,7 +88,7 @@ TEST(ScanGenerator, ScenarioScanKeys) {
 }
 
 TEST(ScanGenerator, SmallNoiseFreeScanReadsBack) {
-  const auto dir = freshDir("lscan-scan");
+  const auto dir = test::freshTempPath("scan");
   const Scenario s = noiseFree();
   ScanSpec spec;
   ScanOptions o;
@@ -193,7 +187,7 @@ TEST(ScanGenerator, HiddenPlatformUnderThePrismIsNeverDrawn) {
 TEST(ScanGenerator, DeterministicForASeed) {
   Scenario s = defaultScenario();  // with noise, speckle, spurious peaks
   const ScanSpec spec;
-  const auto a = freshDir("lscan-scan-a"), b = freshDir("lscan-scan-b");
+  const auto a = test::freshTempPath("scan-a"), b = test::freshTempPath("scan-b");
   ScanOptions o;
   o.max_frames = 24;
   o.seed = 42;

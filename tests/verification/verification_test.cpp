@@ -15,6 +15,7 @@
 #include "calib/camera_model.hpp"
 #include "calib/input_error.hpp"
 #include "calib/laser_plane.hpp"
+#include "support/temp_dir.hpp"
 
 namespace lscan::pipeline {
 namespace {
@@ -211,16 +212,8 @@ TEST(Verification, NothingToMeasureIsInvalid) {
   EXPECT_FALSE(none.valid);
 }
 
-std::filesystem::path freshDir(const std::string& name) {
-  std::random_device rd;
-  const auto dir = std::filesystem::temp_directory_path() /
-                   ("lscan_verification_" + name + "_" + std::to_string(rd()));
-  std::filesystem::create_directories(dir);
-  return dir;
-}
-
 TEST(VerificationTruthFile, MissingIsNulloptMalformedThrows) {
-  const auto dir = freshDir("truth");
+  const auto dir = test::freshTempDir("truth");
   EXPECT_FALSE(readVerificationTruth(dir));
   {
     std::ofstream f(dir / "truth.yaml");
