@@ -48,6 +48,7 @@ include(${CMAKE_CURRENT_SOURCE_DIR}/cloud_input.cmake)
 # lscan::line — the production line behind `lscan run` (apps/line/): line.yaml, the scan signal,
 # on-site calibration, the live cell source and the line's loop; also linked by tests/line.
 add_library(lscan_line STATIC line/line_config.cpp line/cell_source.cpp line/scan_signal.cpp
+                              line/part_swept_detector.cpp
                               line/line_calibration.cpp line/line_runner.cpp)
 add_library(lscan::line ALIAS lscan_line)
 target_include_directories(lscan_line PUBLIC ${PROJECT_SOURCE_DIR})

@@ -27,11 +27,13 @@ double quantile(std::vector<double>& values, double q) {
   return values[static_cast<std::size_t>(k)];
 }
 
-/// Extent between the 1 % and 99 % quantiles along `axis` of the points selected by `keep`.
+/// Extent between the lo_q and 1 - lo_q quantiles along `axis` of the points selected by `keep`
+/// (`values`: scratch).
 template <typename Keep>
 std::pair<double, double> robustRange(const std::vector<Eigen::Vector3d>& points,
-                                      const Eigen::Vector3d& axis, Keep keep, double lo_q) {
-  std::vector<double> values;
+                                      const Eigen::Vector3d& axis, Keep keep, double lo_q,
+                                      std::vector<double>& values) {
+  values.clear();
   for (std::size_t i = 0; i < points.size(); ++i) {
     if (keep(i)) values.push_back(axis.dot(points[i]));
   }
@@ -43,9 +45,44 @@ std::pair<double, double> robustRange(const std::vector<Eigen::Vector3d>& points
 
 }  // namespace
 
+Eigen::Vector3d defaultViewpointBaseMm(std::span<const Eigen::Vector3d> points_base_mm) {
+  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
+  std::size_t n = 0;
+  for (const Eigen::Vector3d& p : points_base_mm) {
+    if (!p.allFinite()) continue;
+    centroid += p;
+    ++n;
+  }
+  if (n > 0) centroid /= static_cast<double>(n);
+  return centroid + 1000.0 * Eigen::Vector3d::UnitZ();
+}
+
+void MeasurementWorkspace::reserve(std::size_t points_count) {
+  // assign() writes every element: the pages are mapped here, not in a later measurement.
+  if (points.capacity() < points_count) {
+    points = {};
+    points.assign(points_count, Eigen::Vector3d::Zero());
+    points.clear();
+  }
+  for (std::vector<double>* buffer : {&signed_mm, &values}) {
+    if (buffer->capacity() >= points_count) continue;
+    *buffer = {};
+    buffer->assign(points_count, 0.0);
+    buffer->clear();
+  }
+}
+
 SupportPlaneCrop cropSupportPlane(std::vector<Eigen::Vector3d>& points_base_mm,
                                   const Eigen::Vector3d& viewpoint_base_mm,
                                   const SupportPlaneOptions& options) {
+  MeasurementWorkspace workspace;
+  return cropSupportPlane(points_base_mm, viewpoint_base_mm, options, workspace);
+}
+
+SupportPlaneCrop cropSupportPlane(std::vector<Eigen::Vector3d>& points_base_mm,
+                                  const Eigen::Vector3d& viewpoint_base_mm,
+                                  const SupportPlaneOptions& options,
+                                  MeasurementWorkspace& workspace) {
   SupportPlaneCrop crop;
   const std::size_t n = points_base_mm.size();
   if (n < 100) {
@@ -72,7 +109,8 @@ SupportPlaneCrop cropSupportPlane(std::vector<Eigen::Vector3d>& points_base_mm,
     normal = -normal;
     offset = -offset;
   }
-  std::vector<double> signed_mm(n);
+  std::vector<double>& signed_mm = workspace.signed_mm;
+  signed_mm.resize(n);
   std::size_t on_plane = 0, above = 0, off_plane = 0;
   for (std::size_t i = 0; i < n; ++i) {
     signed_mm[i] = normal.dot(points_base_mm[i]) - offset;
@@ -105,10 +143,11 @@ SupportPlaneCrop cropSupportPlane(std::vector<Eigen::Vector3d>& points_base_mm,
   for (const Eigen::Vector3d& axis : {u, v}) {
     const auto plane = robustRange(
         points_base_mm, axis,
-        [&](std::size_t i) { return std::abs(signed_mm[i]) <= options.inlier_mm; }, 0.002);
+        [&](std::size_t i) { return std::abs(signed_mm[i]) <= options.inlier_mm; }, 0.002,
+        workspace.values);
     const auto object = robustRange(
         points_base_mm, axis, [&](std::size_t i) { return signed_mm[i] > options.keep_above_mm; },
-        0.01);
+        0.01, workspace.values);
     margin = std::min({margin, object.first - plane.first, plane.second - object.second});
   }
   if (margin < options.min_margin_mm) {
@@ -146,8 +185,17 @@ PoseMeasurement PoseMeasurer::measure(
     std::span<const Eigen::Vector3d> points_base_mm,
     const std::optional<Eigen::Vector3d>& viewpoint_base_mm,
     const std::optional<Eigen::Isometry3d>& T_base_object_guess) const {
+  MeasurementWorkspace workspace;
+  return measure(points_base_mm, workspace, viewpoint_base_mm, T_base_object_guess);
+}
+
+PoseMeasurement PoseMeasurer::measure(
+    std::span<const Eigen::Vector3d> points_base_mm, MeasurementWorkspace& workspace,
+    const std::optional<Eigen::Vector3d>& viewpoint_base_mm,
+    const std::optional<Eigen::Isometry3d>& T_base_object_guess) const {
   PoseMeasurement m;
-  std::vector<Eigen::Vector3d> points;
+  std::vector<Eigen::Vector3d>& points = workspace.points;
+  points.clear();
   points.reserve(points_base_mm.size());
   for (const Eigen::Vector3d& p : points_base_mm) {
     if (p.allFinite()) points.push_back(p);
@@ -157,13 +205,12 @@ PoseMeasurement PoseMeasurer::measure(
     m.reason = "the cloud has " + std::to_string(points.size()) + " finite points (< 100)";
     return m;
   }
-  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
-  for (const Eigen::Vector3d& p : points) centroid += p;
-  centroid /= static_cast<double>(points.size());
-  const Eigen::Vector3d viewpoint = viewpoint_base_mm.value_or(centroid + 1000.0 * Eigen::Vector3d::UnitZ());
+  const Eigen::Vector3d viewpoint = viewpoint_base_mm.value_or(defaultViewpointBaseMm(points));
 
   const auto crop_start = std::chrono::steady_clock::now();
-  if (options_.support.enabled) m.support = cropSupportPlane(points, viewpoint, options_.support);
+  if (options_.support.enabled) {
+    m.support = cropSupportPlane(points, viewpoint, options_.support, workspace);
+  }
   m.crop_ns = nsSince(crop_start);
   m.points_used = points.size();
   if (points.size() < 100) {
@@ -174,8 +221,8 @@ PoseMeasurement PoseMeasurer::measure(
   // Unit check: the cloud's robust extent (2 % .. 98 % per axis) against the model's size.
   double extent2 = 0.0;
   for (int a = 0; a < 3; ++a) {
-    const auto range = robustRange(points, Eigen::Vector3d::Unit(a), [](std::size_t) { return true; },
-                                   0.02);
+    const auto range = robustRange(
+        points, Eigen::Vector3d::Unit(a), [](std::size_t) { return true; }, 0.02, workspace.values);
     extent2 += (range.second - range.first) * (range.second - range.first);
   }
   const double extent = std::sqrt(extent2);

@@ -69,6 +69,19 @@ struct PoseMeasurement {
   std::int64_t icp_ns = 0;     ///< final ICP on every point
 };
 
+/// The working buffers of a measurement. A caller that measures cloud after cloud (the production
+/// line) keeps one and passes it to every call: the buffers then grow once and are reused, and
+/// reserve() sizes them ahead, off a latency path, so that a measurement does not wait for fresh
+/// memory to be mapped (page faults: about 30 ms for 7 MB on a loaded 2-core machine).
+struct MeasurementWorkspace {
+  std::vector<Eigen::Vector3d> points;  ///< the finite input points, cropped in place
+  std::vector<double> signed_mm;        ///< the crop's point-to-plane distances
+  std::vector<double> values;           ///< quantile scratch
+  /// Capacity for clouds of `points` points, written once (mapped now). Allocates only when the
+  /// capacity is below that.
+  void reserve(std::size_t points_count);
+};
+
 class PoseMeasurer {
  public:
   /// Samples and prepares `mesh` (object frame, mm). `model_file` names it in errors.
@@ -83,6 +96,12 @@ class PoseMeasurer {
   /// `T_base_object_guess` only ICP runs from it. Throws InputError naming the model file on a
   /// unit mismatch; non-finite points are skipped.
   PoseMeasurement measure(std::span<const Eigen::Vector3d> points_base_mm,
+                          const std::optional<Eigen::Vector3d>& viewpoint_base_mm = {},
+                          const std::optional<Eigen::Isometry3d>& T_base_object_guess = {}) const;
+  /// The same with the caller's buffers (the same result; `points_base_mm` must not be
+  /// `workspace.points`).
+  PoseMeasurement measure(std::span<const Eigen::Vector3d> points_base_mm,
+                          MeasurementWorkspace& workspace,
                           const std::optional<Eigen::Vector3d>& viewpoint_base_mm = {},
                           const std::optional<Eigen::Isometry3d>& T_base_object_guess = {}) const;
 
@@ -100,9 +119,18 @@ class PoseMeasurer {
   std::int64_t preparation_ns_ = 0;
 };
 
+/// Where PoseMeasurer::measure assumes the sensor looked from when not told: 1 m above the
+/// centroid of the finite points along base +z (above the origin when there are none).
+Eigen::Vector3d defaultViewpointBaseMm(std::span<const Eigen::Vector3d> points_base_mm);
+
 /// Removes the support plane (see SupportPlaneOptions) from `points_base_mm` in place.
 SupportPlaneCrop cropSupportPlane(std::vector<Eigen::Vector3d>& points_base_mm,
                                   const Eigen::Vector3d& viewpoint_base_mm,
                                   const SupportPlaneOptions& options = {});
+/// The same with the scratch buffers of `workspace` (its `points` are not used).
+SupportPlaneCrop cropSupportPlane(std::vector<Eigen::Vector3d>& points_base_mm,
+                                  const Eigen::Vector3d& viewpoint_base_mm,
+                                  const SupportPlaneOptions& options,
+                                  MeasurementWorkspace& workspace);
 
 }  // namespace lscan::apps

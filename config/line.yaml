@@ -44,3 +44,8 @@ line:
                                    # background; at the end ICP refines that pose on the whole
                                    # cloud (global again only if that fails). 0: global alignment
                                    # at the end of every sweep
+  early_registration_first_sweep: true  # the first sweep after start-up (no previous sweeps): its
+                                   # early registration starts once the cloud so far shows the
+                                   # whole part with the platform around it (the sweep back on
+                                   # the plane it started on, and the platform crop's own test
+                                   # passing); false: global alignment at that sweep's end

@@ -27,9 +27,13 @@ constexpr std::array<std::string_view, 4> kLimitKeys{
 constexpr std::array<std::string_view, 8> kTwinKeys{
     "scenario",      "seed",          "noise_free", "parts", "exchange_s", "angle_min_deg",
     "angle_max_deg", "placement_offset_mm"};
-constexpr std::array<std::string_view, 6> kLineKeys{"chunk_frames", "buffer_frames", "overflow",
-                                                    "threads", "stats_interval_s",
-                                                    "early_registration_share"};
+constexpr std::array<std::string_view, 7> kLineKeys{"chunk_frames",
+                                                    "buffer_frames",
+                                                    "overflow",
+                                                    "threads",
+                                                    "stats_interval_s",
+                                                    "early_registration_share",
+                                                    "early_registration_first_sweep"};
 
 std::string text(double x) {
   std::ostringstream s;
@@ -183,6 +187,7 @@ LineConfig parseLineNode(const YAML::Node& root, const std::filesystem::path& fi
   line.integer("threads", r.threads, 0, 256);
   line.real("stats_interval_s", r.stats_interval_s, 0.0, 86400.0, true);
   line.real("early_registration_share", r.early_registration_share, 0.0, 1.0);
+  line.flag("early_registration_first_sweep", r.early_registration_first_sweep);
   return c;
 }
 

@@ -1,17 +1,19 @@
 #include "apps/line/line_runner.hpp"
 
+#include <tbb/task_arena.h>
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstring>
 #include <future>
 #include <optional>
-
-#include <tbb/task_arena.h>
 #include <vector>
 
 #include "apps/cli_common.hpp"
+#include "apps/line/part_swept_detector.hpp"
 #include "apps/line/scan_signal.hpp"
+#include "calib/plane_fit.hpp"
 #include "calib/pose.hpp"
 #include "pipeline/point_cloud.hpp"
 #include "pipeline/pose_interpolation.hpp"
@@ -91,6 +93,11 @@ class LatencyWindow {
 /// Sweeps whose frame counts decide when the early registration of the next sweep starts.
 constexpr std::size_t kRecentSweeps = 9;
 
+/// Crop tests of the cloud so far in the first sweep (each on the whole cloud, on the line's
+/// thread), at most: the chunks after the part until the support reaches past it by the crop's
+/// margin are a few; more means the crop will not accept this sweep's support anyway.
+constexpr int kMaxFirstSweepCropTests = 8;
+
 /// The part being swept.
 struct PartInProgress {
   bool active = false;
@@ -155,7 +162,8 @@ std::string partReportJson(const PartReport& r) {
   appendNumber(s, static_cast<double>(r.pose.global_ns) * 1e-6, "%.2f");
   s += ", \"icp\": ";
   appendNumber(s, static_cast<double>(r.pose.icp_ns) * 1e-6, "%.2f");
-  s += "}, \"early_global_ms\": ";
+  s += "}, \"early_frames\": " + std::to_string(r.early_frames);
+  s += ", \"early_global_ms\": ";
   appendNumber(s, r.early_global_ms, "%.2f");
   s += "}";
   return s;
@@ -185,7 +193,15 @@ LineRunSummary runLine(CellSource& source, const calib::SensorModel& model,
   long early_at_frames = 0;  // 0: no early registration for this part
   std::vector<Eigen::Vector3d> early_points;
   std::future<PoseMeasurement> early;
+  // The measurements' buffers, kept across parts: the end of the sweep's (sized ahead during the
+  // sweep, so that the pose does not wait for fresh memory) and the early registration's.
+  MeasurementWorkspace end_workspace;
+  MeasurementWorkspace early_workspace;
   std::optional<SupportPlaneCrop> line_support;  // the platform, as the last full sweep found it
+  // The line's first sweep: no previous sweep gives its length nor the platform.
+  PartSweptDetector swept(options.support);
+  bool watch_first_sweep = false;
+  int first_sweep_crop_tests = 0;
   PartInProgress part;
   LineRunSummary summary;
 
@@ -195,15 +211,30 @@ LineRunSummary runLine(CellSource& source, const calib::SensorModel& model,
   long frames_at_last_stats = 0;
   std::int64_t last_stats_ns = start_ns;
 
+  auto startEarly = [&] {
+    part.report.early_frames = part.report.frames;
+    // One thread of its own: the sweep's frames keep the other cores.
+    early = std::async(std::launch::async, [&measurer, &early_points, &early_workspace] {
+      tbb::task_arena one_thread(1);
+      return one_thread.execute([&] { return measurer.measure(early_points, early_workspace); });
+    });
+  };
+
   auto runChunk = [&] {
     if (chunk_count == 0) return;
     signal.samplesOf(part.report.part, part_samples);
     const pipeline::RobotTrajectory trajectory(part_samples, signal.robotClockOffsetNs(),
                                                options.pipeline.pose);
     ChunkSource chunk_source(chunk_images, chunk_t, chunk_index, chunk_count);
+    const std::size_t chunk_first_point = cloud.size();
     const pipeline::FramePipelineStats stats = frame_pipeline.run(chunk_source, trajectory, cloud);
     part.report.frames_without_pose += stats.framesRejected();
     chunk_count = 0;
+    // Room for a quarter more than the cloud so far, or twice the cloud: at the sweep's end the
+    // measurement's buffers are mapped already (this grows them during the line's first sweeps).
+    if (end_workspace.points.capacity() < cloud.size() + cloud.size() / 4) {
+      end_workspace.reserve(2 * cloud.size());
+    }
     if (early_at_frames > 0 && line_support && !early.valid() &&
         part.report.frames >= early_at_frames && !cloud.empty()) {
       // The cloud so far, above the line's platform.
@@ -214,11 +245,23 @@ LineRunSummary runLine(CellSource& source, const calib::SensorModel& model,
           early_points.push_back(p);
         }
       }
-      // One thread of its own: the sweep's frames keep the other cores.
-      early = std::async(std::launch::async, [&measurer, &early_points] {
-        tbb::task_arena one_thread(1);
-        return one_thread.execute([&] { return measurer.measure(early_points); });
-      });
+      startEarly();
+    }
+    if (watch_first_sweep && !early.valid() && first_sweep_crop_tests < kMaxFirstSweepCropTests) {
+      const std::span<const Eigen::Vector3d> added =
+          std::span<const Eigen::Vector3d>(cloud.points_base_mm).subspan(chunk_first_point);
+      if (swept.addChunk(added, defaultViewpointBaseMm(added))) {
+        // The part is behind the stripe: the cloud so far above its support, if the crop's own
+        // test accepts the support (the most points, reaching past the part on every side).
+        ++first_sweep_crop_tests;
+        early_points.clear();
+        for (const Eigen::Vector3d& p : cloud.points_base_mm) {
+          if (p.allFinite()) early_points.push_back(p);
+        }
+        const SupportPlaneCrop crop = cropSupportPlane(
+            early_points, defaultViewpointBaseMm(early_points), options.support, end_workspace);
+        if (crop.found) startEarly();
+      }
     }
   };
 
@@ -241,14 +284,14 @@ LineRunSummary runLine(CellSource& source, const calib::SensorModel& model,
       r.pose = PoseMeasurement{};
       r.pose.reason = "the sweep gave no points";
     } else if (early_pose && early_pose->registered) {
-      r.pose = measurer.measure(cloud.points_base_mm, {}, early_pose->T_base_object);
+      r.pose = measurer.measure(cloud.points_base_mm, end_workspace, {}, early_pose->T_base_object);
       r.registration = "early";
       if (!r.pose.registered) {
-        r.pose = measurer.measure(cloud.points_base_mm);
+        r.pose = measurer.measure(cloud.points_base_mm, end_workspace);
         r.registration = "global_after_early";
       }
     } else {
-      r.pose = measurer.measure(cloud.points_base_mm);
+      r.pose = measurer.measure(cloud.points_base_mm, end_workspace);
     }
     if (r.pose.support.found && r.sweep_complete) line_support = r.pose.support;
     if (recent_sweep_frames.size() < kRecentSweeps) {
@@ -331,6 +374,10 @@ LineRunSummary runLine(CellSource& source, const calib::SensorModel& model,
       part.report.part = id;
       part.report.t_first_ns = frame.t_ns;
       early_at_frames = 0;
+      watch_first_sweep = early_share > 0.0 && options.line.early_registration_first_sweep &&
+                          options.support.enabled && recent_sweep_frames.empty();
+      swept.reset();
+      first_sweep_crop_tests = 0;
       if (early_share > 0.0 && !recent_sweep_frames.empty()) {
         std::vector<long> sorted = recent_sweep_frames;  // once per part, a few entries
         std::nth_element(sorted.begin(), sorted.begin() + static_cast<long>(sorted.size() / 2),

@@ -4,9 +4,10 @@
 /// chunks while the sweep goes on (each chunk once the robot stream covers it: poses are never
 /// extrapolated), and when the signal says the sweep has ended the part's cloud is registered to
 /// the model and reported. With early registration (LineRunConfig) the global alignment runs in
-/// the background on the cloud so far while the sweep goes on, so that only ICP remains at its end. A part that fails is reported with its reason and the line goes on.
-/// Buffers (chunk images, the part's cloud, the robot log) are allocated once and reused, so the
-/// memory stays flat over hours.
+/// the background on the cloud so far while the sweep goes on, so that only ICP remains at its end
+/// (the line's first sweep too: apps/line/part_swept_detector.hpp). A part that fails is reported
+/// with its reason and the line goes on. Buffers (chunk images, the part's cloud, the robot log)
+/// are allocated once and reused, so the memory stays flat over hours.
 
 #include <Eigen/Geometry>
 #include <atomic>
@@ -26,18 +27,22 @@ namespace lscan::apps {
 
 /// One finished part, as reported on the JSON line.
 struct PartReport {
-  std::int32_t part = 0;             ///< the scan id of the robot signal
-  std::int64_t t_first_ns = 0;       ///< first and last frame of the sweep, camera clock
+  std::int32_t part = 0;        ///< the scan id of the robot signal
+  std::int64_t t_first_ns = 0;  ///< first and last frame of the sweep, camera clock
   std::int64_t t_last_ns = 0;
-  long frames = 0;                   ///< frames of the sweep received
-  long frames_without_pose = 0;      ///< of those, rejected by the pose lookup
-  long points = 0;                   ///< cloud points of the sweep
-  bool sweep_complete = true;        ///< false: the stream ended before the signal did
+  long frames = 0;               ///< frames of the sweep received
+  long frames_without_pose = 0;  ///< of those, rejected by the pose lookup
+  long points = 0;               ///< cloud points of the sweep
+  bool sweep_complete = true;    ///< false: the stream ended before the signal did
   PoseMeasurement pose;
   /// How the pose was found: "global" (global alignment on the whole cloud at the sweep's end),
   /// "early" (ICP on the whole cloud from the early registration of the cloud so far) or
   /// "global_after_early" (the early pose did not register on the whole cloud; global again).
   std::string registration = "global";
+  /// Frames of the sweep in the cloud the early registration ran on (0: none ran). A sweep after
+  /// others starts it at `early_registration_share` of their frames, the line's first sweep once
+  /// its cloud shows the whole part (`early_registration_first_sweep`).
+  long early_frames = 0;
   double early_wait_ms = 0.0;    ///< at the sweep's end, waiting for the early registration
   double early_global_ms = 0.0;  ///< the early global alignment (in the background)
   /// End of sweep -> pose ready: from the moment the sweep's data was complete (the robot's end
@@ -48,8 +53,8 @@ struct PartReport {
 /// The report as one JSON object on one line (no newline): part, t_first_ns, t_last_ns, frames,
 /// points, status ("ok" / "not_registered"), reason, T_base_object (4x4 rows, mm),
 /// euler_zyx_deg {rx, ry, rz} (R = Rz Ry Rx), translation_mm, fitness, rmse_mm, registration,
-/// latency_ms and its parts timing_ms {early_wait, crop, global, icp}, with early_global_ms (spent
-/// during the sweep, not part of the latency).
+/// latency_ms and its parts timing_ms {early_wait, crop, global, icp}, with early_frames and
+/// early_global_ms (spent during the sweep, not part of the latency).
 std::string partReportJson(const PartReport& report);
 
 struct LineRunOptions {
@@ -59,14 +64,15 @@ struct LineRunOptions {
   /// Set (e.g. by SIGINT/SIGTERM): finish the current part, then stop.
   const std::atomic<bool>* stop_requested = nullptr;
   std::function<void(const PartReport&)> on_part;  ///< called for every finished part
-  bool quiet = false;  ///< no statistics on stderr
+  bool quiet = false;                              ///< no statistics on stderr
   /// When set, the frames of every sweep and the whole robot stream (with its scan signal) are
   /// written to it as they arrive: a recording `lscan run --source` replays. finish() is the
   /// caller's.
   calib::ScanRecordingWriter* recorder = nullptr;
   /// The measurer's support-plane settings. The platform of a line stays where it is, so the
   /// early registration removes it with the plane the last full sweep found: a partial sweep does
-  /// not show the platform around the whole part, which the crop's own test needs.
+  /// not show the platform around the whole part, which the crop's own test needs. The first sweep
+  /// has no such plane: its early registration waits until the cloud so far passes that test.
   SupportPlaneOptions support;
 };
 

@@ -46,6 +46,7 @@ TEST(LineConfig, TheShippedFileParses) {
   EXPECT_EQ(c.line.chunk_frames, 8);
   EXPECT_EQ(c.line.overflow, pipeline::OverflowPolicy::kDropOldest);
   EXPECT_EQ(c.line.early_registration_share, LineRunConfig{}.early_registration_share);
+  EXPECT_EQ(c.line.early_registration_first_sweep, LineRunConfig{}.early_registration_first_sweep);
   EXPECT_EQ(c.twin.cell.part_count, 0);
   EXPECT_NEAR(c.twin.cell.angle_max_rad, 2 * 3.141592653589793, 1e-12);
 }
@@ -60,7 +61,8 @@ TEST(LineConfig, ValuesReachTheirStructsAndPathsAreRelativeToTheFile) {
                                            "angle_min_deg: 10, angle_max_deg: 20, "
                                            "placement_offset_mm: 2, noise_free: true}\n"
                                            "line: {chunk_frames: 4, overflow: block, threads: 2, "
-                                           "early_registration_share: 0.5}\n",
+                                           "early_registration_share: 0.5, "
+                                           "early_registration_first_sweep: false}\n",
                                        "line.yaml", "/base");
   EXPECT_EQ(c.model, "/base/m.stl");
   EXPECT_EQ(c.calibration.file, "/base/c.yaml");
@@ -80,6 +82,8 @@ TEST(LineConfig, ValuesReachTheirStructsAndPathsAreRelativeToTheFile) {
   EXPECT_EQ(c.line.overflow, pipeline::OverflowPolicy::kBlock);
   EXPECT_EQ(c.line.threads, 2);
   EXPECT_EQ(c.line.early_registration_share, 0.5);
+  EXPECT_FALSE(c.line.early_registration_first_sweep);
+  EXPECT_TRUE(LineRunConfig{}.early_registration_first_sweep);
   EXPECT_EQ(c.line.buffer_frames, 32);
 }
 
@@ -104,6 +108,8 @@ TEST(LineConfig, ValuesOutOfRangeOrOfTheWrongKind) {
   expectError(kMinimal + "  mode: onsite\n", 5, "calibration.mode", "file on_site");
   expectError(kMinimal + "line:\n  early_registration_share: 1.5\n", 6,
               "line.early_registration_share", "[0, 1]");
+  expectError(kMinimal + "line:\n  early_registration_first_sweep: 1.5\n", 6,
+              "line.early_registration_first_sweep", "true or false");
   expectError(kMinimal + "twin: {angle_min_deg: 50, angle_max_deg: 40}\n", 5,
               "twin.angle_max_deg", "below angle_min_deg");
   expectError(kMinimal + "  dataset: d\n", 5, "calibration.dataset", "on_site");

@@ -219,14 +219,16 @@ void write(const fs::path& p, const std::string& text) {
 /// A faster sweep (100 mm/s: about 115 frames a part) to keep the test short.
 std::string scenarioYaml() { return "scan:\n  sweep_speed_mm_s: 100\n"; }
 
-std::string lineYaml(const std::string& calibration, const std::string& twin) {
+std::string lineYaml(const std::string& calibration, const std::string& twin,
+                     const std::string& line = "") {
   return "format_version: 1\n"
          "model: " +
          std::string(LSCAN_SOURCE_DIR) +
          "/models/prism.stl\n"
          "calibration:\n" +
          calibration + "twin:\n  scenario: scenario.yaml\n" + twin +
-         "line:\n  stats_interval_s: 1\n";
+         "line:\n  stats_interval_s: 1\n" +
+         line;
 }
 
 /// The twin's true sensor model, written as the line's calib.yaml (mode: file).
@@ -257,7 +259,7 @@ std::vector<Json> parsedParts(const fs::path& file) {
     EXPECT_TRUE(j.parse(l)) << "not JSON: " << l;
     for (const char* key : {"part", "t_first_ns", "t_last_ns", "frames", "points", "fitness",
                             "rmse_mm", "latency_ms", "status", "reason", "sweep_complete",
-                            "registration", "timing_ms.crop", "timing_ms.icp",
+                            "registration", "timing_ms.crop", "timing_ms.icp", "early_frames",
                             "early_global_ms"}) {
       EXPECT_TRUE(j.has(key)) << key << " missing in " << l;
     }
@@ -306,13 +308,21 @@ TEST(LineRun, OnSiteCalibrationThenPartsMeasuredAgainstTheTwinsTruth) {
                 p.number("fitness"), p.number("rmse_mm"), p.number("latency_ms"));
     EXPECT_LT(d.translation_mm, 1.0);
     EXPECT_LT(radToDeg(d.rotation_rad), 0.5);
-    // The first part is registered globally at the end of its sweep; the second from the early
-    // registration of its first 70 % (the share of config/line.yaml's default), done while the
-    // sweep went on: only ICP remained at its end.
-    EXPECT_EQ(p.string("registration"), k == 0 ? "global" : "early");
-    if (k == 1) {
-      EXPECT_GT(p.number("early_global_ms"), 0.0);
-      EXPECT_EQ(p.number("timing_ms.global"), 0.0);
+    // Both parts are registered early, while their sweep went on: only ICP remained at its end.
+    // The second at 70 % of the first one's frames (config/line.yaml's default share); the first,
+    // with no sweep before it, once its cloud showed the whole part on its support: later than
+    // 70 % (the part lies in the middle of the sweep), before the sweep's end.
+    EXPECT_EQ(p.string("registration"), "early");
+    EXPECT_GT(p.number("early_global_ms"), 0.0);
+    EXPECT_EQ(p.number("timing_ms.global"), 0.0);
+    EXPECT_LT(p.number("early_frames"), p.number("frames"));
+    if (k == 0) {
+      EXPECT_GT(p.number("early_frames"), 0.7 * p.number("frames"));
+    } else {
+      // The first chunk (8 frames) that reaches the share.
+      const double at = std::ceil(0.7 * parts[0].number("frames"));
+      EXPECT_GE(p.number("early_frames"), at);
+      EXPECT_LT(p.number("early_frames"), at + 8);
     }
     // The reported Euler angles are those of the matrix (R = Rz Ry Rx).
     const Eigen::Vector3d e = eulerZyxFromRotation(measured.linear());
@@ -326,7 +336,8 @@ TEST(LineRun, SigtermDuringASweepFinishesThatPartAndExitsZero) {
   write(dir.path / "scenario.yaml", scenarioYaml());
   writeTrueModel(dir.path / "calib.yaml");
   write(dir.path / "line.yaml",
-        lineYaml("  file: calib.yaml\n", "  seed: 8\n  exchange_s: 0.05\n"));  // endless cell
+        lineYaml("  file: calib.yaml\n", "  seed: 8\n  exchange_s: 0.05\n",  // endless cell
+                 "  early_registration_first_sweep: false\n"));
   const pid_t pid = start({"run", "--config", (dir.path / "line.yaml").string()}, dir.path);
   // Wait for the first part (stdout), then stop during the next sweep.
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
@@ -355,6 +366,9 @@ TEST(LineRun, SigtermDuringASweepFinishesThatPartAndExitsZero) {
     EXPECT_EQ(p.number("sweep_complete"), 1.0);
     EXPECT_EQ(p.string("status"), "ok") << p.string("reason");
   }
+  // Without the first sweep's rule the first part is registered globally at its sweep's end.
+  EXPECT_EQ(parts[0].string("registration"), "global");
+  EXPECT_EQ(parts[0].number("early_frames"), 0.0);
   EXPECT_NE(err.find("stopped by signal"), std::string::npos) << err;
 }
 
@@ -387,6 +401,11 @@ TEST(LineRun, ARecordedLineReplaysToTheSamePoses) {
     EXPECT_EQ(replay[k].number("t_last_ns"), live[k].number("t_last_ns"));
     EXPECT_EQ(replay[k].number("sweep_complete"), 1.0);
     ASSERT_EQ(replay[k].string("status"), "ok") << replay[k].string("reason");
+    // The early registration started at the same frame (the first part's too: it depends on the
+    // points alone, not on timing) and took the same path.
+    EXPECT_EQ(replay[k].number("early_frames"), live[k].number("early_frames"));
+    EXPECT_GT(live[k].number("early_frames"), 0.0);
+    EXPECT_EQ(replay[k].string("registration"), live[k].string("registration"));
     const PoseDifference d = poseDifference(matrixAt(replay[k], "T_base_object"),
                                             matrixAt(live[k], "T_base_object"));
     EXPECT_LT(d.translation_mm, 1e-3);
