@@ -1,17 +1,41 @@
 #include "calib/joint_refinement.hpp"
 
+#include <ceres/ceres.h>
+#include <ceres/rotation.h>
+
 #include <algorithm>
 #include <cmath>
 #include <map>
 #include <memory>
 
-#include <ceres/ceres.h>
-#include <ceres/rotation.h>
-
 #include "calib/dense_solvers.hpp"
 #include "calib/detail/joint_residuals.hpp"
 #include "calib/pose.hpp"
 #include "calib/triangulation.hpp"
+
+namespace lscan::calib::detail {
+
+ceres::CostFunction* autoDiffCost(const FeaturePosed& f) {
+  return new ceres::AutoDiffCostFunction<FeaturePosed, 2, kIntrinsics, kDistortion, kPose, kPose,
+                                         kPose>(new FeaturePosed(f));
+}
+ceres::CostFunction* autoDiffCost(const FeatureFree& f) {
+  return new ceres::AutoDiffCostFunction<FeatureFree, 2, kIntrinsics, kDistortion, kPose>(
+      new FeatureFree(f));
+}
+ceres::CostFunction* autoDiffCost(const StripePosed& f) {
+  return new ceres::AutoDiffCostFunction<StripePosed, 1, kIntrinsics, kDistortion, kPose, kPose,
+                                         kPose, 3, 1>(new StripePosed(f));
+}
+ceres::CostFunction* autoDiffCost(const StripeFree& f) {
+  return new ceres::AutoDiffCostFunction<StripeFree, 1, kIntrinsics, kDistortion, kPose, 3, 1>(
+      new StripeFree(f));
+}
+ceres::CostFunction* autoDiffCost(const PosePrior& f) {
+  return new ceres::AutoDiffCostFunction<PosePrior, 6, kPose>(new PosePrior(f));
+}
+
+}  // namespace lscan::calib::detail
 
 namespace lscan::calib {
 namespace {
@@ -27,7 +51,6 @@ std::array<double, kPose> poseToVector(const Eigen::Isometry3d& T) {
 Eigen::Isometry3d vectorToPose(const double* v) {
   return isometryFromAxisAngle({v[3], v[4], v[5]}, {v[0], v[1], v[2]});
 }
-
 
 /// Left Jacobian of SO(3): R(w + dw) ~ exp(J_l(w) dw) R(w).
 Eigen::Matrix3d leftJacobian(const Eigen::Vector3d& w) {
@@ -45,8 +68,8 @@ struct Blocks {
   std::array<double, kPose> ec{};
   std::array<double, 3> n{};
   std::array<double, 1> d{};
-  std::map<int, std::array<double, kPose>> bt;  // per placement
-  std::vector<std::array<double, kPose>> ct;    // per view (used for free views)
+  std::map<int, std::array<double, kPose>> bt;   // per placement
+  std::vector<std::array<double, kPose>> ct;     // per view (used for free views)
   std::vector<std::array<double, kPose>> dpose;  // per view (used for posed views)
 };
 
@@ -141,42 +164,33 @@ JointRefinementResult refineJointly(const JointRefinementInput& input,
       for (std::size_t f = 0; f < nf; ++f) {
         const Eigen::Vector3d& P = input.board_points_target_mm[f];
         if (posed[i]) {
-          auto* cost = new ceres::AutoDiffCostFunction<FeaturePosed, 2, kIntrinsics, kDistortion,
-                                                       kPose, kPose, kPose>(
-              new FeaturePosed{P, v.features_px[f], *v.T_base_end, skew, 1.0 / feature_sigma});
-          problem->AddResidualBlock(cost, new ceres::HuberLoss(huber), b.intr.data(),
-                                    b.dist.data(), b.ec.data(), b.bt[v.target].data(),
-                                    b.dpose[i].data());
+          auto* cost = autoDiffCost(
+              FeaturePosed{P, v.features_px[f], *v.T_base_end, skew, 1.0 / feature_sigma});
+          problem->AddResidualBlock(cost, new ceres::HuberLoss(huber), b.intr.data(), b.dist.data(),
+                                    b.ec.data(), b.bt[v.target].data(), b.dpose[i].data());
         } else {
-          auto* cost =
-              new ceres::AutoDiffCostFunction<FeatureFree, 2, kIntrinsics, kDistortion, kPose>(
-                  new FeatureFree{P, v.features_px[f], skew, 1.0 / feature_sigma});
-          problem->AddResidualBlock(cost, new ceres::HuberLoss(huber), b.intr.data(),
-                                    b.dist.data(), b.ct[i].data());
+          auto* cost = autoDiffCost(FeatureFree{P, v.features_px[f], skew, 1.0 / feature_sigma});
+          problem->AddResidualBlock(cost, new ceres::HuberLoss(huber), b.intr.data(), b.dist.data(),
+                                    b.ct[i].data());
         }
       }
       for (const Eigen::Vector2d& uv : v.stripe_px) {
         if (posed[i]) {
-          auto* cost = new ceres::AutoDiffCostFunction<StripePosed, 1, kIntrinsics, kDistortion,
-                                                       kPose, kPose, kPose, 3, 1>(
-              new StripePosed{uv, *v.T_base_end, skew, 1.0 / stripe_sigma});
-          problem->AddResidualBlock(cost, new ceres::HuberLoss(huber), b.intr.data(),
-                                    b.dist.data(), b.ec.data(), b.bt[v.target].data(),
-                                    b.dpose[i].data(), b.n.data(), b.d.data());
+          auto* cost = autoDiffCost(StripePosed{uv, *v.T_base_end, skew, 1.0 / stripe_sigma});
+          problem->AddResidualBlock(cost, new ceres::HuberLoss(huber), b.intr.data(), b.dist.data(),
+                                    b.ec.data(), b.bt[v.target].data(), b.dpose[i].data(),
+                                    b.n.data(), b.d.data());
         } else {
-          auto* cost = new ceres::AutoDiffCostFunction<StripeFree, 1, kIntrinsics, kDistortion,
-                                                       kPose, 3, 1>(
-              new StripeFree{uv, skew, 1.0 / stripe_sigma});
-          problem->AddResidualBlock(cost, new ceres::HuberLoss(huber), b.intr.data(),
-                                    b.dist.data(), b.ct[i].data(), b.n.data(), b.d.data());
+          auto* cost = autoDiffCost(StripeFree{uv, skew, 1.0 / stripe_sigma});
+          problem->AddResidualBlock(cost, new ceres::HuberLoss(huber), b.intr.data(), b.dist.data(),
+                                    b.ct[i].data(), b.n.data(), b.d.data());
         }
       }
       if (posed[i]) {
         if (use_robot_prior) {
           problem->AddResidualBlock(
-              new ceres::AutoDiffCostFunction<PosePrior, 6, kPose>(
-                  new PosePrior{1.0 / options.robot_rotation_sigma_rad,
-                                1.0 / options.robot_translation_sigma_mm}),
+              autoDiffCost(PosePrior{1.0 / options.robot_rotation_sigma_rad,
+                                     1.0 / options.robot_translation_sigma_mm}),
               nullptr, b.dpose[i].data());
         } else {
           problem->AddParameterBlock(b.dpose[i].data(), kPose);
@@ -220,9 +234,9 @@ JointRefinementResult refineJointly(const JointRefinementInput& input,
         double res;
         bool ok;
         if (posed[i]) {
-          ok = StripePosed{uv, *v.T_base_end, skew, 1.0}(
-              b.intr.data(), b.dist.data(), b.ec.data(), b.bt[v.target].data(), b.dpose[i].data(),
-              b.n.data(), b.d.data(), &res);
+          ok = StripePosed{uv, *v.T_base_end, skew, 1.0}(b.intr.data(), b.dist.data(), b.ec.data(),
+                                                         b.bt[v.target].data(), b.dpose[i].data(),
+                                                         b.n.data(), b.d.data(), &res);
         } else {
           ok = StripeFree{uv, skew, 1.0}(b.intr.data(), b.dist.data(), b.ct[i].data(), b.n.data(),
                                          b.d.data(), &res);
@@ -301,7 +315,8 @@ JointRefinementResult refineJointly(const JointRefinementInput& input,
   if (auto plane = makeLaserPlane({b.n[0], b.n[1], b.n[2]}, b.d[0])) {
     result.model.laser_plane = *plane;
   }
-  for (const auto& [target, v] : b.bt) result.T_base_target.emplace_back(target, vectorToPose(v.data()));
+  for (const auto& [target, v] : b.bt)
+    result.T_base_target.emplace_back(target, vectorToPose(v.data()));
   for (std::size_t i = 0; i < input.views.size(); ++i) {
     const JointView& v = input.views[i];
     if (posed[i]) {
@@ -326,16 +341,16 @@ JointRefinementResult refineJointly(const JointRefinementInput& input,
   co.num_threads = std::max(1, options.threads);
   ceres::Covariance covariance(co);
   std::vector<std::pair<const double*, const double*>> pairs;
-  std::vector<const double*> model_blocks = {b.intr.data(), b.dist.data(), b.ec.data(),
-                                             b.n.data(), b.d.data()};
+  std::vector<const double*> model_blocks = {b.intr.data(), b.dist.data(), b.ec.data(), b.n.data(),
+                                             b.d.data()};
   for (const double* x : model_blocks) {
     for (const double* y : model_blocks) {
       if (x <= y) pairs.emplace_back(x, y);
     }
   }
   if (!covariance.Compute(pairs, problem.get())) {
-    result.reason = result.reason.empty() ? "covariance could not be computed (rank deficient)"
-                                          : result.reason;
+    result.reason =
+        result.reason.empty() ? "covariance could not be computed (rank deficient)" : result.reason;
     return result;
   }
   // Tangent sizes: intr 4, dist 8 - constant, ec 6, n 2, d 1.

@@ -2,14 +2,17 @@
 // The residuals of the joint refinement (calib/joint_refinement.hpp) as templated Ceres functors.
 // A detail header: included only by joint_refinement.cpp and its tests (it includes Ceres).
 
-#include <cmath>
+#include <ceres/jet.h>
+#include <ceres/rotation.h>
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 #include <Eigen/LU>
+#include <cmath>
 
-#include <ceres/jet.h>
-#include <ceres/rotation.h>
+namespace ceres {
+class CostFunction;
+}
 
 namespace lscan::calib::detail {
 
@@ -30,8 +33,8 @@ void distort(const T* k, const T& x, const T& y, T& xd, T& yd) {
   const T r2 = x * x + y * y;
   const T r4 = r2 * r2;
   const T r6 = r4 * r2;
-  const T radial = (T(1) + k[0] * r2 + k[1] * r4 + k[4] * r6) /
-                   (T(1) + k[5] * r2 + k[6] * r4 + k[7] * r6);
+  const T radial =
+      (T(1) + k[0] * r2 + k[1] * r4 + k[4] * r6) / (T(1) + k[5] * r2 + k[6] * r4 + k[7] * r6);
   xd = x * radial + T(2) * k[2] * x * y + k[3] * (r2 + T(2) * x * x);
   yd = y * radial + k[2] * (r2 + T(2) * y * y) + T(2) * k[3] * x * y;
 }
@@ -102,11 +105,11 @@ void applyInversePose(const T* pose, const T* p, T* out) {
   ceres::AngleAxisRotatePoint(w_neg, q, out);
 }
 
-/// Target point -> camera frame for a posed view: p_cam = (T_base_end dT T_end_cam)^-1 T_base_target p.
-/// dT is a correction of the reported pose applied in the end frame.
+/// Target point -> camera frame for a posed view: p_cam = (T_base_end dT T_end_cam)^-1
+/// T_base_target p. dT is a correction of the reported pose applied in the end frame.
 template <typename T>
-void camFromTargetPosed(const T* ec, const T* bt, const T* dpose, const Eigen::Isometry3d& T_base_end,
-                        const T* p_target, T* p_cam) {
+void camFromTargetPosed(const T* ec, const T* bt, const T* dpose,
+                        const Eigen::Isometry3d& T_base_end, const T* p_target, T* p_cam) {
   T p_base[3];
   applyPose(bt, p_target, p_base);
   // Into the reported end frame: R_be^T (p - t_be).
@@ -142,8 +145,8 @@ bool stripePointOnBoard(const T* intr, const T* k, double skew, const Eigen::Vec
   const T xd = (T(uv.x()) - intr[2] - T(skew) * yd) / intr[0];
   T x, y;
   if (!undistort(k, xd, yd, x, y)) return false;
-  const T num = axis_cam[0] * origin_cam[0] + axis_cam[1] * origin_cam[1] +
-                axis_cam[2] * origin_cam[2];
+  const T num =
+      axis_cam[0] * origin_cam[0] + axis_cam[1] * origin_cam[1] + axis_cam[2] * origin_cam[2];
   const T den = axis_cam[0] * x + axis_cam[1] * y + axis_cam[2];
   if (std::abs(scalarOf(den)) < 1e-12) return false;
   const T s = num / den;
@@ -200,8 +203,8 @@ struct StripePosed {
   double skew;
   double inv_sigma;
   template <typename T>
-  bool operator()(const T* intr, const T* k, const T* ec, const T* bt, const T* dpose,
-                  const T* n, const T* d, T* res) const {
+  bool operator()(const T* intr, const T* k, const T* ec, const T* bt, const T* dpose, const T* n,
+                  const T* d, T* res) const {
     const T zero[3] = {T(0), T(0), T(0)};
     const T ez[3] = {T(0), T(0), T(1)};
     T o[3], z1[3];
@@ -242,5 +245,15 @@ struct PosePrior {
     return true;
   }
 };
+
+/// The cost functions refineJointly adds: the functors above with automatic derivatives
+/// (ceres::AutoDiffCostFunction, residual and parameter-block sizes fixed). Defined in
+/// calib/joint_refinement.cpp, so that tests evaluate the very instantiations the refinement uses.
+/// The caller owns the result.
+ceres::CostFunction* autoDiffCost(const FeaturePosed& f);
+ceres::CostFunction* autoDiffCost(const FeatureFree& f);
+ceres::CostFunction* autoDiffCost(const StripePosed& f);
+ceres::CostFunction* autoDiffCost(const StripeFree& f);
+ceres::CostFunction* autoDiffCost(const PosePrior& f);
 
 }  // namespace lscan::calib::detail

@@ -2,12 +2,12 @@
 // accuracy and honest 1-sigma with noise, and the residual Jacobians against central differences.
 #include "calib/joint_refinement.hpp"
 
+#include <ceres/cost_function.h>
+#include <ceres/numeric_diff_cost_function.h>
 #include <gtest/gtest.h>
 
 #include <cstdio>
 #include <random>
-
-#include <ceres/ceres.h>
 
 #include "calib/detail/joint_residuals.hpp"
 #include "calib/pose.hpp"
@@ -19,7 +19,7 @@ namespace {
 struct Truth {
   SensorModel model;
   Eigen::Isometry3d T_base_target;
-  std::vector<Eigen::Isometry3d> T_base_end;      // posed views (true)
+  std::vector<Eigen::Isometry3d> T_base_end;         // posed views (true)
   std::vector<Eigen::Isometry3d> T_cam_target_free;  // step-1 views
   std::vector<Eigen::Vector3d> board;
 };
@@ -45,15 +45,17 @@ Truth makeTruth() {
     for (int c = 0; c < 11; ++c) t.board.emplace_back(10.0 * c, 10.0 * r, 0.0);
   }
   const double d = degToRad(1.0);
-  const double tilts[6][3] = {{0, 0, 0},        {20 * d, 0, 10 * d},  {-20 * d, 5 * d, -15 * d},
-                              {0, 22 * d, 30 * d}, {5 * d, -22 * d, -30 * d}, {15 * d, 15 * d, 60 * d}};
+  const double tilts[6][3] = {
+      {0, 0, 0},           {20 * d, 0, 10 * d},       {-20 * d, 5 * d, -15 * d},
+      {0, 22 * d, 30 * d}, {5 * d, -22 * d, -30 * d}, {15 * d, 15 * d, 60 * d}};
   for (const auto& a : tilts) {
     const Eigen::Isometry3d T_cam_target = cameraOverBoard(250.0, a[0], a[1], a[2]);
     t.T_base_end.push_back(t.T_base_target * T_cam_target.inverse() * t.model.T_end_cam.inverse());
   }
-  const double free_tilts[4][3] = {{25 * d, 0, 0}, {-25 * d, 0, 5 * d}, {0, 25 * d, -5 * d},
-                                   {0, -25 * d, 0}};
-  for (const auto& a : free_tilts) t.T_cam_target_free.push_back(cameraOverBoard(260.0, a[0], a[1], a[2]));
+  const double free_tilts[4][3] = {
+      {25 * d, 0, 0}, {-25 * d, 0, 5 * d}, {0, 25 * d, -5 * d}, {0, -25 * d, 0}};
+  for (const auto& a : free_tilts)
+    t.T_cam_target_free.push_back(cameraOverBoard(260.0, a[0], a[1], a[2]));
   return t;
 }
 
@@ -69,7 +71,8 @@ std::vector<Eigen::Vector2d> stripePixels(const Truth& t, const Eigen::Isometry3
   Eigen::Matrix<double, 2, 3> A;
   A.row(0) = n.transpose();
   A.row(1) = a.transpose();
-  const Eigen::Vector3d p0 = A.transpose() * (A * A.transpose()).inverse() * Eigen::Vector2d(dl, db);
+  const Eigen::Vector3d p0 =
+      A.transpose() * (A * A.transpose()).inverse() * Eigen::Vector2d(dl, db);
   std::vector<Eigen::Vector2d> out;
   const Eigen::Isometry3d T_target_cam = T_cam_target.inverse();
   for (double s = -200; s <= 200; s += 0.5) {
@@ -131,11 +134,14 @@ void perturb(JointRefinementInput& in) {
   in.initial.camera.cx += 1.5;
   in.initial.camera.cy -= 2.0;
   in.initial.camera.distortion[0] += 0.01;
-  in.initial.T_end_cam = in.initial.T_end_cam * isometryFromAxisAngle({0.8, -0.5, 0.6}, {0.003, -0.002, 0.004});
-  in.initial.laser_plane = *makeLaserPlane(
-      in.initial.laser_plane.normal_cam + Eigen::Vector3d(0.002, -0.001, 0.001),
-      in.initial.laser_plane.distance_mm + 0.3);
-  for (auto& v : in.views) v.T_cam_target = v.T_cam_target * isometryFromAxisAngle({0.5, -0.4, 1.0}, {0.002, 0.001, -0.002});
+  in.initial.T_end_cam =
+      in.initial.T_end_cam * isometryFromAxisAngle({0.8, -0.5, 0.6}, {0.003, -0.002, 0.004});
+  in.initial.laser_plane =
+      *makeLaserPlane(in.initial.laser_plane.normal_cam + Eigen::Vector3d(0.002, -0.001, 0.001),
+                      in.initial.laser_plane.distance_mm + 0.3);
+  for (auto& v : in.views)
+    v.T_cam_target =
+        v.T_cam_target * isometryFromAxisAngle({0.5, -0.4, 1.0}, {0.002, 0.001, -0.002});
 }
 
 TEST(JointRefinement, RecoversTheTruthExactlyWithoutNoise) {
@@ -203,14 +209,16 @@ TEST(JointRefinement, NoisyDataGivesAccurateParametersAndHonestSigmas) {
     // Accuracy in absolute terms (the targets, on this easy synthetic set).
     EXPECT_LT(std::abs(r.model.camera.fx - t.model.camera.fx) / t.model.camera.fx, 5e-4);
     EXPECT_LT(dt.norm(), 4.0 * s.T_end_cam_translation_mm.norm());
-    std::printf("seed %d: |dt| %.3f mm (sigma %.3f %.3f %.3f), |dr| %.4f deg, fx err %.3f px (sigma %.3f), plane %.4f deg (sigma %.4f), d err %.4f (sigma %.4f), point sigma cam %.4f end %.4f mm, %d it\n",
-                seed, dt.norm(), s.T_end_cam_translation_mm.x(), s.T_end_cam_translation_mm.y(),
-                s.T_end_cam_translation_mm.z(), radToDeg(dr.norm()),
-                r.model.camera.fx - t.model.camera.fx, s.fx_px,
-                radToDeg(angleBetweenRad(r.model.laser_plane, t.model.laser_plane)),
-                radToDeg(s.plane_normal_rad),
-                r.model.laser_plane.distance_mm - t.model.laser_plane.distance_mm,
-                s.plane_distance_mm, s.point_cam_mm.norm(), s.point_end_mm.norm(), r.iterations);
+    std::printf(
+        "seed %d: |dt| %.3f mm (sigma %.3f %.3f %.3f), |dr| %.4f deg, fx err %.3f px (sigma %.3f), "
+        "plane %.4f deg (sigma %.4f), d err %.4f (sigma %.4f), point sigma cam %.4f end %.4f mm, "
+        "%d it\n",
+        seed, dt.norm(), s.T_end_cam_translation_mm.x(), s.T_end_cam_translation_mm.y(),
+        s.T_end_cam_translation_mm.z(), radToDeg(dr.norm()), r.model.camera.fx - t.model.camera.fx,
+        s.fx_px, radToDeg(angleBetweenRad(r.model.laser_plane, t.model.laser_plane)),
+        radToDeg(s.plane_normal_rad),
+        r.model.laser_plane.distance_mm - t.model.laser_plane.distance_mm, s.plane_distance_mm,
+        s.point_cam_mm.norm(), s.point_end_mm.norm(), r.iterations);
     EXPECT_LT(radToDeg(angleBetweenRad(r.model.laser_plane, t.model.laser_plane)), 0.05);
     EXPECT_GT(s.point_cam_mm.norm(), 0.0);
     EXPECT_GE(s.point_end_mm.norm(), s.point_cam_mm.norm() * 0.5);
@@ -231,10 +239,14 @@ TEST(JointRefinement, ReportsWhatIsUnobservable) {
   EXPECT_NE(refineJointly(no_stripes).reason.find("laser plane"), std::string::npos);
 }
 
-// The residuals' automatic derivatives against central differences.
+// The refinement's cost functions (automatic derivatives, detail::autoDiffCost) against central
+// differences of the same functor.
 template <typename Functor, int... Sizes>
-void expectJacobiansMatch(const Functor& f, int residuals, std::vector<std::vector<double>> params) {
-  ceres::AutoDiffCostFunction<Functor, ceres::DYNAMIC, Sizes...> autodiff(new Functor(f), residuals);
+void expectJacobiansMatch(const Functor& f, int residuals,
+                          std::vector<std::vector<double>> params) {
+  const std::unique_ptr<ceres::CostFunction> autodiff(detail::autoDiffCost(f));
+  ASSERT_EQ(autodiff->num_residuals(), residuals);
+  ASSERT_EQ(autodiff->parameter_block_sizes(), (std::vector<std::int32_t>{Sizes...}));
   ceres::NumericDiffOptions nd;
   nd.relative_step_size = 1e-7;
   ceres::NumericDiffCostFunction<Functor, ceres::CENTRAL, ceres::DYNAMIC, Sizes...> numeric(
@@ -251,7 +263,7 @@ void expectJacobiansMatch(const Functor& f, int residuals, std::vector<std::vect
     pn.push_back(jn[i].data());
   }
   std::vector<double> ra(residuals), rn(residuals);
-  ASSERT_TRUE(autodiff.Evaluate(blocks.data(), ra.data(), pa.data()));
+  ASSERT_TRUE(autodiff->Evaluate(blocks.data(), ra.data(), pa.data()));
   ASSERT_TRUE(numeric.Evaluate(blocks.data(), rn.data(), pn.data()));
   for (std::size_t i = 0; i < sizes.size(); ++i) {
     for (std::size_t k = 0; k < ja[i].size(); ++k) {
@@ -269,15 +281,17 @@ TEST(JointRefinement, ResidualJacobiansMatchCentralDifferences) {
   std::vector<double> dist(c.distortion.begin(), c.distortion.end());
   auto vec = [](const Eigen::Isometry3d& T) {
     const Eigen::Vector3d w = rotationVector(T.linear());
-    return std::vector<double>{w.x(), w.y(), w.z(), T.translation().x(), T.translation().y(),
-                               T.translation().z()};
+    return std::vector<double>{
+        w.x(), w.y(), w.z(), T.translation().x(), T.translation().y(), T.translation().z()};
   };
   const std::vector<double> ec = vec(t.model.T_end_cam), bt = vec(t.T_base_target);
   const std::vector<double> dpose = {1e-4, -2e-4, 1e-4, 0.02, -0.01, 0.03};
-  const std::vector<double> n = {t.model.laser_plane.normal_cam.x(), t.model.laser_plane.normal_cam.y(),
+  const std::vector<double> n = {t.model.laser_plane.normal_cam.x(),
+                                 t.model.laser_plane.normal_cam.y(),
                                  t.model.laser_plane.normal_cam.z()};
   const std::vector<double> d = {t.model.laser_plane.distance_mm};
-  const Eigen::Isometry3d T_cam_target = (t.T_base_end[1] * t.model.T_end_cam).inverse() * t.T_base_target;
+  const Eigen::Isometry3d T_cam_target =
+      (t.T_base_end[1] * t.model.T_end_cam).inverse() * t.T_base_target;
   const auto stripe = stripePixels(t, T_cam_target);
   ASSERT_FALSE(stripe.empty());
   expectJacobiansMatch<FeaturePosed, kIntrinsics, kDistortion, kPose, kPose, kPose>(
