@@ -1,6 +1,9 @@
 // `lscan bench SEQ --calib calib.yaml`: end-to-end throughput and latency of lscan's frame pipeline
 // on a scan recording, in the same process, on the same frames and with the same threads as
 //   (a) the memory-read bound: one pass summing every byte of each frame (pipeline::sumBytes),
+//       timed at every supported instruction set in the same run; the bound is the fastest of
+//       them (the machine's read speed, not one instruction set's: on Zen 4 the double-pumped
+//       512-bit loads read a cold frame slower than 256-bit ones),
 //   (b) a naive OpenCV implementation of the same stages (apps/bench_baseline.hpp),
 // all three driven by the same frame loop (pipeline::runFrames). Medians over --repeat runs and
 // the medians of the per-run ratios; then the latency of the pipeline fed by a live source at the
@@ -191,7 +194,7 @@ void runBench(const BenchOptions& o) {
   };
   std::vector<Sum> sums(static_cast<std::size_t>(plan.tokens));
   std::uint64_t byte_total = 0;
-  const auto memoryRun = [&]() {
+  const auto memoryRun = [&](pipeline::SimdLevel level) {
     pipeline::RecordingSource source(recording, reader);
     for (Sum& s : sums) s.value = 0;
     populate();
@@ -199,7 +202,7 @@ void runBench(const BenchOptions& o) {
     const double c0 = processCpuSeconds();
     const pipeline::FrameLoopStats s = pipeline::runFrames(
         source, loop, [&](const pipeline::Frame& frame, int slot) {
-          sums[static_cast<std::size_t>(slot)].value += pipeline::sumBytes(frame.image, simd);
+          sums[static_cast<std::size_t>(slot)].value += pipeline::sumBytes(frame.image, level);
         });
     const Run run = makeRun(s, 0, processCpuSeconds() - c0, f0);
     std::uint64_t total = 0;
@@ -250,24 +253,50 @@ void runBench(const BenchOptions& o) {
     return makeRun(s, static_cast<long>(naive_cloud.size()), processCpuSeconds() - c0, f0);
   };
 
+  // The memory-read pass at every supported vector level (the scalar loop is no bound).
+  std::vector<pipeline::SimdLevel> read_levels;
+  for (const pipeline::SimdLevel level :
+       {pipeline::SimdLevel::kSse2, pipeline::SimdLevel::kAvx2, pipeline::SimdLevel::kAvx512}) {
+    if (pipeline::simdLevelSupported(level)) read_levels.push_back(level);
+  }
+  if (read_levels.empty()) read_levels.push_back(pipeline::SimdLevel::kScalar);
+  const auto levels = static_cast<long>(read_levels.size());
+
   const int repeat = std::max(1, o.repeat);
   const bool live = o.live_fps > 0.0 && o.live_frames > 0;
-  ProgressBar bar("bench", 1 + 3L * repeat + (live ? 1 : 0), o.quiet || o.json);
+  ProgressBar bar("bench", 1 + (2L + levels) * repeat + (live ? 1 : 0), o.quiet || o.json);
   long step = 0;
   // Warm-up: one untimed pass of the bound (caches, branch predictors, TBB's threads).
-  const Run warm = memoryRun();
+  const Run warm = memoryRun(simd);
   bar.update(++step);
-  std::vector<Run> memory, lscan, naive_runs;
-  std::vector<double> ratio_memory, ratio_naive;
+  // memory_by_level[i][r]: the read pass at read_levels[i] in repeat r.
+  std::vector<std::vector<Run>> memory_by_level(read_levels.size());
+  std::vector<Run> lscan, naive_runs;
   for (int r = 0; r < repeat; ++r) {
-    memory.push_back(memoryRun());
-    bar.update(++step);
+    for (std::size_t i = 0; i < read_levels.size(); ++i) {
+      memory_by_level[i].push_back(memoryRun(read_levels[i]));
+      bar.update(++step);
+    }
     lscan.push_back(lscanRun());
     bar.update(++step);
     naive_runs.push_back(naiveRun());
     bar.update(++step);
-    ratio_memory.push_back(lscan.back().frames_per_s / memory.back().frames_per_s);
-    ratio_naive.push_back(lscan.back().frames_per_s / naive_runs.back().frames_per_s);
+  }
+  // The bound is the level with the highest median frames/s; the ratios are per repeat, against
+  // that level's run of the same repeat.
+  std::vector<Run> level_median;
+  std::size_t fastest = 0;
+  for (std::size_t i = 0; i < read_levels.size(); ++i) {
+    level_median.push_back(medianRun(memory_by_level[i]));
+    if (level_median[i].frames_per_s > level_median[fastest].frames_per_s) fastest = i;
+  }
+  const pipeline::SimdLevel read_level = read_levels[fastest];
+  const std::vector<Run>& memory = memory_by_level[fastest];
+  std::vector<double> ratio_memory, ratio_naive;
+  for (int r = 0; r < repeat; ++r) {
+    const auto k = static_cast<std::size_t>(r);
+    ratio_memory.push_back(lscan[k].frames_per_s / memory[k].frames_per_s);
+    ratio_naive.push_back(lscan[k].frames_per_s / naive_runs[k].frames_per_s);
   }
 
   // Latency with a live source at the camera's rate: frames replayed from the recording.
@@ -313,7 +342,13 @@ void runBench(const BenchOptions& o) {
               << ", \"simd\": \"" << pipeline::toString(simd) << "\""
               << ", \"warm_up_frames_per_s\": " << number(warm.frames_per_s, 6)
               << ", \"first_populate_s\": " << number(first_populate_s)
-              << ", \"memory_read\": " << runJson(m) << ", \"lscan\": " << runJson(l)
+              << ", \"memory_read_simd\": \"" << pipeline::toString(read_level) << "\""
+              << ", \"memory_read\": " << runJson(m) << ", \"memory_read_by_simd\": {";
+    for (std::size_t i = 0; i < read_levels.size(); ++i) {
+      std::cout << (i == 0 ? "" : ", ") << "\"" << pipeline::toString(read_levels[i])
+                << "\": " << runJson(level_median[i]);
+    }
+    std::cout << "}, \"lscan\": " << runJson(l)
               << ", \"naive_opencv\": " << runJson(v)
               << ", \"ratio_lscan_to_memory_read\": " << number(r_memory)
               << ", \"ratio_lscan_to_naive_opencv\": " << number(r_naive)
@@ -362,10 +397,16 @@ void runBench(const BenchOptions& o) {
                   r.minor_faults, r.major_faults);
     text << line;
   };
+  for (std::size_t i = 0; i < read_levels.size(); ++i) {
+    const std::string name = "read-" + std::string(pipeline::toString(read_levels[i]));
+    row(name.c_str(), level_median[i]);
+  }
+  const std::string bound = "memory-read (" + std::string(pipeline::toString(read_level)) + ")";
+  text << "memory-read bound: the fastest read above, " << pipeline::toString(read_level) << "\n";
   row("memory-read", m);
   row("lscan", l);
   row("naive-opencv", v);
-  text << "lscan / memory-read: " << number(r_memory, 3)
+  text << "lscan / " << bound << ": " << number(r_memory, 3)
        << "   lscan / naive-opencv: " << number(r_naive, 3) << " (medians of per-run ratios)\n";
   text << "points: lscan " << l.points << ", naive-opencv " << v.points << "\n";
   std::snprintf(line, sizeof line,
@@ -401,7 +442,8 @@ void registerBenchCommand(CLI::App& app) {
       "bench",
       "Measure the frame pipeline on a scan recording: frames/s, points/s and per-frame latency "
       "of lscan (extraction, filtering, triangulation, base-frame points), in the same run and on "
-      "the same frames and threads as the memory-read bound (one pass summing every byte) and a "
+      "the same frames and threads as the memory-read bound (one pass summing every byte, timed "
+      "at every supported instruction set: the fastest is the bound) and a "
       "naive OpenCV implementation (GaussianBlur, per-column minMaxLoc, centroid, "
       "undistortPoints). Medians over --repeat runs; then the latency with a live source at "
       "--live-fps. The recording is memory-mapped once and read from the page cache.");

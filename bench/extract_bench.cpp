@@ -60,6 +60,8 @@ const std::vector<std::uint8_t>& coldFrames() {
 ImageView view(const std::uint8_t* data) { return {data, kWidth, kHeight, kWidth}; }
 
 // --- memory-read baseline: pipeline::sumBytes, the sum of all bytes -----------------------------
+// At every level: the fastest cold read is the bound (`lscan bench` takes the fastest too; on Zen 4
+// the 512-bit loads read a cold frame slower than the 256-bit ones).
 
 const std::uint8_t* frameFor(bool cold, std::int64_t iteration) {
   if (!cold) return hotFrame().data();
@@ -134,6 +136,7 @@ constexpr auto kCentroid = SubpixelMethod::kGrayCentroid;
 constexpr auto kSteger = SubpixelMethod::kSteger;
 
 BENCHMARK_CAPTURE(BM_MemoryRead, sse2_hot, kSse2, false);
+BENCHMARK_CAPTURE(BM_MemoryRead, sse2_cold, kSse2, true);
 BENCHMARK_CAPTURE(BM_MemoryRead, avx2_hot, kAvx2, false);
 BENCHMARK_CAPTURE(BM_MemoryRead, avx2_cold, kAvx2, true);
 BENCHMARK_CAPTURE(BM_MemoryRead, avx512_hot, kAvx512, false);

@@ -43,6 +43,24 @@ void reduceBlocksScalar(const std::uint8_t* block_max, int count, int block_coun
   }
 }
 
+void firstInBlocksScalar(const std::uint8_t* data, std::ptrdiff_t line_step,
+                         std::ptrdiff_t along_step, int line_count, int along_count, int block_len,
+                         const std::uint8_t* block_index, const std::uint8_t* max_value,
+                         std::uint16_t* peak) {
+  for (int line = 0; line < line_count; ++line) {
+    const int a0 = block_index[line] * block_len;
+    const int a1 = std::min(along_count, a0 + block_len);
+    const std::uint8_t m = max_value[line];
+    const std::uint8_t* p = data + line * line_step + a0 * along_step;
+    int a = a0;
+    while (a < a1 - 1 && *p != m) {
+      p += along_step;
+      ++a;
+    }
+    peak[line] = static_cast<std::uint16_t>(a);
+  }
+}
+
 std::uint64_t sumBytesScalar(const std::uint8_t* data, std::size_t n) {
   std::uint64_t sum = 0;
   for (std::size_t i = 0; i < n; ++i) sum += data[i];
@@ -252,28 +270,26 @@ void findCoarsePeaks(const ImageView& image, SimdLevel level, CoarsePeaks& peaks
   assert(peaks.line_count == (peaks.axis == ScanAxis::kPerColumn ? image.width : image.height));
   assert(peaks.along_count == (peaks.axis == ScanAxis::kPerColumn ? image.height : image.width));
   std::uint8_t* block_max = peaks.block_max.data();
-  if (peaks.axis == ScanAxis::kPerColumn) {
-    switch (level) {
-      case SimdLevel::kScalar:
-        detail::blockMaxScalar(image.data, image.stride_bytes, image.width, image.height,
-                               peaks.block_len, block_max);
-        break;
-      case SimdLevel::kSse2:
-        detail::blockMaxSse2(image.data, image.stride_bytes, image.width, image.height,
-                             peaks.block_len, block_max);
-        break;
-      case SimdLevel::kAvx2:
+  std::uint8_t* max_value = peaks.max_value.data();
+  std::uint8_t* block_index = peaks.block_index.data();
+  const bool per_column = peaks.axis == ScanAxis::kPerColumn;
 #if defined(LSCAN_PIPELINE_HAVE_AVX2_TU)
-        detail::blockMaxAvx2(image.data, image.stride_bytes, image.width, image.height,
+  if (per_column && level >= SimdLevel::kAvx2) {
+    // AVX-512 too: 256-bit loads in streaming order read a cold frame fastest (coarse_peak.hpp).
+    detail::blockMaxReduceAvx2(image.data, image.stride_bytes, image.width, image.height,
+                               peaks.block_len, block_max, max_value, block_index);
+    detail::firstRowsAvx2(image.data, image.stride_bytes, image.width, image.height,
+                          peaks.block_len, block_index, max_value, peaks.peak.data());
+    return;
+  }
+#endif
+  if (per_column) {
+    if (level == SimdLevel::kScalar) {
+      detail::blockMaxScalar(image.data, image.stride_bytes, image.width, image.height,
                              peaks.block_len, block_max);
-#endif
-        break;
-      case SimdLevel::kAvx512:
-#if defined(LSCAN_PIPELINE_HAVE_AVX2_TU)
-        detail::blockMaxAvx512(image.data, image.stride_bytes, image.width, image.height,
-                               peaks.block_len, block_max);
-#endif
-        break;
+    } else {
+      detail::blockMaxSse2(image.data, image.stride_bytes, image.width, image.height,
+                           peaks.block_len, block_max);
     }
   } else {
     blockMaxAlongRows(image, peaks.block_len, peaks.block_count, block_max);
@@ -281,37 +297,27 @@ void findCoarsePeaks(const ImageView& image, SimdLevel level, CoarsePeaks& peaks
 
   switch (level) {
     case SimdLevel::kScalar:
-      detail::reduceBlocksScalar(block_max, peaks.line_count, peaks.block_count,
-                                 peaks.max_value.data(), peaks.block_index.data());
+      detail::reduceBlocksScalar(block_max, peaks.line_count, peaks.block_count, max_value,
+                                 block_index);
       break;
     case SimdLevel::kSse2:
-      detail::reduceBlocksSse2(block_max, peaks.line_count, peaks.block_count,
-                               peaks.max_value.data(), peaks.block_index.data());
+      detail::reduceBlocksSse2(block_max, peaks.line_count, peaks.block_count, max_value,
+                               block_index);
       break;
     case SimdLevel::kAvx2:
     case SimdLevel::kAvx512:  // a second pass over L2-resident block maxima: AVX2 suffices
 #if defined(LSCAN_PIPELINE_HAVE_AVX2_TU)
-      detail::reduceBlocksAvx2(block_max, peaks.line_count, peaks.block_count,
-                               peaks.max_value.data(), peaks.block_index.data());
+      detail::reduceBlocksAvx2(block_max, peaks.line_count, peaks.block_count, max_value,
+                               block_index);
 #endif
       break;
   }
 
   // First position of the maximum inside its block: block_len bytes per line.
-  const std::ptrdiff_t along_step = peaks.axis == ScanAxis::kPerColumn ? image.stride_bytes : 1;
-  const std::ptrdiff_t line_step = peaks.axis == ScanAxis::kPerColumn ? 1 : image.stride_bytes;
-  for (int line = 0; line < peaks.line_count; ++line) {
-    const int a0 = peaks.block_index[line] * peaks.block_len;
-    const int a1 = std::min(peaks.along_count, a0 + peaks.block_len);
-    const std::uint8_t m = peaks.max_value[line];
-    const std::uint8_t* p = image.data + line * line_step + a0 * along_step;
-    int a = a0;
-    while (a < a1 - 1 && *p != m) {
-      p += along_step;
-      ++a;
-    }
-    peaks.peak[line] = static_cast<std::uint16_t>(a);
-  }
+  detail::firstInBlocksScalar(image.data, per_column ? 1 : image.stride_bytes,
+                              per_column ? image.stride_bytes : 1, peaks.line_count,
+                              peaks.along_count, peaks.block_len, peaks.block_index.data(),
+                              peaks.max_value.data(), peaks.peak.data());
 }
 
 std::uint64_t sumBytes(const ImageView& image, SimdLevel level) {

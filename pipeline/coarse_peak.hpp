@@ -5,9 +5,11 @@
 /// Per column (the default, for a near-horizontal stripe) the pass runs over rows and processes
 /// all columns of a row together, so it vectorises with unsigned byte max: the image is cut into
 /// blocks of `block_len` rows, and block_max[b][u] is the maximum of column u inside block b.
-/// A second vector pass reduces the blocks to the column maximum and the first block holding it;
-/// a scalar pass then finds the first row with that value inside that block (block_len bytes per
-/// column). The result equals a plain running argmax (first row of the maximum). The block maxima
+/// The blocks are reduced to the column maximum and the first block holding it, then the first row
+/// with that value inside that block is found (block_len bytes per column). With AVX2 the frame is
+/// read in streaming order (every row whole, one after the other, into the block's row of
+/// block_max, which stays in L1 and is reduced there), and the first rows are found 32 columns at
+/// a time. The result equals a plain running argmax (first row of the maximum). The block maxima
 /// stay available for multi-peak searches (reflections).
 ///
 /// Per row (a near-vertical stripe) the same quantities are computed along each row, scalar.
@@ -23,8 +25,8 @@
 
 namespace lscan::pipeline {
 
-/// Instruction sets, narrowest first. kAvx512 (AVX-512F + BW) uses the AVX2 kernels except for the
-/// block maxima and sumBytes.
+/// Instruction sets, narrowest first. kAvx512 (AVX-512F + BW) uses the AVX2 kernels except for
+/// sumBytes: on Zen 4 (512-bit operations double-pumped) 256-bit loads read a cold frame faster.
 enum class SimdLevel : std::uint8_t { kScalar, kSse2, kAvx2, kAvx512 };
 std::string_view toString(SimdLevel level);
 

@@ -14,12 +14,12 @@ void blockMaxScalar(const std::uint8_t* data, std::ptrdiff_t stride, int width, 
                     int block_len, std::uint8_t* block_max);
 void blockMaxSse2(const std::uint8_t* data, std::ptrdiff_t stride, int width, int height,
                   int block_len, std::uint8_t* block_max);
-void blockMaxAvx2(const std::uint8_t* data, std::ptrdiff_t stride, int width, int height,
-                  int block_len, std::uint8_t* block_max);
-// AVX-512BW: up to 1280 columns (20 registers) per visit of a row, so that every row of a block is
-// read as one contiguous run (streaming order; the 128-column AVX2 visits read 8 rows in turn).
-void blockMaxAvx512(const std::uint8_t* data, std::ptrdiff_t stride, int width, int height,
-                    int block_len, std::uint8_t* block_max);
+// AVX2: the block maxima and their reduction in one pass, in streaming order: each row of
+// a block is read whole into the block's row of block_max, which then updates max_value and
+// block_index while it is in L1. Results equal blockMax* followed by reduceBlocks*.
+void blockMaxReduceAvx2(const std::uint8_t* data, std::ptrdiff_t stride, int width, int height,
+                        int block_len, std::uint8_t* block_max, std::uint8_t* max_value,
+                        std::uint8_t* block_index);
 
 // max_value[i] = max_b block_max[b * count + i]; block_index[i] = the first b attaining it.
 // Precondition: 1 <= block_count <= 255.
@@ -29,6 +29,18 @@ void reduceBlocksSse2(const std::uint8_t* block_max, int count, int block_count,
                       std::uint8_t* max_value, std::uint8_t* block_index);
 void reduceBlocksAvx2(const std::uint8_t* block_max, int count, int block_count,
                       std::uint8_t* max_value, std::uint8_t* block_index);
+
+// peak[l] = the first along-line position holding max_value[l] inside block block_index[l] of
+// line l (positions [block_index[l] * block_len, min(along_count, (block_index[l] + 1) *
+// block_len))); line l starts at data + l * line_step, its pixels along_step bytes apart.
+void firstInBlocksScalar(const std::uint8_t* data, std::ptrdiff_t line_step,
+                         std::ptrdiff_t along_step, int line_count, int along_count, int block_len,
+                         const std::uint8_t* block_index, const std::uint8_t* max_value,
+                         std::uint16_t* peak);
+// The same per column (line_step 1, along_step stride), 32 columns at a time.
+void firstRowsAvx2(const std::uint8_t* data, std::ptrdiff_t stride, int width, int height,
+                   int block_len, const std::uint8_t* block_index, const std::uint8_t* max_value,
+                   std::uint16_t* peak);
 
 // Sum of n bytes.
 std::uint64_t sumBytesScalar(const std::uint8_t* data, std::size_t n);

@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <iostream>
@@ -107,6 +108,44 @@ TEST(CoarsePeak, AllLevelsMatchTheRunningArgmaxOnRandomImages) {
         ASSERT_EQ(peaks.block_max, first_block_max);  // identical block maxima at every level
         ASSERT_LE(peaks.block_count, 255);
       }
+    }
+  }
+}
+
+TEST(CoarsePeak, FirstRowOfTiedMaximaNearBlockBoundaries) {
+  // A stripe-like image: each column's maximum sits within a few rows of a block boundary, tied
+  // with the rows after it and with a copy in a later block, so that 32 neighbouring columns span
+  // one or two blocks (the vector first-row search) or more (its scalar fallback). Heights that
+  // end in a partial block, widths with a tail of fewer than 32 columns.
+  struct Case {
+    int width, height, padding, block, boundary_row, spread;
+  };
+  const Case cases[] = {{32, 64, 0, 8, 24, 3},   {45, 37, 3, 8, 32, 5},    {100, 64, 0, 5, 20, 2},
+                        {1280, 1024, 0, 8, 480, 9}, {1281, 61, 7, 8, 56, 4}, {64, 40, 0, 8, 8, 30}};
+  std::uint32_t seed = 21;
+  for (const Case& c : cases) {
+    StridedImage image = randomImage(c.width, c.height, c.padding, 100, seed++);
+    std::mt19937 rng(seed++);
+    std::uniform_int_distribution<int> offset(-c.spread, c.spread);
+    std::uniform_int_distribution<int> ties(0, 3);
+    const int stride = image.view.stride_bytes;
+    for (int u = 0; u < c.width; ++u) {
+      const int v = std::clamp(c.boundary_row + offset(rng), 0, c.height - 1);
+      for (int k = 0, n = ties(rng); k <= n && v + k < c.height; ++k)
+        image.bytes[static_cast<std::size_t>(v + k) * stride + u] = 230;
+      const int later = v + 2 * c.block + u % 5;  // a tie in a later block: not the first row
+      if (later < c.height) image.bytes[static_cast<std::size_t>(later) * stride + u] = 230;
+    }
+    std::vector<std::uint8_t> ref_max;
+    std::vector<int> ref_peak;
+    referencePeaks(image.view, ScanAxis::kPerColumn, ref_max, ref_peak);
+    for (SimdLevel level : supportedLevels()) {
+      SCOPED_TRACE(::testing::Message() << c.width << "x" << c.height << " " << toString(level));
+      CoarsePeaks peaks;
+      peaks.resize(ScanAxis::kPerColumn, c.width, c.height, c.block);
+      findCoarsePeaks(image.view, level, peaks);
+      ASSERT_EQ(peaks.max_value, ref_max);
+      for (int u = 0; u < c.width; ++u) ASSERT_EQ(peaks.peak[u], ref_peak[u]) << u;
     }
   }
 }
