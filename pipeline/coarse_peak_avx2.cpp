@@ -133,13 +133,9 @@ inline int horizontalMin(__m256i x) {
   m = _mm_min_epu8(m, _mm_srli_si128(m, 1));
   return _mm_cvtsi128_si32(m) & 0xff;
 }
+// max(x) = 255 - min(255 - x), and 255 - x is x with every bit flipped.
 inline int horizontalMax(__m256i x) {
-  __m128i m = _mm_max_epu8(_mm256_castsi256_si128(x), _mm256_extracti128_si256(x, 1));
-  m = _mm_max_epu8(m, _mm_srli_si128(m, 8));
-  m = _mm_max_epu8(m, _mm_srli_si128(m, 4));
-  m = _mm_max_epu8(m, _mm_srli_si128(m, 2));
-  m = _mm_max_epu8(m, _mm_srli_si128(m, 1));
-  return _mm_cvtsi128_si32(m) & 0xff;
+  return 255 - horizontalMin(_mm256_xor_si256(x, _mm256_set1_epi8(-1)));
 }
 
 // The 32 columns from u: their blocks span at most kFirstRowSpan + 1 blocks, read row by row
