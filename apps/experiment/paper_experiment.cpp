@@ -139,23 +139,21 @@ std::vector<PaperTableRow> buildTable(const PaperExperimentResult& r) {
   const double paper_rot[3] = {paper::kRotXDeg, paper::kRotYDeg, paper::kRotZDeg};
   const char* rot[3] = {"Rot-X [deg]", "Rot-Y [deg]", "Rot-Z [deg]"};
   for (int i = 0; i < 3; ++i) {
-    t.push_back({t4, rot[i], paper_rot[i], std::nullopt, radToDeg(s.mean_abs_rotation_zyx_rad[i]),
-                 0.0, 5});
+    t.push_back(
+        {t4, rot[i], paper_rot[i], std::nullopt, radToDeg(s.mean_abs_rotation_zyx_rad[i]), 0.0, 5});
   }
   t.push_back({t4, "absolute T_base_object error [mm]", std::nullopt, std::nullopt,
                r.pose.mean_absolute_translation_mm, 0.0, 4});
   t.push_back({"time", "calibration compute [s] (paper: none given)", std::nullopt, std::nullopt,
                r.calibration_seconds, std::nullopt, 2});
-  t.push_back({"time", "on-site calibration [min]", paper::kOnSiteCalibrationMinutes,
-               std::nullopt, std::nullopt, std::nullopt, 0});
+  t.push_back({"time", "on-site calibration [min]", paper::kOnSiteCalibrationMinutes, std::nullopt,
+               std::nullopt, std::nullopt, 0});
   return t;
 }
 
 std::string cell(const std::optional<double>& v, int decimals) {
   if (!v || !std::isfinite(*v)) return "-";
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%.*f", decimals, *v);
-  return buf;
+  return apps::formatFixed(*v, decimals);
 }
 
 std::string jsonCell(const std::optional<double>& v) {
@@ -228,7 +226,8 @@ void writeIndex(const PaperExperimentResult& r, const PaperExperimentOptions& o,
   page.paragraph(
       "Wang et al., \"An Efficient Calibration Method of Line Structured Light Vision Sensor in "
       "Robotic Eye-in-Hand System\", IEEE Sensors J. 2020, section IV, reproduced on lscan's "
-      "digital twin of the rig. Seed " + std::to_string(o.seed) + (o.quick ? ", quick run." : "."));
+      "digital twin of the rig. Seed " +
+      std::to_string(o.seed) + (o.quick ? ", quick run." : "."));
   page.preformatted("lscan experiment paper --out " + o.out.string() + " --seed " +
                     std::to_string(o.seed) + (o.quick ? " --quick" : ""));
   page.heading("Paper, lscan and the twin's truth side by side");
@@ -293,12 +292,14 @@ PaperExperimentResult runPaperExperiment(const PaperExperimentOptions& o,
   pipeline::CalibrationStageOptions cal_options;
   const pipeline::CalibrationImages images =
       pipeline::loadCalibrationImages(dataset, cal_options.laser_channel);
-  r.calibration = pipeline::runCalibrationStage(
-      dataset, images, cal_options,
-      [&](const std::string& step, int done, int total) { notify("calibrate: " + step, done, total); });
+  r.calibration = pipeline::runCalibrationStage(dataset, images, cal_options,
+                                                [&](const std::string& step, int done, int total) {
+                                                  notify("calibrate: " + step, done, total);
+                                                });
   r.calibration_seconds = secondsSince(t_cal);
   const pipeline::CalibrationStageResult& c = r.calibration;
-  if (!c.camera_status.ok) throw std::runtime_error(statusReason("calibration: camera", c.camera_status));
+  if (!c.camera_status.ok)
+    throw std::runtime_error(statusReason("calibration: camera", c.camera_status));
   if (!c.plane_status.ok) {
     std::string views;
     for (const pipeline::LaserViewReport& v : c.laser_views) {
@@ -332,8 +333,8 @@ PaperExperimentResult runPaperExperiment(const PaperExperimentOptions& o,
       pipeline::readVerificationTruth(ver_dataset.directory);
   const pipeline::CalibrationImages ver_images =
       pipeline::loadCalibrationImages(ver_dataset, cal_options.laser_channel);
-  r.verification = pipeline::runVerification(ver_dataset, ver_images, c.model,
-                                             truth ? &*truth : nullptr);
+  r.verification =
+      pipeline::runVerification(ver_dataset, ver_images, c.model, truth ? &*truth : nullptr);
   notify("verify", 1, 1);
   if (!r.verification.valid) {
     throw std::runtime_error("verification failed: " + r.verification.reason);
@@ -396,7 +397,8 @@ std::string paperTableText(const std::vector<PaperTableRow>& table) {
       text += section + "\n";
     }
     std::snprintf(line, sizeof line, "  %-42s %12s %14s %12s %12s\n", row.quantity.c_str(),
-                  cell(row.paper, row.decimals).c_str(), cell(row.closed_form, row.decimals).c_str(),
+                  cell(row.paper, row.decimals).c_str(),
+                  cell(row.closed_form, row.decimals).c_str(),
                   cell(row.refined, row.decimals).c_str(), cell(row.truth, row.decimals).c_str());
     text += line;
   }
@@ -411,16 +413,16 @@ std::string paperExperimentJson(const PaperExperimentResult& r) {
     const PaperTableRow& row = r.table[i];
     j << (i ? ", " : "") << "{\"section\": \"" << apps::jsonEscape(row.section)
       << "\", \"quantity\": \"" << apps::jsonEscape(row.quantity)
-      << "\", \"paper\": " << jsonCell(row.paper) << ", \"closed_form\": "
-      << jsonCell(row.closed_form) << ", \"lscan\": " << jsonCell(row.refined)
-      << ", \"truth\": " << jsonCell(row.truth) << "}";
+      << "\", \"paper\": " << jsonCell(row.paper)
+      << ", \"closed_form\": " << jsonCell(row.closed_form)
+      << ", \"lscan\": " << jsonCell(row.refined) << ", \"truth\": " << jsonCell(row.truth) << "}";
   }
   const pipeline::VerificationResult& v = r.verification;
-  j << "], \"verification\": {\"points\": " << v.points.size()
-    << ", \"intervals_mm\": [";
+  j << "], \"verification\": {\"points\": " << v.points.size() << ", \"intervals_mm\": [";
   for (std::size_t i = 0; i < v.intervals.size(); ++i) {
-    j << (i ? ", " : "") << "{\"a\": " << v.intervals[i].view_a << ", \"b\": "
-      << v.intervals[i].view_b << ", \"measured\": " << jsonCell(v.intervals[i].measured_mm)
+    j << (i ? ", " : "") << "{\"a\": " << v.intervals[i].view_a
+      << ", \"b\": " << v.intervals[i].view_b
+      << ", \"measured\": " << jsonCell(v.intervals[i].measured_mm)
       << ", \"nominal\": " << jsonCell(v.intervals[i].nominal_mm)
       << ", \"error\": " << jsonCell(v.intervals[i].error_mm) << "}";
   }

@@ -3,10 +3,8 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
-#include <atomic>
 #include <cmath>
 #include <string>
-#include <unistd.h>
 
 #include "calib/camera_model.hpp"
 #include "calib/laser_plane.hpp"
@@ -124,16 +122,6 @@ SyntheticScan writeSyntheticScan(const std::filesystem::path& directory,
   }
   writer.finish();
   return scan;
-}
-
-std::filesystem::path freshTempDir(const std::string& stem) {
-  static std::atomic<int> counter{0};
-  const std::filesystem::path dir =
-      std::filesystem::temp_directory_path() /
-      ("lscan_" + stem + "_" + std::to_string(::getpid()) + "_" + std::to_string(counter++));
-  std::filesystem::remove_all(dir);
-  std::filesystem::create_directories(dir);
-  return dir;
 }
 
 }  // namespace lscan::test

@@ -6,24 +6,24 @@
 // and every column gets a Gaussian cross-section (sigma 1.5 px) at the projected row.
 // Written with ScanRecordingWriter; nothing of the pipeline is used to make it.
 
+#include <Eigen/Geometry>
 #include <cstdint>
 #include <filesystem>
 #include <vector>
 
-#include <Eigen/Geometry>
-
 #include "calib/image.hpp"
 #include "calib/scan_recording.hpp"
 #include "calib/sensor_model.hpp"
+#include "support/temp_dir.hpp"  // freshTempDir, used with the scans by the tests
 
 namespace lscan::test {
 
 struct SyntheticScanSpec {
-  int binning = 2;      ///< 1: the paper's 1280 x 1024 camera; 2: 640 x 512
+  int binning = 2;  ///< 1: the paper's 1280 x 1024 camera; 2: 640 x 512
   int frame_count = 100;
   std::int64_t first_frame_ns = 1'000'000'000;
-  std::int64_t frame_period_ns = 10'000'000;  ///< 100 Hz
-  std::int64_t robot_period_ns = 8'000'000;   ///< 125 Hz
+  std::int64_t frame_period_ns = 10'000'000;        ///< 100 Hz
+  std::int64_t robot_period_ns = 8'000'000;         ///< 125 Hz
   std::int64_t robot_start_cam_ns = 1'055'000'000;  ///< first robot sample, camera clock
   std::int64_t robot_end_cam_ns = 1'935'000'000;    ///< no sample after this
   std::int64_t gap_begin_cam_ns = 1'400'000'000;    ///< no samples strictly inside (begin, end)
@@ -50,8 +50,5 @@ void renderStripe(const SyntheticScan& scan, const Eigen::Isometry3d& T_base_cam
 /// Writes the recording into `directory` (created) and returns the truth.
 SyntheticScan writeSyntheticScan(const std::filesystem::path& directory,
                                  const SyntheticScanSpec& spec = {});
-
-/// A fresh, empty directory under the system temp directory.
-std::filesystem::path freshTempDir(const std::string& stem);
 
 }  // namespace lscan::test
