@@ -28,7 +28,12 @@ ScanToCloudResult scanToCloud(const calib::LoadedSensorModel& model,
   result.stats = frame_pipeline.run(source, trajectory, result.cloud,
                                     [&bar](long done) { bar.update(done); });
   bar.finish();
-  result.cloud_filter = pipeline::filterCloud(result.cloud, options.cloud_filter);
+  // The cloud filter's neighbour searches run on the pipeline's threads (one for --serial).
+  pipeline::CloudFilterOptions cloud_filter = options.cloud_filter;
+  cloud_filter.threads = options.pipeline.execution == pipeline::Execution::kSerial
+                             ? 1
+                             : options.pipeline.threads;
+  result.cloud_filter = pipeline::filterCloud(result.cloud, cloud_filter);
   for (const calib::RobotSample& s : recording.robot) {
     result.mean_camera_base_mm += (s.T_base_end * model.model.T_end_cam).translation();
   }

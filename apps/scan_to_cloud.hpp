@@ -16,7 +16,8 @@ namespace lscan::apps {
 
 struct ScanToCloudOptions {
   pipeline::FramePipelineOptions pipeline;  ///< PipelineConfig::frame
-  pipeline::CloudFilterOptions cloud_filter;  ///< PipelineConfig::cloud_filter
+  pipeline::CloudFilterOptions cloud_filter;  ///< PipelineConfig::cloud_filter (its `threads`
+                                              ///< is set from `pipeline`: 1 when serial)
   bool show_progress = true;  ///< a ProgressBar labelled "scan" on stderr
 };
 

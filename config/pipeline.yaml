@@ -49,8 +49,9 @@ pose:                         # pipeline/pose_interpolation.hpp
                               # (20 ms: 2.5 periods of a 125 Hz UR stream)
 
 cloud_filter:                 # pipeline/cloud_filter.hpp, once per scan
-  outlier: statistical        # none, statistical (PCL StatisticalOutlierRemoval) or radius
-                              # (PCL RadiusOutlierRemoval)
+  outlier: statistical        # none, statistical (PCL's StatisticalOutlierRemoval) or radius
+                              # (PCL's RadiusOutlierRemoval): the same points kept, on the
+                              # execution's threads
   statistical_neighbours: 20  # [1, 1000] k nearest neighbours
   statistical_std_ratio: 3    # (0, 100] removed above mean + ratio x std of the mean distances
   radius_mm: 1                # (0, 1000] radius: search radius

@@ -31,4 +31,4 @@ target_link_libraries(lscan_pipeline PUBLIC lscan::calib Eigen3::Eigen PRIVATE T
 target_link_libraries(lscan_pipeline PRIVATE ${OpenCV_LIBS})
 target_include_directories(lscan_pipeline SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
 lscan_set_warnings(lscan_pipeline)
-include(${CMAKE_CURRENT_SOURCE_DIR}/cloud_filter.cmake)  # cloud-level filters (PCL)
+include(${CMAKE_CURRENT_SOURCE_DIR}/cloud_filter.cmake)  # cloud-level filters (FLANN)

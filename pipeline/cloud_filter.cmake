@@ -1,8 +1,8 @@
-# Included from pipeline/CMakeLists.txt: the cloud-level filters (cloud_filter.cpp) use PCL's
-# outlier removals. PCL only in that .cpp; no VTK (see registration/CMakeLists.txt).
-set(CMAKE_DISABLE_FIND_PACKAGE_VTK TRUE)
-find_package(PCL 1.13 REQUIRED COMPONENTS common kdtree search filters)
+# Included from pipeline/CMakeLists.txt: the cloud-level filters (cloud_filter.cpp) search FLANN's
+# kd-tree, the one pcl::KdTreeFLANN builds (header-only templates; FLANN's index serialisation
+# pulls in LZ4). FLANN only in that .cpp.
+find_path(LSCAN_FLANN_INCLUDE_DIR flann/algorithms/kdtree_single_index.h REQUIRED)
+find_library(LSCAN_LZ4_LIBRARY lz4 REQUIRED)
 target_sources(lscan_pipeline PRIVATE cloud_filter.cpp)
-target_include_directories(lscan_pipeline SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
-set_source_files_properties(cloud_filter.cpp PROPERTIES COMPILE_DEFINITIONS "${PCL_DEFINITIONS}")
-target_link_libraries(lscan_pipeline PRIVATE ${PCL_LIBRARIES})
+target_include_directories(lscan_pipeline SYSTEM PRIVATE ${LSCAN_FLANN_INCLUDE_DIR})
+target_link_libraries(lscan_pipeline PRIVATE ${LSCAN_LZ4_LIBRARY})

@@ -1,11 +1,23 @@
 // Cloud-level filters: PCL's outlier removals on a float copy of the points (the kept indices pick
 // the surviving records), then voxel binning by sorting the points' integer cube keys.
+//
+// The outlier removals are pcl::StatisticalOutlierRemoval's and pcl::RadiusOutlierRemoval's
+// applyFilterIndices (PCL 1.13, filters/impl/*_outlier_removal.hpp) on the kd-tree PCL's
+// KdTreeFLANN builds (FLANN's KDTreeSingleIndex, 15 points per leaf, exact search), with the
+// queries searched in chunks on several threads and the statistics summed serially in index
+// order: the kept points are PCL's, bit for bit (tests/pipeline_accuracy/cloud_filter_test.cpp
+// runs PCL's classes beside them). PCL queries one point at a time, each through an OpenMP region
+// of FLANN's, serially: on a 2.6 M-point scan its statistical filter took 15.8 s of a 16 s
+// `lscan scan`.
 #include "pipeline/cloud_filter.hpp"
 
-#include <pcl/filters/radius_outlier_removal.h>
-#include <pcl/filters/statistical_outlier_removal.h>
-#include <pcl/point_cloud.h>
-#include <pcl/point_types.h>
+#include <flann/algorithms/dist.h>
+#include <flann/algorithms/kdtree_single_index.h>
+#include <flann/util/matrix.h>
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+#include <tbb/info.h>
+#include <tbb/task_arena.h>
 
 #include <algorithm>
 #include <array>
@@ -42,37 +54,92 @@ void keepOnly(PointCloud& cloud, const std::vector<int>& kept) {
   cloud.width_px.resize(kept.size());
 }
 
-/// Indices of the points PCL's outlier filter keeps (increasing), finite points only.
+/// Indices of the points PCL's outlier filter would keep (increasing), finite points only.
 std::vector<int> outlierInliers(const PointCloud& cloud, const CloudFilterOptions& o) {
-  auto pcl_cloud = std::make_shared<pcl::PointCloud<pcl::PointXYZ>>();
-  std::vector<int> finite;  // pcl index -> cloud index
+  // The float copy pcl::KdTreeFLANN makes of a PointXYZ cloud (x, y, z per point).
+  std::vector<float> xyz;
+  std::vector<int> finite;  // copy index -> cloud index
+  xyz.reserve(3 * cloud.size());
   finite.reserve(cloud.size());
-  pcl_cloud->reserve(cloud.size());
   for (std::size_t i = 0; i < cloud.size(); ++i) {
     const Eigen::Vector3d& p = cloud.points_base_mm[i];
     if (!p.allFinite()) continue;
-    pcl_cloud->push_back(pcl::PointXYZ(static_cast<float>(p.x()), static_cast<float>(p.y()),
-                                       static_cast<float>(p.z())));
+    for (int a = 0; a < 3; ++a) xyz.push_back(static_cast<float>(p[a]));
     finite.push_back(static_cast<int>(i));
   }
-  if (o.outlier == OutlierFilter::kNone || pcl_cloud->empty()) return finite;
-  pcl::Indices kept;
+  if (o.outlier == OutlierFilter::kNone || finite.empty()) return finite;
+  const std::size_t n = finite.size();
+  // pcl::KdTreeFLANN's index and query parameters: at most 15 points per leaf, exact search.
+  using Index = flann::KDTreeSingleIndex<flann::L2_Simple<float>>;
+  Index index(flann::Matrix<float>(xyz.data(), n, 3), flann::KDTreeSingleIndexParams(15));
+  index.buildIndex();
+  const flann::SearchParams params(-1, 0.0f);
+  // PCL asks for k + 1 neighbours (the point itself first) for the statistical filter and
+  // min_neighbours + 1 for the radius filter; it clamps k to the cloud's size.
+  const std::size_t asked = o.outlier == OutlierFilter::kStatistical
+                                ? static_cast<std::size_t>(o.statistical_neighbours) + 1
+                                : static_cast<std::size_t>(o.radius_min_neighbours) + 1;
+  const std::size_t k = std::min(asked, n);
+  // Per point: the squared distances of its k nearest points, in chunks of queries searched in
+  // parallel (each result depends on its own query only); `per_point(i, d2)` gets them.
+  const auto forEachPoint = [&](const auto& per_point) {
+    constexpr std::size_t kChunk = 4096;
+    const auto body = [&](const tbb::blocked_range<std::size_t>& range) {
+      std::vector<std::size_t> nn_index(kChunk * k);
+      std::vector<float> nn_d2(kChunk * k);
+      for (std::size_t c = range.begin(); c != range.end(); ++c) {
+        const std::size_t first = c * kChunk, count = std::min(kChunk, n - first);
+        flann::Matrix<std::size_t> indices(nn_index.data(), count, k);
+        flann::Matrix<float> d2(nn_d2.data(), count, k);
+        index.knnSearch(flann::Matrix<float>(xyz.data() + 3 * first, count, 3), indices, d2, k,
+                        params);
+        for (std::size_t j = 0; j < count; ++j) per_point(first + j, nn_d2.data() + j * k);
+      }
+    };
+    const tbb::blocked_range<std::size_t> chunks(0, (n + kChunk - 1) / kChunk, 1);
+    if (o.threads > 0) {
+      // At most the machine's threads (TBB warns on stderr when an arena asks for more).
+      tbb::task_arena arena(std::min(o.threads, tbb::info::default_concurrency()));
+      arena.execute([&] { tbb::parallel_for(chunks, body); });
+    } else {
+      tbb::parallel_for(chunks, body);
+    }
+  };
+  std::vector<char> keep(n, 0);
   if (o.outlier == OutlierFilter::kStatistical) {
-    pcl::StatisticalOutlierRemoval<pcl::PointXYZ> sor;
-    sor.setInputCloud(pcl_cloud);
-    sor.setMeanK(o.statistical_neighbours);
-    sor.setStddevMulThresh(o.statistical_std_ratio);
-    sor.filter(kept);
+    // StatisticalOutlierRemoval::applyFilterIndices: each point's mean distance to its k nearest
+    // neighbours, stored in float; then the mean and standard deviation of those, in index order.
+    // (PCL reads k + 1 results even when the cloud has fewer points; here only those found.)
+    const int mean_k = o.statistical_neighbours;
+    std::vector<float> distances(n, 0.0f);
+    forEachPoint([&](std::size_t i, const float* d2) {
+      double dist_sum = 0.0;
+      for (std::size_t j = 1; j < k; ++j) dist_sum += std::sqrt(d2[j]);
+      distances[i] = static_cast<float>(dist_sum / mean_k);
+    });
+    double sum = 0, sq_sum = 0;
+    for (const float distance : distances) {
+      sum += distance;
+      sq_sum += distance * distance;  // a float product, as PCL's
+    }
+    const auto valid = static_cast<double>(n);
+    const double mean = sum / valid;
+    const double variance = (sq_sum - sum * sum / valid) / (valid - 1);
+    const double threshold = mean + o.statistical_std_ratio * std::sqrt(variance);
+    for (std::size_t i = 0; i < n; ++i) keep[i] = !(distances[i] > threshold);
   } else {
-    pcl::RadiusOutlierRemoval<pcl::PointXYZ> ror;
-    ror.setInputCloud(pcl_cloud);
-    ror.setRadiusSearch(o.radius_mm);
-    ror.setMinNeighborsInRadius(o.radius_min_neighbours);
-    ror.filter(kept);
+    // RadiusOutlierRemoval::applyFilterIndices for a dense cloud: kept when all min_neighbours + 1
+    // nearest points (the point itself included) were found and the farthest is within the radius.
+    const double max_d2 = o.radius_mm * o.radius_mm;
+    forEachPoint([&](std::size_t i, const float* d2) {
+      keep[i] = k == asked && !(max_d2 < d2[k - 1]);
+    });
   }
-  std::sort(kept.begin(), kept.end());
-  std::vector<int> out(kept.size());
-  for (std::size_t j = 0; j < kept.size(); ++j) out[j] = finite[static_cast<std::size_t>(kept[j])];
+  std::vector<int> out;
+  out.reserve(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    if (keep[i]) out.push_back(finite[i]);
+  }
   return out;
 }
 

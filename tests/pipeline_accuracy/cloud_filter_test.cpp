@@ -1,9 +1,14 @@
 // Cloud-level filters on a cloud with known outliers: a noisy scanned plane (profiles of points
 // like the pipeline's) plus points scattered off it. Each filter removes the outliers, keeps the
-// surface, and the surviving records keep their own frame, line and quality.
+// surface, and the surviving records keep their own frame, line and quality. The outlier
+// removals keep exactly the points PCL's own filter classes keep.
 #include "pipeline/cloud_filter.hpp"
 
 #include <gtest/gtest.h>
+#include <pcl/filters/radius_outlier_removal.h>
+#include <pcl/filters/statistical_outlier_removal.h>
+#include <pcl/point_cloud.h>
+#include <pcl/point_types.h>
 
 #include <cmath>
 #include <iostream>
@@ -103,6 +108,79 @@ TEST(CloudFilter, StatisticalRemovalRemovesKnownOutliers) {
 
 TEST(CloudFilter, RadiusRemovalRemovesKnownOutliers) {
   expectOutliersGone(knownCloud(300), OutlierFilter::kRadius);
+}
+
+/// The records PCL's StatisticalOutlierRemoval / RadiusOutlierRemoval keep, run on the same
+/// float copy of the points that filterCloud makes (every point here is finite).
+std::vector<std::uint32_t> pclKeeps(const PointCloud& in, const CloudFilterOptions& o) {
+  auto pcl_cloud = std::make_shared<pcl::PointCloud<pcl::PointXYZ>>();
+  for (const Eigen::Vector3d& p : in.points_base_mm) {
+    pcl_cloud->push_back(pcl::PointXYZ(static_cast<float>(p.x()), static_cast<float>(p.y()),
+                                       static_cast<float>(p.z())));
+  }
+  pcl::Indices kept;
+  if (o.outlier == OutlierFilter::kStatistical) {
+    pcl::StatisticalOutlierRemoval<pcl::PointXYZ> sor;
+    sor.setInputCloud(pcl_cloud);
+    sor.setMeanK(o.statistical_neighbours);
+    sor.setStddevMulThresh(o.statistical_std_ratio);
+    sor.filter(kept);
+  } else {
+    pcl::RadiusOutlierRemoval<pcl::PointXYZ> ror;
+    ror.setInputCloud(pcl_cloud);
+    ror.setRadiusSearch(o.radius_mm);
+    ror.setMinNeighborsInRadius(o.radius_min_neighbours);
+    ror.filter(kept);
+  }
+  std::vector<std::uint32_t> frames;
+  for (const int i : kept) frames.push_back(in.frame[static_cast<std::size_t>(i)]);
+  return frames;
+}
+
+TEST(CloudFilter, OutlierRemovalsKeepWhatPclsFiltersKeepOnOneOrTwoThreads) {
+  const Known k = knownCloud(300);
+  std::vector<CloudFilterOptions> cases;
+  for (const double ratio : {3.0, 0.3}) {  // 0.3: a large share of the inliers goes too
+    CloudFilterOptions o;
+    o.outlier = OutlierFilter::kStatistical;
+    o.statistical_std_ratio = ratio;
+    o.statistical_neighbours = ratio < 1.0 ? 7 : 20;
+    cases.push_back(o);
+  }
+  CloudFilterOptions radius;  // 0.21 mm: on the 0.2 mm grid's edge, so the verdicts are close
+  radius.outlier = OutlierFilter::kRadius;
+  radius.radius_mm = 0.21;
+  radius.radius_min_neighbours = 4;
+  cases.push_back(radius);
+  for (const CloudFilterOptions& base : cases) {
+    const std::vector<std::uint32_t> expected = pclKeeps(k.cloud, base);
+    EXPECT_LT(expected.size(), k.cloud.size());
+    for (const int threads : {1, 2}) {
+      CloudFilterOptions o = base;
+      o.threads = threads;
+      PointCloud cloud = k.cloud;
+      filterCloud(cloud, o);
+      EXPECT_EQ(cloud.frame, expected) << "threads " << threads << ", statistical "
+                                       << (o.outlier == OutlierFilter::kStatistical);
+      expectRecordsIntact(k, cloud);
+    }
+  }
+}
+
+TEST(CloudFilter, FewerPointsThanNeighboursKeepsAValidSubset) {
+  // k = 20 neighbours of 6 points: PCL's own loop would read past its results; ours uses those
+  // found.
+  Known k = knownCloud(0);
+  k.cloud.points_base_mm.resize(6);
+  k.cloud.frame.resize(6);
+  k.cloud.line.resize(6);
+  k.cloud.intensity.resize(6);
+  k.cloud.width_px.resize(6);
+  PointCloud cloud = k.cloud;
+  const CloudFilterStats stats = filterCloud(cloud);
+  EXPECT_EQ(stats.input, 6);
+  EXPECT_LE(stats.output, 6);
+  expectRecordsIntact(k, cloud);
 }
 
 TEST(CloudFilter, VoxelKeepsOneMeasuredPointPerOccupiedVoxel) {
