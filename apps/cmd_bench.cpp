@@ -71,6 +71,18 @@ Faults processFaults() {
   return {u.ru_minflt, u.ru_majflt};
 }
 
+// Sizes `cloud` for n points and writes every byte of its arrays once, so that appending up to n
+// points takes no page fault (Eigen's vectors are not initialised by resize(): assign a value).
+void makeResident(pipeline::PointCloud& cloud, std::size_t n) {
+  cloud = pipeline::PointCloud();
+  cloud.points_base_mm.assign(n, Eigen::Vector3d::Zero());
+  cloud.frame.assign(n, 0);
+  cloud.line.assign(n, 0);
+  cloud.intensity.assign(n, 0);
+  cloud.width_px.assign(n, 0.0f);
+  cloud.clear();  // the capacity stays
+}
+
 // One timed run of one variant.
 struct Run {
   double frames_per_s = 0.0;
@@ -213,7 +225,11 @@ void runBench(const BenchOptions& o) {
     byte_total = total;
     return run;
   };
+  // The scan's cloud, resident before the first run (FramePipeline::run reserves frames x
+  // max(width, height) points; every run then appends into the same pages).
   pipeline::PointCloud cloud;
+  makeResident(cloud, static_cast<std::size_t>(recording.info.frame_count) *
+                          static_cast<std::size_t>(std::max(model.camera.width, model.camera.height)));
   pipeline::FramePipelineStats lscan_stats;
   const auto lscanRun = [&]() {
     pipeline::RecordingSource source(recording, reader);
@@ -302,11 +318,20 @@ void runBench(const BenchOptions& o) {
   // Latency with a live source at the camera's rate: frames replayed from the recording.
   pipeline::FramePipelineStats live_stats;
   long live_dropped = 0;
+  Faults live_faults;
   if (live) {
     const int n = std::min(o.live_frames, recording.info.frame_count);
     calib::FrameReader live_reader(recording);
     pipeline::LiveSourceOptions live_options;
     live_options.rate_hz = o.live_fps;
+    // A live source does not know its length: the cloud is sized here, and its pages are made
+    // resident (written once) before the producer starts, as a production consumer's buffers are
+    // after its first part (`lscan run` reuses them). A first touch costs ~15 us per 4 KiB page on
+    // this VM (and the cloud takes ~10 new pages per frame): left to the run, the page faults
+    // were most of every frame's latency (append 128 us of a p50 of 0.40 ms). Faults during the
+    // run are counted and printed.
+    pipeline::PointCloud live_cloud;
+    makeResident(live_cloud, static_cast<std::size_t>(n) * static_cast<std::size_t>(model.camera.width));
     // The producer thread "captures" the recording's first frames at the camera's rate (a copy
     // into the source's ring, as a camera driver would), with their recorded time stamps.
     pipeline::LiveSource source(
@@ -319,11 +344,10 @@ void runBench(const BenchOptions& o) {
           return true;
         },
         live_options);
-    // A live source does not know its length: reserve the cloud here, as a production consumer
-    // would, so that no frame's latency includes the cloud's reallocation and copy.
-    pipeline::PointCloud live_cloud;
-    live_cloud.reserve(static_cast<std::size_t>(n) * static_cast<std::size_t>(model.camera.width));
+    const Faults f0 = processFaults();
     live_stats = lscan_pipeline.run(source, trajectory, live_cloud);
+    const Faults f1 = processFaults();
+    live_faults = {f1.minor - f0.minor, f1.major - f0.major};
     live_dropped = source.dropped();
     bar.update(++step);
   }
@@ -373,7 +397,9 @@ void runBench(const BenchOptions& o) {
                 << ", \"work_p50\": " << number(q.work_p50_ns * 1e-6)
                 << ", \"work_p99\": " << number(q.work_p99_ns * 1e-6)
                 << ", \"output_p50\": " << number(q.output_p50_ns * 1e-6)
-                << ", \"output_p99\": " << number(q.output_p99_ns * 1e-6) << "}}";
+                << ", \"output_p99\": " << number(q.output_p99_ns * 1e-6) << "}"
+                << ", \"minor_faults\": " << live_faults.minor
+                << ", \"major_faults\": " << live_faults.major << "}";
     }
     std::cout << "}\n";
     return;
@@ -419,9 +445,11 @@ void runBench(const BenchOptions& o) {
   if (live) {
     std::snprintf(line, sizeof line,
                   "live at %.0f fps: %ld frames, %ld dropped, latency p50 %.3f ms, p99 %.3f ms, "
-                  "max %.3f ms (frame available -> its points in the base frame)\n",
+                  "max %.3f ms (frame available -> its points in the base frame), page faults "
+                  "%ld/%ld\n",
                   o.live_fps, live_stats.frames, live_dropped, live_stats.latency_p50_ns * 1e-6,
-                  live_stats.latency_p99_ns * 1e-6, live_stats.latency_max_ns * 1e-6);
+                  live_stats.latency_p99_ns * 1e-6, live_stats.latency_max_ns * 1e-6,
+                  static_cast<long>(live_faults.minor), static_cast<long>(live_faults.major));
     text << line;
     const pipeline::LatencyParts& q = live_stats.latency_parts;
     std::snprintf(line, sizeof line,
