@@ -437,9 +437,10 @@ void runBench(const BenchOptions& o) {
   text << "points: lscan " << l.points << ", naive-opencv " << v.points << "\n";
   std::snprintf(line, sizeof line,
                 "lscan stages, us of thread time per frame (last run): source %.1f, pose %.1f, "
-                "extract %.1f, filter %.1f, triangulate %.1f, transform %.1f, append %.1f\n",
+                "extract %.1f, filter %.1f, pose product %.1f, triangulate to base %.1f, append "
+                "%.1f\n",
                 t.source_ns * per_frame, t.pose_ns * per_frame, t.extract_ns * per_frame,
-                t.filter_ns * per_frame, t.triangulate_ns * per_frame, t.transform_ns * per_frame,
+                t.filter_ns * per_frame, t.transform_ns * per_frame, t.triangulate_ns * per_frame,
                 t.append_ns * per_frame);
   text << line;
   if (live) {

@@ -128,6 +128,30 @@ void BM_Extract(benchmark::State& state, SubpixelMethod method, PeakPolicy polic
   finish(state);
 }
 
+// The sub-pixel step alone (StripeExtractor::refinePeaks) on the coarse peaks of the frame: what
+// Extract adds to CoarsePeak.
+void BM_Refine(benchmark::State& state, SubpixelMethod method, SimdLevel level, bool cold) {
+  if (!simdLevelSupported(level)) {
+    state.SkipWithError("instruction set not supported");
+    return;
+  }
+  StripeExtractorOptions options;
+  options.method = method;
+  options.simd = level;
+  StripeExtractor extractor(kWidth, kHeight, options);
+  StripeProfile profile;
+  // Every frame of the cold set is a copy of the hot one: one coarse pass serves them all.
+  extractor.extract(view(hotFrame().data()), profile);
+  std::int64_t i = 0;
+  for (auto _ : state) {
+    extractor.refinePeaks(view(frameFor(cold, i++)), profile);
+    benchmark::DoNotOptimize(profile.position_px.data());
+    benchmark::ClobberMemory();
+  }
+  state.counters["points"] = profile.validCount();
+  finish(state);
+}
+
 constexpr SimdLevel kSse2 = SimdLevel::kSse2;
 constexpr SimdLevel kAvx2 = SimdLevel::kAvx2;
 constexpr SimdLevel kAvx512 = SimdLevel::kAvx512;
@@ -161,6 +185,11 @@ BENCHMARK_CAPTURE(BM_Extract, steger_avx512_hot, kSteger, PeakPolicy::kStrongest
                   false);
 BENCHMARK_CAPTURE(BM_Extract, steger_avx512_cold, kSteger, PeakPolicy::kStrongest, kAvx512, true,
                   false);
+BENCHMARK_CAPTURE(BM_Refine, centroid_sse2_hot, kCentroid, kSse2, false);
+BENCHMARK_CAPTURE(BM_Refine, centroid_avx2_hot, kCentroid, kAvx2, false);
+BENCHMARK_CAPTURE(BM_Refine, steger_sse2_hot, kSteger, kSse2, false);
+BENCHMARK_CAPTURE(BM_Refine, steger_avx2_hot, kSteger, kAvx2, false);
+BENCHMARK_CAPTURE(BM_Refine, steger_avx2_cold, kSteger, kAvx2, true);
 BENCHMARK_CAPTURE(BM_Extract, steger_nearest_avx2_hot, kSteger, PeakPolicy::kNearestToNeighbours,
                   kAvx2, false, false);
 BENCHMARK_CAPTURE(BM_Extract, steger_filter_avx2_hot, kSteger, PeakPolicy::kStrongest, kAvx2, false,

@@ -232,10 +232,12 @@ SimdLevel detectSimdLevel() {
   return level;
 }
 
-void CoarsePeaks::resize(ScanAxis scan_axis, int width, int height, int requested_block_len) {
+void CoarsePeaks::resize(ScanAxis scan_axis, int width, int height, int requested_block_len,
+                         bool keep_block_maxima) {
   assert(width >= 1 && width <= 65535 && height >= 1 && height <= 65535);
   assert(requested_block_len >= 1);
   axis = scan_axis;
+  keep_block_max = keep_block_maxima;
   line_count = scan_axis == ScanAxis::kPerColumn ? width : height;
   along_count = scan_axis == ScanAxis::kPerColumn ? height : width;
   // At most 255 blocks, so that a block index fits the byte lanes of the reduction.
@@ -277,7 +279,8 @@ void findCoarsePeaks(const ImageView& image, SimdLevel level, CoarsePeaks& peaks
   if (per_column && level >= SimdLevel::kAvx2) {
     // AVX-512 too: 256-bit loads in streaming order read a cold frame fastest (coarse_peak.hpp).
     detail::blockMaxReduceAvx2(image.data, image.stride_bytes, image.width, image.height,
-                               peaks.block_len, block_max, max_value, block_index);
+                               peaks.block_len, block_max, peaks.keep_block_max ? image.width : 0,
+                               max_value, block_index);
     detail::firstRowsAvx2(image.data, image.stride_bytes, image.width, image.height,
                           peaks.block_len, block_index, max_value, peaks.peak.data());
     return;

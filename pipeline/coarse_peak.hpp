@@ -46,14 +46,19 @@ struct CoarsePeaks {
   int along_count = 0;  ///< pixels along each line: the image height (per column) or width
   int block_len = 0;    ///< pixels along a line per block (>= requested so that blocks <= 255)
   int block_count = 0;  ///< ceil(along_count / block_len)
-  std::vector<std::uint8_t> block_max;    ///< [block * line_count + line]
+  /// Whether block_max is kept for the caller (multi-peak searches read it). Without it the AVX2
+  /// pass reduces every block in one L1-resident row and leaves block_max's contents unspecified,
+  /// sparing the cache 1 / block_len of the frame in stores.
+  bool keep_block_max = true;
+  std::vector<std::uint8_t> block_max;    ///< [block * line_count + line]; see keep_block_max
   std::vector<std::uint8_t> block_index;  ///< first block holding the line's maximum
   std::vector<std::uint8_t> max_value;    ///< the line's maximum
   std::vector<std::uint16_t> peak;        ///< first along-line position of the maximum
 
   /// Sizes the buffers for images of width x height. Precondition: width, height in [1, 65535],
   /// requested_block_len >= 1.
-  void resize(ScanAxis scan_axis, int width, int height, int requested_block_len = 8);
+  void resize(ScanAxis scan_axis, int width, int height, int requested_block_len = 8,
+              bool keep_block_maxima = true);
 };
 
 /// Fills `peaks` (sized for this image's width and height and peaks.axis) from `image`.

@@ -58,8 +58,8 @@ inline void maxRowInto(const std::uint8_t* row, int width, std::uint8_t* out) {
 // loads or with 8-row column strips); each finished block row then updates the running maxima
 // and first blocks while it is still in L1 (no second pass over the block maxima).
 void blockMaxReduceAvx2(const std::uint8_t* data, std::ptrdiff_t stride, int width, int height,
-                        int block_len, std::uint8_t* block_max, std::uint8_t* max_value,
-                        std::uint8_t* block_index) {
+                        int block_len, std::uint8_t* block_max, std::ptrdiff_t block_row_stride,
+                        std::uint8_t* max_value, std::uint8_t* block_index) {
   if (width < 32) {
     blockMaxSse2(data, stride, width, height, block_len, block_max);
     reduceBlocksSse2(block_max, width, (height + block_len - 1) / block_len, max_value,
@@ -68,7 +68,7 @@ void blockMaxReduceAvx2(const std::uint8_t* data, std::ptrdiff_t stride, int wid
   }
   for (int r0 = 0, b = 0; r0 < height; r0 += block_len, ++b) {
     const int r1 = r0 + block_len < height ? r0 + block_len : height;
-    std::uint8_t* out = block_max + static_cast<std::ptrdiff_t>(b) * width;
+    std::uint8_t* out = block_max + b * block_row_stride;
     maxRowInto<true>(data + r0 * stride, width, out);
     for (int r = r0 + 1; r < r1; ++r) maxRowInto<false>(data + r * stride, width, out);
     const __m256i bv = _mm256_set1_epi8(static_cast<char>(b));

@@ -15,11 +15,13 @@ void blockMaxScalar(const std::uint8_t* data, std::ptrdiff_t stride, int width, 
 void blockMaxSse2(const std::uint8_t* data, std::ptrdiff_t stride, int width, int height,
                   int block_len, std::uint8_t* block_max);
 // AVX2: the block maxima and their reduction in one pass, in streaming order: each row of
-// a block is read whole into the block's row of block_max, which then updates max_value and
-// block_index while it is in L1. Results equal blockMax* followed by reduceBlocks*.
+// a block is read whole into the block's row of block_max (block b at block_max + b *
+// block_row_stride), which then updates max_value and block_index while it is in L1. Results
+// equal blockMax* followed by reduceBlocks*; with block_row_stride 0 every block reuses the first
+// row (the block maxima are not kept).
 void blockMaxReduceAvx2(const std::uint8_t* data, std::ptrdiff_t stride, int width, int height,
-                        int block_len, std::uint8_t* block_max, std::uint8_t* max_value,
-                        std::uint8_t* block_index);
+                        int block_len, std::uint8_t* block_max, std::ptrdiff_t block_row_stride,
+                        std::uint8_t* max_value, std::uint8_t* block_index);
 
 // max_value[i] = max_b block_max[b * count + i]; block_index[i] = the first b attaining it.
 // Precondition: 1 <= block_count <= 255.

@@ -435,15 +435,14 @@ void FramePipeline::process(Slot& s) const {
   t0 = nowNs();
   s.times.filter_ns = t0 - t1;
 
-  s.triangulation =
-      triangulateProfile(s.profile, *rays_, model_.laser_plane, s.points, options_.triangulation);
-  t1 = nowNs();
-  s.times.triangulate_ns = t1 - t0;
-
-  // Eq. (2): p_base = T_base_end(t) * T_end_cam * p_cam.
+  // Eq. (2): p_base = T_base_end(t) * T_end_cam * p_cam, applied as each point is triangulated.
   const Eigen::Isometry3d T_base_cam = s.pose.T_base_end * model_.T_end_cam;
-  transformPoints(T_base_cam, s.points);
-  s.times.transform_ns = nowNs() - t1;
+  t1 = nowNs();
+  s.times.transform_ns = t1 - t0;
+  s.triangulation = triangulateProfileToBase(s.profile, *rays_, model_.laser_plane, T_base_cam,
+                                             s.points, options_.triangulation,
+                                             options_.extractor.simd);
+  s.times.triangulate_ns = nowNs() - t1;
 }
 
 namespace {
@@ -470,25 +469,17 @@ void append(FramePipeline::Slot& s, PointCloud& cloud, FramePipelineStats& stats
     for (int k = 0; k < calib::kTriangulationStatusCount; ++k) {
       stats.triangulation[k] += s.triangulation.by_status[k];
     }
-    // Bulk copies: one resize per field, then plain loops.
-    const std::size_t n0 = cloud.size();
-    const std::size_t n = static_cast<std::size_t>(s.points.count);
-    cloud.points_base_mm.insert(cloud.points_base_mm.end(), s.points.points_mm.begin(),
-                                s.points.points_mm.begin() + s.points.count);
-    cloud.frame.resize(n0 + n, s.frame.index);
-    cloud.line.resize(n0 + n);
-    cloud.intensity.resize(n0 + n);
-    cloud.width_px.resize(n0 + n);
-    std::uint16_t* line = cloud.line.data() + n0;
-    std::uint8_t* intensity = cloud.intensity.data() + n0;
-    float* width = cloud.width_px.data() + n0;
-    for (std::size_t i = 0; i < n; ++i) {
-      const int l = s.points.line[i];
-      const int slot_index = s.profile.index(l);
-      line[i] = static_cast<std::uint16_t>(l);
-      intensity[i] = s.profile.peak_intensity[slot_index];
-      width[i] = s.profile.width_px[slot_index];
-    }
+    // Bulk copies of the records process() prepared.
+    const ProfilePoints& p = s.points;
+    const auto n = static_cast<std::ptrdiff_t>(p.count);
+    // Plain copies: non-temporal stores for the points measured no faster here (the cloud's
+    // writes miss the cache either way).
+    cloud.points_base_mm.insert(cloud.points_base_mm.end(), p.points_mm.begin(),
+                                p.points_mm.begin() + n);
+    cloud.frame.insert(cloud.frame.end(), static_cast<std::size_t>(n), s.frame.index);
+    cloud.line.insert(cloud.line.end(), p.line.begin(), p.line.begin() + n);
+    cloud.intensity.insert(cloud.intensity.end(), p.intensity.begin(), p.intensity.begin() + n);
+    cloud.width_px.insert(cloud.width_px.end(), p.width_px.begin(), p.width_px.begin() + n);
     stats.points += s.points.count;
   }
   StageTimes& t = stats.times;

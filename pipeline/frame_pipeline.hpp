@@ -1,9 +1,10 @@
 #pragma once
 /// Frames -> point cloud in the robot base frame. Per frame (eq. 2 of the paper):
 ///   T_base_end(t) from the robot stream (never extrapolated; frames outside its span or in a gap
-///   are rejected and counted), extractStripe -> filterProfile -> triangulateProfile (one RayTable
-///   built per sensor model) -> p_base = T_base_end(t) * T_end_cam * p_cam,
-/// and the points are appended to the cloud in frame order.
+///   are rejected and counted), extractStripe -> filterProfile -> triangulateProfileToBase (one
+///   RayTable built per sensor model; p_base = T_base_end(t) * T_end_cam * p_cam as each point is
+///   made, with the records the cloud stores beside it; its SIMD level is the extractor's `simd`),
+/// and the points are appended to the cloud in frame order (bulk copies).
 ///
 /// Two executions of the same per-frame functions: kSerial (a plain loop, the reference) and kTbb
 /// (a pipeline with a serial in-order input, a parallel middle and a serial in-order output; at
@@ -178,9 +179,11 @@ struct StageTimes {
   std::int64_t pose_ns = 0;         ///< trajectory query
   std::int64_t extract_ns = 0;      ///< StripeExtractor::extract
   std::int64_t filter_ns = 0;       ///< filterProfile
-  std::int64_t triangulate_ns = 0;  ///< triangulateProfile
-  std::int64_t transform_ns = 0;    ///< transformPoints
-  std::int64_t append_ns = 0;       ///< copy into the cloud
+  /// triangulateProfileToBase: triangulation, the per-point move to the base frame (fused into the
+  /// triangulation loop) and the cloud records of each point (line, intensity, width)
+  std::int64_t triangulate_ns = 0;
+  std::int64_t transform_ns = 0;  ///< T_base_cam = T_base_end * T_end_cam only (once per frame)
+  std::int64_t append_ns = 0;     ///< bulk copies of the prepared records into the cloud
 };
 
 struct FramePipelineStats {

@@ -93,44 +93,64 @@ void smoothSegment(StripeProfile& profile, int begin, int end, int radius) {
   std::array<double, kMaxSmoothing + 1> inverse;
   for (int h = 0; h <= radius; ++h) inverse[static_cast<std::size_t>(h)] = 1.0 / (2 * h + 1);
   double* position = profile.position_px.data();
-  const auto original = [&](int j, int l) {  // line j's position before smoothing, at line l
-    return j < l ? past[static_cast<std::size_t>(j & (kRing - 1))] : position[j * k];
-  };
-  double sum = 0.0;  // running sum of the full windows (h == radius)
-  bool running = false;
-  for (int l = begin; l < end; ++l) {
-    const int h = std::min({radius, l - begin, end - 1 - l});
-    double value;
-    if (h == radius && running) {
-      sum += position[(l + h) * k] - past[static_cast<std::size_t>((l - h - 1) & (kRing - 1))];
-      value = sum * inverse[static_cast<std::size_t>(h)];
-    } else {
-      double window = 0.0;
-      for (int j = l - h; j <= l + h; ++j) window += original(j, l);
-      value = window * inverse[static_cast<std::size_t>(h)];
-      if (h == radius) {
-        sum = window;
-        running = true;
-      }
-    }
+  const auto store = [&](int l, double value) {
     past[static_cast<std::size_t>(l & (kRing - 1))] = position[l * k];
     position[l * k] = value;
+  };
+  // Line l's window summed from the original positions; returns the sum, stores the mean.
+  const auto smoothFromWindow = [&](int l) {
+    const int h = std::min({radius, l - begin, end - 1 - l});
+    double window = 0.0;
+    for (int j = l - h; j <= l + h; ++j) {
+      window += j < l ? past[static_cast<std::size_t>(j & (kRing - 1))] : position[j * k];
+    }
+    store(l, window * inverse[static_cast<std::size_t>(h)]);
+    return window;
+  };
+  // The lines with a full window (h == radius) are [begin + radius, end - 1 - radius]: the first
+  // sums its window, the others update that sum by one line in and one line out.
+  const int full_begin = begin + radius, full_last = end - 1 - radius;
+  int l = begin;
+  for (; l < end && l < full_begin; ++l) smoothFromWindow(l);
+  if (l <= full_last) {
+    double sum = smoothFromWindow(l++);
+    const double inverse_full = inverse[static_cast<std::size_t>(radius)];
+    for (; l <= full_last; ++l) {
+      sum += position[(l + radius) * k] -
+             past[static_cast<std::size_t>((l - radius - 1) & (kRing - 1))];
+      store(l, sum * inverse_full);
+    }
   }
+  for (; l < end; ++l) smoothFromWindow(l);
 }
 
-}  // namespace
+// Whether no slot of a one-slot profile fails a gate (the usual case; branch-free, so the
+// compiler vectorises it), so that step 1 changes nothing.
+bool passesEveryGate(const StripeProfile& profile, const ProfileFilterOptions& options) {
+  const std::size_t n = static_cast<std::size_t>(profile.line_count);
+  const PointStatus* status = profile.status.data();
+  const std::uint8_t* peak = profile.peak_intensity.data();
+  const std::uint16_t* saturated = profile.saturated_count.data();
+  const float* width = profile.width_px.data();
+  const int min_peak = options.min_peak_intensity;
+  const bool reject_saturated = options.reject_saturated;
+  const double min_width = options.min_width_px, max_width = options.max_width_px;
+  int fails = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    const bool fail = (peak[i] < min_peak) | (reject_saturated & (saturated[i] > 0)) |
+                      (width[i] < min_width) | (width[i] > max_width);
+    fails |= static_cast<int>(fail & (status[i] == PointStatus::kValid));
+  }
+  return fails == 0;
+}
 
-ProfileFilterStats filterProfile(StripeProfile& profile, const ProfileFilterOptions& options) {
-  assert(options.continuity_radius >= 0 && options.min_segment_lines >= 1);
-  assert(options.max_step_px > 0.0);
-  assert(options.smoothing_radius >= 0 && options.smoothing_radius <= kMaxSmoothing);
-  ProfileFilterStats stats;
-  const int lines = profile.line_count;
+// Step 1 on line l: the gates on every slot, then a good later candidate moved forward when slot 0
+// failed.
+void gateLine(StripeProfile& profile, int l, const ProfileFilterOptions& options,
+              ProfileFilterStats& stats) {
   const int slots = profile.slots_per_line;
-  for (int l = 0; l < lines; ++l) stats.input += profile.valid(profile.index(l)) ? 1 : 0;
-
-  // 1. Gates on every slot.
-  for (int i = 0; i < lines * slots; ++i) {
+  const int i0 = profile.index(l);
+  for (int i = i0; i < i0 + slots; ++i) {
     if (!profile.valid(i)) continue;
     if (profile.peak_intensity[i] < options.min_peak_intensity) {
       profile.status[i] = PointStatus::kLowIntensity;
@@ -144,19 +164,19 @@ ProfileFilterStats filterProfile(StripeProfile& profile, const ProfileFilterOpti
       ++stats.bad_width;
     }
   }
-  // A line whose slot 0 failed a gate may still hold a good later candidate: move it forward.
-  for (int l = 0; l < lines && slots > 1; ++l) {
-    if (profile.valid(profile.index(l))) continue;
-    for (int k = 1; k < slots; ++k) {
-      if (profile.valid(profile.index(l, k))) {
-        profile.swapSlots(profile.index(l), profile.index(l, k));
-        break;
-      }
+  if (profile.valid(i0)) return;
+  for (int k = 1; k < slots; ++k) {
+    if (profile.valid(i0 + k)) {
+      profile.swapSlots(i0, i0 + k);
+      break;
     }
   }
+}
 
-  // 2. Continuity: short segments against the median of their neighbours.
-  const int radius = std::min(options.continuity_radius, kMaxRadius);
+// Step 2 on the segments found by segmentEnd.
+void checkShortSegments(StripeProfile& profile, int radius, const ProfileFilterOptions& options,
+                        ProfileFilterStats& stats) {
+  const int lines = profile.line_count;
   for (int start = 0; start < lines && radius > 0;) {
     const int end = segmentEnd(profile, start, options.max_step_px);
     if (end == start) {  // no valid point at `start`
@@ -168,7 +188,12 @@ ProfileFilterStats filterProfile(StripeProfile& profile, const ProfileFilterOpti
     }
     start = end;
   }
+}
 
+// Steps 3 and 4 with the segments recomputed before each, and the count of kept points.
+void finishMultiPass(StripeProfile& profile, const ProfileFilterOptions& options,
+                     ProfileFilterStats& stats) {
+  const int lines = profile.line_count;
   // 3. Segments shorter than min_segment_lines.
   if (options.min_segment_lines > 1) {
     for (int start = 0; start < lines;) {
@@ -198,6 +223,105 @@ ProfileFilterStats filterProfile(StripeProfile& profile, const ProfileFilterOpti
   }
 
   for (int l = 0; l < lines; ++l) stats.kept += profile.valid(profile.index(l)) ? 1 : 0;
+}
+
+void checkOptions(const ProfileFilterOptions& options) {
+  assert(options.continuity_radius >= 0 && options.min_segment_lines >= 1);
+  assert(options.max_step_px > 0.0);
+  assert(options.smoothing_radius >= 0 && options.smoothing_radius <= kMaxSmoothing);
+  static_cast<void>(options);
+}
+
+// Segments [begin, end) of consecutive lines, as segmentEnd cuts them, recorded in one pass.
+struct Segment {
+  int begin, end;
+};
+constexpr int kMaxSegments = 512;  // more (a very noisy profile): the multi-pass path
+
+}  // namespace
+
+ProfileFilterStats filterProfileMultiPass(StripeProfile& profile,
+                                          const ProfileFilterOptions& options) {
+  checkOptions(options);
+  ProfileFilterStats stats;
+  const int lines = profile.line_count;
+  for (int l = 0; l < lines; ++l) stats.input += profile.valid(profile.index(l)) ? 1 : 0;
+  for (int l = 0; l < lines; ++l) gateLine(profile, l, options, stats);  // 1.
+  checkShortSegments(profile, std::min(options.continuity_radius, kMaxRadius), options, stats);
+  finishMultiPass(profile, options, stats);
+  return stats;
+}
+
+ProfileFilterStats filterProfile(StripeProfile& profile, const ProfileFilterOptions& options) {
+  checkOptions(options);
+  ProfileFilterStats stats;
+  const int lines = profile.line_count;
+  const int slots = profile.slots_per_line;
+  const double max_step = options.max_step_px;
+  const double* position = profile.position_px.data();
+
+  // Step 1 line by line, and on its result the segments of step 2 (segmentEnd's cut: a segment
+  // ends before an invalid line or a step above max_step_px), in one pass.
+  std::array<Segment, kMaxSegments> segments;
+  int segment_count = 0;
+  bool overflow = false;
+  int open = -1;  // first line of the segment being grown, -1: none
+  double previous = 0.0;
+  const auto close = [&](int end) {
+    if (open < 0) return;
+    if (segment_count < kMaxSegments) {
+      segments[static_cast<std::size_t>(segment_count++)] = {open, end};
+    } else {
+      overflow = true;
+    }
+    open = -1;
+  };
+  const bool gates_change_nothing = slots == 1 && passesEveryGate(profile, options);
+  for (int l = 0, i0 = 0; l < lines; ++l, i0 += slots) {
+    if (profile.valid(i0)) ++stats.input;
+    if (!gates_change_nothing) gateLine(profile, l, options, stats);
+    if (!profile.valid(i0)) {
+      close(l);
+      continue;
+    }
+    const double p = position[i0];
+    if (open >= 0 && std::abs(p - previous) > max_step) close(l);
+    if (open < 0) open = l;
+    previous = p;
+  }
+  close(lines);
+
+  // Step 2 on the short segments (their checks change their own lines only, so the segments cut
+  // before the checks are the ones the multi-pass path cuts as it goes).
+  const int radius = std::min(options.continuity_radius, kMaxRadius);
+  if (overflow) {
+    checkShortSegments(profile, radius, options, stats);
+  } else if (radius > 0) {
+    for (int s = 0; s < segment_count; ++s) {
+      const Segment& g = segments[static_cast<std::size_t>(s)];
+      if (g.end - g.begin >= radius) continue;
+      for (int l = g.begin; l < g.end; ++l) checkContinuity(profile, l, radius, options, stats);
+    }
+  }
+  if (overflow || stats.rescued > 0 || stats.discontinuous > 0) {
+    finishMultiPass(profile, options, stats);  // step 2 changed the segments: cut them again
+    return stats;
+  }
+
+  // Steps 3 and 4 on the same segments: removing a short segment leaves the others as they are
+  // (its lines become invalid, and a segment already ended before it or starts after it).
+  const int smoothing = std::min(options.smoothing_radius, kMaxSmoothing);
+  for (int s = 0; s < segment_count; ++s) {
+    const Segment& g = segments[static_cast<std::size_t>(s)];
+    const int length = g.end - g.begin;
+    if (length < options.min_segment_lines) {
+      for (int l = g.begin; l < g.end; ++l) profile.status[profile.index(l)] = PointStatus::kIsolated;
+      stats.isolated += length;
+      continue;
+    }
+    stats.kept += length;
+    if (smoothing > 0) smoothSegment(profile, g.begin, g.end, smoothing);
+  }
   return stats;
 }
 

@@ -22,7 +22,8 @@
 /// Does not allocate. Cost: O(lines x slots) for the gates, segments and smoothing (a running
 /// sum), plus for each point of a short segment only (reflections, stripe ends) a count of its
 /// neighbours within max_deviation_px, and a median of up to 2 x continuity_radius values when
-/// that count is not a majority.
+/// that count is not a majority. In the usual case (step 2 changes nothing) steps 1 to 4 share one
+/// cut into segments, made during the gates' pass; else steps 3 and 4 cut again, as written.
 
 #include "pipeline/stripe_profile.hpp"
 
@@ -55,5 +56,10 @@ struct ProfileFilterStats {
 };
 
 ProfileFilterStats filterProfile(StripeProfile& profile, const ProfileFilterOptions& options = {});
+
+/// filterProfile done as the steps above read, one pass per step with the segments cut again
+/// before each: the same statuses, positions and stats, slower. The reference of the tests.
+ProfileFilterStats filterProfileMultiPass(StripeProfile& profile,
+                                          const ProfileFilterOptions& options = {});
 
 }  // namespace lscan::pipeline

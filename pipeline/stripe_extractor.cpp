@@ -34,12 +34,25 @@ namespace detail {
     for (int lane4_ = 0; lane4_ < 4; ++lane4_) (dst)[lane4_] = (src)[lane4_];           \
   } while (0)
 #endif
+// mask ? a : b as bit operations (SSE2 has no blend, and GCC lowers a vector ?: there lane by
+// lane). A macro: functions taking vectors would change the ABI between the two translation units.
+#define LSCAN_SELECT(mask, a, b)                                              \
+  __builtin_bit_cast(RefineV, ((mask) & __builtin_bit_cast(RefineVi, (a))) | \
+                                  (~(mask) & __builtin_bit_cast(RefineVi, (b))))
+#if defined(__SSE2__)
+#define LSCAN_REFINE_MASK(mask) _mm_movemask_ps(__builtin_bit_cast(__m128, (mask)))
+#else
+#define LSCAN_REFINE_MASK(mask) \
+  (((mask)[0] & 1) | ((mask)[1] & 2) | ((mask)[2] & 4) | ((mask)[3] & 8))
+#endif
 #define LSCAN_REFINE_LINES refineLinesBaseline
 #define LSCAN_REFINE_LANES 4
 #include "pipeline/stripe_extractor_kernels.inc"
 #undef LSCAN_REFINE_LINES
 #undef LSCAN_REFINE_LANES
 #undef LSCAN_REFINE_LOAD
+#undef LSCAN_SELECT
+#undef LSCAN_REFINE_MASK
 
 }  // namespace detail
 
@@ -108,7 +121,8 @@ StripeExtractor::StripeExtractor(int width, int height, const StripeExtractorOpt
   assert(options.min_peak_separation_px >= 1 && options.neighbour_radius >= 1);
   assert(options.min_peak_intensity >= 1);
   assert(simdLevelSupported(options.simd));
-  coarse_.resize(options.axis, width, height, options.coarse_block_px);
+  coarse_.resize(options.axis, width, height, options.coarse_block_px,
+                 options.policy != PeakPolicy::kStrongest);  // findCandidates reads block_max
 
   const double s = options.steger_sigma_px;
   kernel_radius_ = static_cast<int>(std::ceil(4.0 * s));
@@ -128,12 +142,14 @@ StripeExtractor::StripeExtractor(int width, int height, const StripeExtractorOpt
   static_assert(kBufferSize - 1 <= detail::kRefineMaxWindow);
   assert(kernel_radius_ <= detail::kRefineMaxRadius);
 
-  const auto lines = static_cast<std::size_t>(coarse_.line_count);
-  lane_status_.resize(lines);
-  lane_num_.resize(lines);
-  lane_den_.resize(lines);
-  lane_width_.resize(lines);
-  lane_saturated_.resize(lines);
+  // The vector path reads only what it uses: the FWHM walk and the pixel after it, the plateau
+  // test, and the method's taps around the peak and its two neighbours.
+  reach_ =
+      std::max({kWidthWalk + 1, 2,
+                options.method == SubpixelMethod::kGrayCentroid ? options.centroid_half_window_px
+                                                                : kernel_radius_ + 1});
+  assert(reach_ + 4 <= window_half_);  // the kernel reads 3 rows past its span
+  scalar_lines_.resize(static_cast<std::size_t>(coarse_.line_count));
 }
 
 void StripeExtractor::storePeak(StripeProfile& profile, int i, const Peak& peak) {
@@ -302,6 +318,11 @@ int StripeExtractor::findCandidates(const ImageView& image, int line, Peak* cand
 void StripeExtractor::extract(const ImageView& image, StripeProfile& profile) {
   assert(image.width == width_ && image.height == height_);
   findCoarsePeaks(image, options_.simd, coarse_);
+  refinePeaks(image, profile);
+}
+
+void StripeExtractor::refinePeaks(const ImageView& image, StripeProfile& profile) {
+  assert(image.width == width_ && image.height == height_);
   const int lines = coarse_.line_count;
   const int slots = slotsPerLine();
   profile.reset(options_.axis, lines, slots);
@@ -351,6 +372,11 @@ void StripeExtractor::extract(const ImageView& image, StripeProfile& profile) {
 }
 
 void StripeExtractor::extractStrongest(const ImageView& image, StripeProfile& profile) {
+  static_assert(static_cast<std::uint8_t>(PointStatus::kValid) == detail::kProfileValid);
+  static_assert(static_cast<std::uint8_t>(PointStatus::kRefineFailed) ==
+                detail::kProfileRefineFailed);
+  static_assert(sizeof(PointStatus) == 1);
+  assert(profile.slots_per_line == 1);
   const int lines = coarse_.line_count;
   detail::RefineParams params;
   params.data = image.data;
@@ -359,6 +385,7 @@ void StripeExtractor::extractStrongest(const ImageView& image, StripeProfile& pr
   params.along_step = per_column ? image.stride_bytes : 1;
   params.along_count = coarse_.along_count;
   params.window_half = window_half_;
+  params.reach = reach_;
   params.steger = options_.method == SubpixelMethod::kSteger;
   params.radius = kernel_radius_;
   for (int k = 0; k <= kernel_radius_; ++k) {
@@ -370,40 +397,35 @@ void StripeExtractor::extractStrongest(const ImageView& image, StripeProfile& pr
   params.centroid_threshold = options_.centroid_threshold;
   params.saturation_level = options_.saturation_level;
   params.min_peak_intensity = options_.min_peak_intensity;
-  const detail::RefineOutputs out{lane_status_.data(), lane_num_.data(), lane_den_.data(),
-                                  lane_width_.data(), lane_saturated_.data()};
+  // PointStatus is one byte (asserted above): the kernel writes its values as bytes.
+  const detail::RefineOutputs out{profile.position_px.data(),
+                                  profile.width_px.data(),
+                                  profile.peak_intensity.data(),
+                                  profile.saturated_count.data(),
+                                  reinterpret_cast<std::uint8_t*>(profile.status.data()),
+                                  profile.candidate_count.data(),
+                                  scalar_lines_.data()};
+  int scalar = 0;
   if (options_.simd == SimdLevel::kAvx2 || options_.simd == SimdLevel::kAvx512) {
 #if defined(LSCAN_PIPELINE_HAVE_AVX2_TU)
-    detail::refineLinesAvx2(params, coarse_.max_value.data(), coarse_.peak.data(), lines, out);
+    scalar =
+        detail::refineLinesAvx2(params, coarse_.max_value.data(), coarse_.peak.data(), lines, out);
 #endif
   } else {
-    detail::refineLinesBaseline(params, coarse_.max_value.data(), coarse_.peak.data(), lines, out);
+    scalar = detail::refineLinesBaseline(params, coarse_.max_value.data(), coarse_.peak.data(),
+                                         lines, out);
   }
 
-  for (int line = 0; line < lines; ++line) {
-    const std::uint8_t status = lane_status_[line];
-    if (status == detail::kLaneNoPeak) continue;
-    profile.candidate_count[line] = 1;
+  // The lines the kernel left to the scalar double path.
+  for (int k = 0; k < scalar; ++k) {
+    const int line = scalar_lines_[static_cast<std::size_t>(k)];
     const int i = profile.index(line);
-    if (status == detail::kLaneScalar) {
-      Peak peak;
-      if (refine(image, line, coarse_.peak[line], peak)) {
-        storePeak(profile, i, peak);
-      } else {
-        profile.status[i] = PointStatus::kRefineFailed;
-      }
-      continue;
-    }
-    if (status == detail::kLaneFailed) {
+    Peak peak;
+    if (refine(image, line, coarse_.peak[line], peak)) {
+      storePeak(profile, i, peak);
+    } else {
       profile.status[i] = PointStatus::kRefineFailed;
-      continue;
     }
-    profile.position_px[i] =
-        coarse_.peak[line] + static_cast<double>(lane_num_[line]) / lane_den_[line];
-    profile.width_px[i] = lane_width_[line];
-    profile.peak_intensity[i] = coarse_.max_value[line];
-    profile.saturated_count[i] = lane_saturated_[line];
-    profile.status[i] = PointStatus::kValid;
   }
 }
 

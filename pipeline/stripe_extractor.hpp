@@ -23,7 +23,8 @@
 /// intensity, FWHM width and the number of saturated pixels (pipeline/stripe_profile.hpp).
 ///
 /// For kStrongest the sub-pixel step runs on eight lines at a time in float (AVX2 or the baseline
-/// vector unit, by `simd`; both give the same bits); lines it does not cover (near the border,
+/// vector unit, by `simd`; both give the same bits), reads only the pixels it uses (+-11 px for
+/// the defaults) and writes the profile directly; lines it does not cover (near the border,
 /// saturated plateaus, Steger zeros more than a pixel from the peak) take the scalar double path,
 /// which the other policies use throughout. The two agree within 1e-6 px (tests/pipeline).
 ///
@@ -74,9 +75,13 @@ class StripeExtractor {
   /// Extracts the stripe of `image` (of the constructor's size) into `profile`, which is reset to
   /// this extractor's axis, line count and slot count (allocating only on first use).
   void extract(const ImageView& image, StripeProfile& profile);
+  /// The sub-pixel step of extract() alone, from coarsePeaks() (which must come from `image`, as
+  /// after extract(image, ...)): extract() = findCoarsePeaks() + refinePeaks(). For benchmarks.
+  void refinePeaks(const ImageView& image, StripeProfile& profile);
 
   const StripeExtractorOptions& options() const { return options_; }
-  /// The coarse peaks of the last extract() (for diagnostics and tests).
+  /// The coarse peaks of the last extract() (for diagnostics and tests); their block maxima are kept
+  /// only for the multi-peak policies (kStrongest does not read them: CoarsePeaks::keep_block_max).
   const CoarsePeaks& coarsePeaks() const { return coarse_; }
   /// Slots per line of the profiles this extractor writes.
   int slotsPerLine() const;
@@ -94,13 +99,10 @@ class StripeExtractor {
   static void storePeak(StripeProfile& profile, int i, const Peak& peak);
 
   int kernel_radius_ = 0;
-  int window_half_ = 0;                 ///< pixels read each side of a coarse peak
-  std::vector<Eigen::Array2d> kernel_;  ///< (G'(-k), G''(-k)), k = -R..R
-  // Results of the eight-lines-at-a-time sub-pixel kernel (stripe_extractor_kernels.hpp), one
-  // entry per line, sized once.
-  std::vector<std::uint8_t> lane_status_;
-  std::vector<float> lane_num_, lane_den_, lane_width_;
-  std::vector<std::uint16_t> lane_saturated_;
+  int window_half_ = 0;                      ///< pixels the scalar path reads each side of a peak
+  int reach_ = 0;                            ///< pixels the vector path reads each side (<= above)
+  std::vector<Eigen::Array2d> kernel_;       ///< (G'(-k), G''(-k)), k = -R..R
+  std::vector<std::uint16_t> scalar_lines_;  ///< lines the vector kernel leaves to refine()
 };
 
 }  // namespace lscan::pipeline

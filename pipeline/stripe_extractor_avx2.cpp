@@ -14,11 +14,16 @@ namespace lscan::pipeline::detail {
         _mm256_cvtepu8_epi32(_mm_loadl_epi64(reinterpret_cast<const __m128i*>(src))));          \
     __builtin_memcpy(&(dst), &load8_, sizeof(load8_));                                          \
   } while (0)
+// vblendvps: by the mask's sign bits, which are its lanes' bits (0 or -1).
+#define LSCAN_SELECT(mask, a, b) _mm256_blendv_ps((b), (a), __builtin_bit_cast(__m256, (mask)))
+#define LSCAN_REFINE_MASK(mask) _mm256_movemask_ps(__builtin_bit_cast(__m256, (mask)))
 #define LSCAN_REFINE_LINES refineLinesAvx2
 #define LSCAN_REFINE_LANES 8
 #include "pipeline/stripe_extractor_kernels.inc"
 #undef LSCAN_REFINE_LINES
 #undef LSCAN_REFINE_LANES
 #undef LSCAN_REFINE_LOAD
+#undef LSCAN_SELECT
+#undef LSCAN_REFINE_MASK
 
 }  // namespace lscan::pipeline::detail

@@ -107,6 +107,13 @@ TEST(CoarsePeak, AllLevelsMatchTheRunningArgmaxOnRandomImages) {
         if (first_block_max.empty()) first_block_max = peaks.block_max;
         ASSERT_EQ(peaks.block_max, first_block_max);  // identical block maxima at every level
         ASSERT_LE(peaks.block_count, 255);
+        // Without the block maxima kept (the strongest-peak policy): the same peaks.
+        CoarsePeaks lean;
+        lean.resize(axis, c.width, c.height, c.block, false);
+        findCoarsePeaks(image.view, level, lean);
+        ASSERT_EQ(lean.max_value, peaks.max_value);
+        ASSERT_EQ(lean.block_index, peaks.block_index);
+        ASSERT_EQ(lean.peak, peaks.peak);
       }
     }
   }

@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <random>
 #include <vector>
 
@@ -215,6 +216,90 @@ TEST(ProfileFilter, SmoothingKeepsAStraightStripeAndReducesNoise) {
     // Independent noise: the RMS drops by about sqrt(2 r + 1), at least 85 % of that.
     EXPECT_GE(std::sqrt(before / after), 0.85 * std::sqrt(2.0 * radius + 1.0)) << "radius " << radius;
   }
+}
+
+// A profile of `slots` candidates per line: the stripe with noise, gaps, gate failures, short
+// segments of either kind (consistent with the stripe or off it) and reflections in later slots.
+StripeProfile randomProfile(std::mt19937& rng, int lines, int slots, double outlier_rate,
+                            double gate_fail_rate) {
+  StripeProfile p;
+  p.reset(ScanAxis::kPerColumn, lines, slots);
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  std::normal_distribution<double> noise(0.0, 0.3);
+  double offset = 0.0;
+  for (int l = 0; l < lines; ++l) {
+    if (unit(rng) < 0.01) offset += (unit(rng) < 0.5 ? -1.0 : 1.0) * (2.5 + 10.0 * unit(rng));
+    for (int k = 0; k < slots; ++k) {
+      const int i = p.index(l, k);
+      const double base = truePosition(l) + offset;
+      p.position_px[i] = k == 0 ? base + noise(rng) : base + 30.0 * unit(rng) - 15.0;
+      p.width_px[i] = static_cast<float>(unit(rng) < gate_fail_rate ? 20.0 : 3.0 + unit(rng));
+      p.peak_intensity[i] =
+          static_cast<std::uint8_t>(unit(rng) < gate_fail_rate ? 20 : 150 + l % 100);
+      p.saturated_count[i] = static_cast<std::uint16_t>(unit(rng) < 2 * gate_fail_rate ? 3 : 0);
+      p.status[i] = unit(rng) < 0.03 ? PointStatus::kNoPeak : PointStatus::kValid;
+    }
+    if (unit(rng) < outlier_rate) p.position_px[p.index(l)] += 6.0 + 20.0 * unit(rng);
+    p.candidate_count[static_cast<std::size_t>(l)] = static_cast<std::uint8_t>(slots);
+  }
+  return p;
+}
+
+void expectSameProfile(const StripeProfile& a, const StripeProfile& b) {
+  ASSERT_EQ(a.status.size(), b.status.size());
+  for (std::size_t i = 0; i < a.status.size(); ++i) {
+    ASSERT_EQ(a.status[i], b.status[i]) << i;
+    // Bit for bit (memcmp: NaN positions compare equal when they are the same NaN).
+    ASSERT_EQ(std::memcmp(&a.position_px[i], &b.position_px[i], sizeof(double)), 0) << i;
+    ASSERT_EQ(a.width_px[i], b.width_px[i]) << i;
+    ASSERT_EQ(a.peak_intensity[i], b.peak_intensity[i]) << i;
+    ASSERT_EQ(a.saturated_count[i], b.saturated_count[i]) << i;
+  }
+}
+
+void expectSameStats(const ProfileFilterStats& a, const ProfileFilterStats& b) {
+  EXPECT_EQ(a.input, b.input);
+  EXPECT_EQ(a.kept, b.kept);
+  EXPECT_EQ(a.low_intensity, b.low_intensity);
+  EXPECT_EQ(a.saturated, b.saturated);
+  EXPECT_EQ(a.bad_width, b.bad_width);
+  EXPECT_EQ(a.discontinuous, b.discontinuous);
+  EXPECT_EQ(a.rescued, b.rescued);
+  EXPECT_EQ(a.isolated, b.isolated);
+}
+
+// The one-pass segmentation of filterProfile against the filter as its steps read (segments cut
+// again before every step), on profiles that take the shortcut (step 2 changes nothing) and
+// profiles that do not, with and without gate failures (one slot and none: the gates are skipped),
+// with 1 and 3 slots, several option sets, and one with more segments than the shortcut records.
+TEST(ProfileFilter, OnePassEqualsTheMultiPassFilterBitForBit) {
+  std::mt19937 rng(29);
+  std::vector<ProfileFilterOptions> option_sets(4);
+  option_sets[1].reject_saturated = true;
+  option_sets[1].smoothing_radius = 5;
+  option_sets[2].continuity_radius = 0;
+  option_sets[2].min_segment_lines = 1;
+  option_sets[3].smoothing_radius = 0;
+  option_sets[3].max_step_px = 0.4;  // many short segments: beyond the shortcut's record
+  int shortcut = 0, recut = 0, no_gate_failure = 0;
+  for (int trial = 0; trial < 320; ++trial) {
+    const int slots = trial % 2 == 0 ? 1 : 3;
+    const double outlier_rate = trial % 4 < 2 ? 0.0 : 0.02;
+    const ProfileFilterOptions& options = option_sets[static_cast<std::size_t>(trial / 4 % 4)];
+    const double gate_fail_rate = trial / 16 % 2 == 0 ? 0.01 : 0.0;
+    StripeProfile fast = randomProfile(rng, 1280, slots, outlier_rate, gate_fail_rate);
+    StripeProfile reference = fast;
+    const ProfileFilterStats a = filterProfile(fast, options);
+    const ProfileFilterStats b = filterProfileMultiPass(reference, options);
+    expectSameStats(a, b);
+    expectSameProfile(fast, reference);
+    (a.rescued + a.discontinuous == 0 ? shortcut : recut) += 1;
+    if (a.low_intensity + a.saturated + a.bad_width == 0 && slots == 1) ++no_gate_failure;
+    EXPECT_GT(a.kept, 0);
+  }
+  EXPECT_GE(shortcut, 60);  // both paths were exercised
+  EXPECT_GE(recut, 60);
+  EXPECT_GE(no_gate_failure, 60);
 }
 
 }  // namespace

@@ -285,6 +285,83 @@ TEST(StripeExtractor, VectorPathAgreesWithScalarPathOnSmoothStripes) {
   }
 }
 
+// Steep and saturated stripes: eight neighbouring columns' windows start 0 to about 20 rows
+// apart, so the vector path moves its lanes by every combination of the 1-, 2-, 4- and 8-row
+// steps (and falls back to per-lane reads beyond 15). Against the scalar double path and the
+// true centres, and bit for bit across instruction sets.
+TEST(StripeExtractor, VectorPathAgreesWithScalarPathOnSteepStripes) {
+  const int w = 1000, h = 300;
+  std::vector<double> centre(w);
+  for (int u = 0; u < w; ++u) centre[u] = 150.0 + 100.0 * std::sin(u * 0.025);  // <= 2.5 px/col
+  for (int amplitude : {200, 600}) {
+    test::Canvas canvas(w, h, 10.0);
+    test::addStripeAcrossColumns(canvas, centre, 1.6, amplitude);
+    const GrayImage image = test::quantize(canvas, 2.0, 120 + amplitude);
+    for (SubpixelMethod method : {SubpixelMethod::kGrayCentroid, SubpixelMethod::kSteger}) {
+      StripeExtractorOptions options;
+      options.method = method;
+      options.policy = PeakPolicy::kKeepAll;
+      options.max_candidates = 1;
+      StripeProfile scalar_path;
+      StripeExtractor(w, h, options).extract(image.view(), scalar_path);
+      options.policy = PeakPolicy::kStrongest;
+      options.simd = SimdLevel::kSse2;
+      StripeProfile reference;
+      StripeExtractor(w, h, options).extract(image.view(), reference);
+      for (SimdLevel level : {SimdLevel::kSse2, SimdLevel::kAvx2, SimdLevel::kAvx512}) {
+        if (!simdLevelSupported(level)) continue;
+        SCOPED_TRACE(::testing::Message()
+                     << name(method) << " " << amplitude << " " << toString(level));
+        options.simd = level;
+        StripeProfile vector_path;
+        StripeExtractor(w, h, options).extract(image.view(), vector_path);
+        EXPECT_EQ(vector_path.position_px, reference.position_px);  // bitwise
+        EXPECT_EQ(vector_path.width_px, reference.width_px);
+        EXPECT_EQ(vector_path.saturated_count, reference.saturated_count);
+        EXPECT_EQ(vector_path.status, reference.status);
+        double worst = 0.0;
+        for (int u = 0; u < w; ++u) {
+          ASSERT_EQ(vector_path.status[u], scalar_path.status[u]) << u;
+          ASSERT_TRUE(vector_path.valid(u)) << u;
+          EXPECT_EQ(vector_path.peak_intensity[u], scalar_path.peak_intensity[u]) << u;
+          EXPECT_EQ(vector_path.saturated_count[u], scalar_path.saturated_count[u]) << u;
+          EXPECT_LT(std::abs(vector_path.width_px[u] - scalar_path.width_px[u]), 1e-4) << u;
+          worst =
+              std::max(worst, std::abs(vector_path.position_px[u] - scalar_path.position_px[u]));
+          EXPECT_LT(std::abs(vector_path.position_px[u] - centre[u]), 0.15) << u;
+        }
+        EXPECT_LT(worst, 1e-4);
+      }
+    }
+  }
+}
+
+// extract() = findCoarsePeaks() + refinePeaks(): the sub-pixel step alone, run again on a profile
+// that holds another frame's points, gives the same profile bit for bit.
+TEST(StripeExtractor, RefinePeaksRepeatsTheSubpixelStepOfExtract) {
+  const Frame f = renderFrame(643, 120, 1.5, 200.0, 2.0, 130);
+  const Frame g = renderFrame(643, 120, 2.0, 255.0, 2.0, 131);
+  for (SubpixelMethod method : {SubpixelMethod::kGrayCentroid, SubpixelMethod::kSteger}) {
+    StripeExtractorOptions options;
+    options.method = method;
+    StripeExtractor extractor(643, 120, options);
+    StripeProfile extracted, refined;
+    extractor.extract(g.image.view(), refined);
+    extractor.extract(f.image.view(), extracted);
+    extractor.refinePeaks(f.image.view(), refined);
+    EXPECT_EQ(refined.status, extracted.status) << name(method);
+    EXPECT_EQ(refined.candidate_count, extracted.candidate_count) << name(method);
+    for (int u = 0; u < 643; ++u) {
+      if (!extracted.valid(u)) continue;
+      EXPECT_EQ(refined.position_px[u], extracted.position_px[u]) << u;
+      EXPECT_EQ(refined.width_px[u], extracted.width_px[u]) << u;
+      EXPECT_EQ(refined.peak_intensity[u], extracted.peak_intensity[u]) << u;
+      EXPECT_EQ(refined.saturated_count[u], extracted.saturated_count[u]) << u;
+    }
+    EXPECT_LT(compare(extracted, f.centre).max_abs, 0.1) << name(method);
+  }
+}
+
 TEST(StripeExtractor, InstructionSetsGiveIdenticalProfiles) {
   const Frame f = renderFrame(1283, 150, 1.7, 230.0, 3.0, 95);
   for (SubpixelMethod method : {SubpixelMethod::kGrayCentroid, SubpixelMethod::kSteger}) {

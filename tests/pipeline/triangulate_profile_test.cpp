@@ -6,6 +6,7 @@
 
 #include <array>
 #include <cmath>
+#include <cstring>
 #include <iostream>
 #include <random>
 
@@ -197,6 +198,73 @@ TEST(TriangulateProfile, GrazingRaysAreCountedAndToBaseIsTheRigidMove) {
   for (int i = 0; i < points.count; ++i) {
     EXPECT_LT((T_base_cam.inverse() * points.points_mm[i] - cam.points_mm[i]).norm(), 1e-9);
   }
+}
+
+// The fused move to the base frame against triangulateProfile + transformPoints, bit for bit, on
+// both scan axes, with several candidates per line, for every SIMD level of the fused path, with
+// gates that reject points inside the SIMD groups (their scalar fallback), and the records copied
+// from the profile.
+TEST(TriangulateProfile, FusedToBaseEqualsTriangulateThenTransformBitForBit) {
+  const calib::CameraModel camera = testCamera();
+  const calib::RayTable& rays = testRays();
+  const calib::LaserPlane plane = paperPlane();
+  Eigen::Isometry3d T_base_cam = Eigen::Isometry3d::Identity();
+  T_base_cam.linear() =
+      Eigen::AngleAxisd(-1.3, Eigen::Vector3d(0.3, 2, -1).normalized()).toRotationMatrix();
+  T_base_cam.translation() = Eigen::Vector3d(-412.7, 95.25, 1033.1);
+  calib::TriangulationOptions strict;  // rejects about half the points, grazing or too far
+  strict.min_ray_plane_angle_rad = 0.25;
+  strict.max_depth_mm = 170.0;
+  std::mt19937 rng(17);
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  int compared = 0, rejected = 0;
+  for (const calib::TriangulationOptions& options : {calib::TriangulationOptions{}, strict}) {
+    for (ScanAxis axis : {ScanAxis::kPerColumn, ScanAxis::kPerRow}) {
+      for (int slots : {1, 3}) {
+        const int lines = axis == ScanAxis::kPerColumn ? camera.width : camera.height;
+        const double span = axis == ScanAxis::kPerColumn ? camera.height - 1.0 : camera.width - 1.0;
+        StripeProfile profile;
+        profile.reset(axis, lines, slots);
+        for (int i = 0; i < lines * slots; ++i) {
+          profile.position_px[i] = unit(rng) < 0.02 ? -1.5 : span * unit(rng);  // some outside
+          profile.width_px[i] = static_cast<float>(2.0 + 5.0 * unit(rng));
+          profile.peak_intensity[i] = static_cast<std::uint8_t>(40 + i % 200);
+          profile.status[i] = unit(rng) < 0.9 ? PointStatus::kValid : PointStatus::kNoPeak;
+        }
+        ProfilePoints cam, base;
+        cam.reserve(lines);
+        base.reserve(lines);
+        const ProfileTriangulationStats a = triangulateProfile(profile, rays, plane, cam, options);
+        transformPoints(T_base_cam, cam);
+        rejected += a.input - a.outside_table - cam.count;
+        for (SimdLevel simd : {SimdLevel::kScalar, SimdLevel::kSse2, SimdLevel::kAvx2}) {
+          if (!simdLevelSupported(simd)) continue;
+          const ProfileTriangulationStats b =
+              triangulateProfileToBase(profile, rays, plane, T_base_cam, base, options, simd);
+          EXPECT_EQ(a.input, b.input);
+          EXPECT_EQ(a.outside_table, b.outside_table);
+          EXPECT_EQ(a.by_status, b.by_status);
+          EXPECT_GT(a.outside_table, 0);
+          ASSERT_EQ(cam.count, base.count);
+          ASSERT_GT(cam.count, lines / 8);
+          for (int i = 0; i < cam.count; ++i) {
+            ASSERT_EQ(std::memcmp(cam.points_mm[i].data(), base.points_mm[i].data(),
+                                  3 * sizeof(double)),
+                      0)
+                << i;
+            ASSERT_EQ(cam.line[i], base.line[i]);
+            const int slot = profile.index(base.line[i]);
+            ASSERT_TRUE(profile.valid(slot));
+            ASSERT_EQ(base.intensity[i], profile.peak_intensity[slot]);
+            ASSERT_EQ(base.width_px[i], profile.width_px[slot]);
+            ++compared;
+          }
+        }
+      }
+    }
+  }
+  EXPECT_GT(compared, 2000);
+  EXPECT_GT(rejected, 500);  // the fallback inside SIMD groups was exercised
 }
 
 }  // namespace
