@@ -331,7 +331,10 @@ void runBench(const BenchOptions& o) {
     // were most of every frame's latency (append 128 us of a p50 of 0.40 ms). Faults during the
     // run are counted and printed.
     pipeline::PointCloud live_cloud;
-    makeResident(live_cloud, static_cast<std::size_t>(n) * static_cast<std::size_t>(model.camera.width));
+    // At most one point per image line and frame (columns or rows, by the extractor's axis).
+    makeResident(live_cloud, static_cast<std::size_t>(n) *
+                                 static_cast<std::size_t>(
+                                     std::max(model.camera.width, model.camera.height)));
     // The producer thread "captures" the recording's first frames at the camera's rate (a copy
     // into the source's ring, as a camera driver would), with their recorded time stamps.
     pipeline::LiveSource source(
