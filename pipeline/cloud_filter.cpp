@@ -114,7 +114,9 @@ std::vector<int> outlierInliers(const PointCloud& cloud, const CloudFilterOption
     std::vector<float> distances(n, 0.0f);
     forEachPoint([&](std::size_t i, const float* d2) {
       double dist_sum = 0.0;
-      for (std::size_t j = 1; j < k; ++j) dist_sum += std::sqrt(d2[j]);
+      // PCL's unqualified sqrt of a float is the C library's double sqrt (checked: in namespace pcl
+      // with PCL's headers, decltype(sqrt(float)) is double), so the root is taken in double.
+      for (std::size_t j = 1; j < k; ++j) dist_sum += std::sqrt(static_cast<double>(d2[j]));
       distances[i] = static_cast<float>(dist_sum / mean_k);
     });
     double sum = 0, sq_sum = 0;
