@@ -11,7 +11,7 @@
 ///     (as pcl::VoxelGrid does), and each occupied cube keeps the ONE original point nearest to its
 ///     centroid, so the kept points are measured points with their own fields (a centroid has no
 ///     frame or line). Deterministic; the output stays in frame order.
-/// Both steps are timed. PCL stays inside the .cpp.
+/// Both steps are timed. FLANN stays inside the .cpp.
 
 #include <cstdint>
 
