@@ -279,8 +279,8 @@ TEST(PipelineAccuracy, TriangulatedPointsLieOnTheTrueSurface) {
     for (std::size_t f = 0; f < t.images.size(); ++f) {
       extractor.extract(t.images[f].view(), p);
       filterProfile(p);
-      triangulateProfile(p, rays, s.laser.plane, points);
-      transformPoints(t.T_base_cam[f], points);
+      // The frame pipeline's own step (triangulation fused with the move to the base frame).
+      triangulateProfileToBase(p, rays, s.laser.plane, t.T_base_cam[f], points);
       for (int i = 0; i < points.count; ++i) {
         double best = 1e300;
         for (const Triangle& tri : t.scene_base) {
