@@ -38,6 +38,21 @@ int segmentEnd(const StripeProfile& profile, int start, double max_step_px) {
   return l;
 }
 
+/// Calls f(begin, end) for every segment [begin, end) segmentEnd cuts, in line order. f may change
+/// the lines of its own segment (the next segment is cut after it returns).
+template <class F>
+void forEachSegment(const StripeProfile& profile, double max_step_px, const F& f) {
+  for (int start = 0; start < profile.line_count;) {
+    const int end = segmentEnd(profile, start, max_step_px);
+    if (end == start) {  // no valid point at `start`
+      ++start;
+      continue;
+    }
+    f(start, end);
+    start = end;
+  }
+}
+
 /// The median test of line l's slot 0, with the rescue by a later candidate.
 void checkContinuity(StripeProfile& profile, int l, int radius, const ProfileFilterOptions& options,
                      ProfileFilterStats& stats) {
@@ -176,18 +191,12 @@ void gateLine(StripeProfile& profile, int l, const ProfileFilterOptions& options
 // Step 2 on the segments found by segmentEnd.
 void checkShortSegments(StripeProfile& profile, int radius, const ProfileFilterOptions& options,
                         ProfileFilterStats& stats) {
-  const int lines = profile.line_count;
-  for (int start = 0; start < lines && radius > 0;) {
-    const int end = segmentEnd(profile, start, options.max_step_px);
-    if (end == start) {  // no valid point at `start`
-      ++start;
-      continue;
-    }
+  if (radius <= 0) return;
+  forEachSegment(profile, options.max_step_px, [&](int start, int end) {
     if (end - start < radius) {
       for (int l = start; l < end; ++l) checkContinuity(profile, l, radius, options, stats);
     }
-    start = end;
-  }
+  });
 }
 
 // Steps 3 and 4 with the segments recomputed before each, and the count of kept points.
@@ -196,30 +205,19 @@ void finishMultiPass(StripeProfile& profile, const ProfileFilterOptions& options
   const int lines = profile.line_count;
   // 3. Segments shorter than min_segment_lines.
   if (options.min_segment_lines > 1) {
-    for (int start = 0; start < lines;) {
-      const int end = segmentEnd(profile, start, options.max_step_px);
-      if (end == start) {
-        ++start;
-        continue;
-      }
+    forEachSegment(profile, options.max_step_px, [&](int start, int end) {
       if (end - start < options.min_segment_lines) {
         for (int l = start; l < end; ++l) profile.status[profile.index(l)] = PointStatus::kIsolated;
         stats.isolated += end - start;
       }
-      start = end;
-    }
+    });
   }
 
   // 4. Smoothing along the segments.
   const int smoothing = std::min(options.smoothing_radius, kMaxSmoothing);
-  for (int start = 0; start < lines && smoothing > 0;) {
-    const int end = segmentEnd(profile, start, options.max_step_px);
-    if (end == start) {
-      ++start;
-      continue;
-    }
-    smoothSegment(profile, start, end, smoothing);
-    start = end;
+  if (smoothing > 0) {
+    forEachSegment(profile, options.max_step_px,
+                   [&](int start, int end) { smoothSegment(profile, start, end, smoothing); });
   }
 
   for (int l = 0; l < lines; ++l) stats.kept += profile.valid(profile.index(l)) ? 1 : 0;
@@ -232,7 +230,7 @@ void checkOptions(const ProfileFilterOptions& options) {
   static_cast<void>(options);
 }
 
-// Segments [begin, end) of consecutive lines, as segmentEnd cuts them, recorded in one pass.
+// Segments [begin, end) of consecutive lines, as segmentEnd cuts them.
 struct Segment {
   int begin, end;
 };
@@ -257,39 +255,28 @@ ProfileFilterStats filterProfile(StripeProfile& profile, const ProfileFilterOpti
   ProfileFilterStats stats;
   const int lines = profile.line_count;
   const int slots = profile.slots_per_line;
-  const double max_step = options.max_step_px;
-  const double* position = profile.position_px.data();
 
-  // Step 1 line by line, and on its result the segments of step 2 (segmentEnd's cut: a segment
-  // ends before an invalid line or a step above max_step_px), in one pass.
+  // Step 1 (skipped when it would change nothing), then the segments of step 2, cut once.
+  const bool gates_change_nothing = slots == 1 && passesEveryGate(profile, options);
+  if (!gates_change_nothing) {
+    for (int l = 0, i0 = 0; l < lines; ++l, i0 += slots) {
+      if (profile.valid(i0)) ++stats.input;
+      gateLine(profile, l, options, stats);
+    }
+  }
   std::array<Segment, kMaxSegments> segments;
   int segment_count = 0;
   bool overflow = false;
-  int open = -1;  // first line of the segment being grown, -1: none
-  double previous = 0.0;
-  const auto close = [&](int end) {
-    if (open < 0) return;
+  int in_segments = 0;  // every valid slot-0 point lies in exactly one segment
+  forEachSegment(profile, options.max_step_px, [&](int begin, int end) {
+    in_segments += end - begin;
     if (segment_count < kMaxSegments) {
-      segments[static_cast<std::size_t>(segment_count++)] = {open, end};
+      segments[static_cast<std::size_t>(segment_count++)] = {begin, end};
     } else {
       overflow = true;
     }
-    open = -1;
-  };
-  const bool gates_change_nothing = slots == 1 && passesEveryGate(profile, options);
-  for (int l = 0, i0 = 0; l < lines; ++l, i0 += slots) {
-    if (profile.valid(i0)) ++stats.input;
-    if (!gates_change_nothing) gateLine(profile, l, options, stats);
-    if (!profile.valid(i0)) {
-      close(l);
-      continue;
-    }
-    const double p = position[i0];
-    if (open >= 0 && std::abs(p - previous) > max_step) close(l);
-    if (open < 0) open = l;
-    previous = p;
-  }
-  close(lines);
+  });
+  if (gates_change_nothing) stats.input = in_segments;
 
   // Step 2 on the short segments (their checks change their own lines only, so the segments cut
   // before the checks are the ones the multi-pass path cuts as it goes).
