@@ -71,18 +71,6 @@ Faults processFaults() {
   return {u.ru_minflt, u.ru_majflt};
 }
 
-// Sizes `cloud` for n points and writes every byte of its arrays once, so that appending up to n
-// points takes no page fault (Eigen's vectors are not initialised by resize(): assign a value).
-void makeResident(pipeline::PointCloud& cloud, std::size_t n) {
-  cloud = pipeline::PointCloud();
-  cloud.points_base_mm.assign(n, Eigen::Vector3d::Zero());
-  cloud.frame.assign(n, 0);
-  cloud.line.assign(n, 0);
-  cloud.intensity.assign(n, 0);
-  cloud.width_px.assign(n, 0.0f);
-  cloud.clear();  // the capacity stays
-}
-
 // One timed run of one variant.
 struct Run {
   double frames_per_s = 0.0;
@@ -228,8 +216,8 @@ void runBench(const BenchOptions& o) {
   // The scan's cloud, resident before the first run (FramePipeline::run reserves frames x
   // max(width, height) points; every run then appends into the same pages).
   pipeline::PointCloud cloud;
-  makeResident(cloud, static_cast<std::size_t>(recording.info.frame_count) *
-                          static_cast<std::size_t>(std::max(model.camera.width, model.camera.height)));
+  cloud.reserveResident(static_cast<std::size_t>(recording.info.frame_count) *
+                        static_cast<std::size_t>(std::max(model.camera.width, model.camera.height)));
   pipeline::FramePipelineStats lscan_stats;
   const auto lscanRun = [&]() {
     pipeline::RecordingSource source(recording, reader);
@@ -332,9 +320,9 @@ void runBench(const BenchOptions& o) {
     // run are counted and printed.
     pipeline::PointCloud live_cloud;
     // At most one point per image line and frame (columns or rows, by the extractor's axis).
-    makeResident(live_cloud, static_cast<std::size_t>(n) *
-                                 static_cast<std::size_t>(
-                                     std::max(model.camera.width, model.camera.height)));
+    live_cloud.reserveResident(static_cast<std::size_t>(n) *
+                               static_cast<std::size_t>(
+                                   std::max(model.camera.width, model.camera.height)));
     // The producer thread "captures" the recording's first frames at the camera's rate (a copy
     // into the source's ring, as a camera driver would), with their recorded time stamps.
     pipeline::LiveSource source(

@@ -9,6 +9,7 @@
 
 #include "calib/input_error.hpp"
 #include "calib/plane_fit.hpp"
+#include "calib/resident.hpp"
 #include "registration/icp.hpp"
 
 namespace lscan::apps {
@@ -58,18 +59,10 @@ Eigen::Vector3d defaultViewpointBaseMm(std::span<const Eigen::Vector3d> points_b
 }
 
 void MeasurementWorkspace::reserve(std::size_t points_count) {
-  // assign() writes every element: the pages are mapped here, not in a later measurement.
-  if (points.capacity() < points_count) {
-    points = {};
-    points.assign(points_count, Eigen::Vector3d::Zero());
-    points.clear();
-  }
-  for (std::vector<double>* buffer : {&signed_mm, &values}) {
-    if (buffer->capacity() >= points_count) continue;
-    *buffer = {};
-    buffer->assign(points_count, 0.0);
-    buffer->clear();
-  }
+  // The pages are mapped here, not in a later measurement.
+  reserveResident(points, points_count, Eigen::Vector3d::Zero().eval());
+  reserveResident(signed_mm, points_count, 0.0);
+  reserveResident(values, points_count, 0.0);
 }
 
 SupportPlaneCrop cropSupportPlane(std::vector<Eigen::Vector3d>& points_base_mm,

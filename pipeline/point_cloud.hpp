@@ -28,6 +28,9 @@ struct PointCloud {
   std::size_t size() const { return points_base_mm.size(); }
   bool empty() const { return points_base_mm.empty(); }
   void reserve(std::size_t n);
+  /// reserve(n) with every page of the arrays mapped now (calib/resident.hpp), so that appending
+  /// up to n points takes no page fault. Clears the cloud.
+  void reserveResident(std::size_t n);
   void clear();
 };
 

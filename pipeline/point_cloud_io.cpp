@@ -13,6 +13,7 @@
 #include <system_error>
 
 #include "calib/input_error.hpp"
+#include "calib/resident.hpp"
 #include "pipeline/point_cloud.hpp"
 
 namespace lscan::pipeline {
@@ -80,6 +81,15 @@ void PointCloud::reserve(std::size_t n) {
   line.reserve(n);
   intensity.reserve(n);
   width_px.reserve(n);
+}
+
+void PointCloud::reserveResident(std::size_t n) {
+  clear();
+  lscan::reserveResident(points_base_mm, n, Eigen::Vector3d::Zero().eval());
+  lscan::reserveResident(frame, n, std::uint32_t{0});
+  lscan::reserveResident(line, n, std::uint16_t{0});
+  lscan::reserveResident(intensity, n, std::uint8_t{0});
+  lscan::reserveResident(width_px, n, 0.0f);
 }
 
 void PointCloud::clear() {
