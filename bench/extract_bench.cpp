@@ -190,6 +190,9 @@ BENCHMARK_CAPTURE(BM_Refine, centroid_avx2_hot, kCentroid, kAvx2, false);
 BENCHMARK_CAPTURE(BM_Refine, steger_sse2_hot, kSteger, kSse2, false);
 BENCHMARK_CAPTURE(BM_Refine, steger_avx2_hot, kSteger, kAvx2, false);
 BENCHMARK_CAPTURE(BM_Refine, steger_avx2_cold, kSteger, kAvx2, true);
+BENCHMARK_CAPTURE(BM_Refine, centroid_avx512_hot, kCentroid, kAvx512, false);
+BENCHMARK_CAPTURE(BM_Refine, steger_avx512_hot, kSteger, kAvx512, false);
+BENCHMARK_CAPTURE(BM_Refine, steger_avx512_cold, kSteger, kAvx512, true);
 BENCHMARK_CAPTURE(BM_Extract, steger_nearest_avx2_hot, kSteger, PeakPolicy::kNearestToNeighbours,
                   kAvx2, false, false);
 BENCHMARK_CAPTURE(BM_Extract, steger_filter_avx2_hot, kSteger, PeakPolicy::kStrongest, kAvx2, false,

@@ -25,8 +25,9 @@
 
 namespace lscan::pipeline {
 
-/// Instruction sets, narrowest first. kAvx512 (AVX-512F + BW) uses the AVX2 kernels except for
-/// sumBytes: on Zen 4 (512-bit operations double-pumped) 256-bit loads read a cold frame faster.
+/// Instruction sets, narrowest first. kAvx512 (AVX-512F + BW) has its own sumBytes and sub-pixel
+/// kernel (pipeline/stripe_extractor.hpp); the coarse pass uses the AVX2 kernels, whose 256-bit
+/// loads read a cold frame faster here than 512-bit ones (measured on Zen 4 and Zen 5).
 enum class SimdLevel : std::uint8_t { kScalar, kSse2, kAvx2, kAvx512 };
 std::string_view toString(SimdLevel level);
 

@@ -402,6 +402,30 @@ FramePipeline::FramePipeline(const calib::SensorModel& model, const FramePipelin
 
 FramePipeline::~FramePipeline() = default;
 
+namespace {
+
+// Slot 0's extraction verdicts of every line. One compare per verdict and line, no branch: with
+// one slot per line (the usual case) the loop vectorises.
+void countVerdicts(const StripeProfile& profile, int& valid, int& no_peak, int& refine_failed) {
+  const PointStatus* status = profile.status.data();
+  const std::ptrdiff_t step = profile.slots_per_line;
+  const auto count = [&](std::ptrdiff_t stride) {
+    for (std::ptrdiff_t l = 0; l < profile.line_count; ++l) {
+      const PointStatus v = status[l * stride];
+      valid += v == PointStatus::kValid;
+      no_peak += v == PointStatus::kNoPeak;
+      refine_failed += v == PointStatus::kRefineFailed;
+    }
+  };
+  if (step == 1) {
+    count(1);
+  } else {
+    count(step);
+  }
+}
+
+}  // namespace
+
 void FramePipeline::process(Slot& s) const {
   s.no_peak = s.refine_failed = s.extracted = 0;
   s.filter = {};
@@ -413,21 +437,7 @@ void FramePipeline::process(Slot& s) const {
 
   std::int64_t t0 = nowNs();
   s.extractor.extract(s.frame.image, s.profile);
-  for (int l = 0; l < s.profile.line_count; ++l) {
-    switch (s.profile.status[s.profile.index(l)]) {
-      case PointStatus::kValid:
-        ++s.extracted;
-        break;
-      case PointStatus::kNoPeak:
-        ++s.no_peak;
-        break;
-      case PointStatus::kRefineFailed:
-        ++s.refine_failed;
-        break;
-      default:
-        break;
-    }
-  }
+  countVerdicts(s.profile, s.extracted, s.no_peak, s.refine_failed);
   std::int64_t t1 = nowNs();
   s.times.extract_ns = t1 - t0;
 

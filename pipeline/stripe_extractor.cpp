@@ -406,7 +406,12 @@ void StripeExtractor::extractStrongest(const ImageView& image, StripeProfile& pr
                                   profile.candidate_count.data(),
                                   scalar_lines_.data()};
   int scalar = 0;
-  if (options_.simd == SimdLevel::kAvx2 || options_.simd == SimdLevel::kAvx512) {
+  if (options_.simd == SimdLevel::kAvx512) {
+#if defined(LSCAN_PIPELINE_HAVE_AVX2_TU)
+    scalar = detail::refineLinesAvx512(params, coarse_.max_value.data(), coarse_.peak.data(),
+                                       lines, out);
+#endif
+  } else if (options_.simd == SimdLevel::kAvx2) {
 #if defined(LSCAN_PIPELINE_HAVE_AVX2_TU)
     scalar =
         detail::refineLinesAvx2(params, coarse_.max_value.data(), coarse_.peak.data(), lines, out);

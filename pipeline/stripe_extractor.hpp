@@ -22,11 +22,11 @@
 /// Several peaks in a line (reflections) are resolved by PeakPolicy. Each point carries its peak
 /// intensity, FWHM width and the number of saturated pixels (pipeline/stripe_profile.hpp).
 ///
-/// For kStrongest the sub-pixel step runs on eight lines at a time in float (AVX2 or the baseline
-/// vector unit, by `simd`; both give the same bits), reads only the pixels it uses (+-11 px for
-/// the defaults) and writes the profile directly; lines it does not cover (near the border,
-/// saturated plateaus, Steger zeros more than a pixel from the peak) take the scalar double path,
-/// which the other policies use throughout. The two agree within 1e-6 px (tests/pipeline).
+/// For kStrongest the sub-pixel step runs on sixteen (AVX-512), eight (AVX2) or four (the baseline
+/// vector unit) lines at a time in float, by `simd`; all give the same bits. It reads only the
+/// pixels it uses (+-11 px for the defaults) and writes the profile directly; lines it does not
+/// cover (near the border, saturated plateaus, Steger zeros more than a pixel from the peak) take
+/// the scalar double path, which the other policies use throughout. The two agree within 1e-6 px (tests/pipeline).
 ///
 /// A StripeExtractor holds scratch buffers: use one per thread. extract() does not allocate.
 

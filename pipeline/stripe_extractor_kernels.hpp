@@ -1,10 +1,11 @@
 #pragma once
-// Private to lscan_pipeline: the sub-pixel step of StripeExtractor for the kStrongest policy, eight
-// image lines at a time (one float lane per line), writing the profile directly. The body
-// (stripe_extractor_kernels.inc) is compiled twice: for the x86-64 baseline
-// (stripe_extractor.cpp) and with -mavx2 (stripe_extractor_avx2.cpp, called only when the CPU has
-// AVX2). It uses only the compiler's vector operations (no FMA, no library calls; selects pick one
-// of two values exactly), so both give bit-identical results.
+// Private to lscan_pipeline: the sub-pixel step of StripeExtractor for the kStrongest policy, four,
+// eight or sixteen image lines at a time (one float lane per line), writing the profile directly.
+// The body (stripe_extractor_kernels.inc) is compiled three times: for the x86-64 baseline
+// (stripe_extractor.cpp), with -mavx2 (stripe_extractor_avx2.cpp) and with -mavx512f -mavx512bw
+// -ffp-contract=off (stripe_extractor_avx512.cpp), the last two called only when the CPU has those
+// instruction sets. It uses only the compiler's vector operations (no FMA, no library calls;
+// selects pick one of two values exactly), so all give bit-identical results.
 //
 // Per line with a coarse peak p (the first maximum of the line, value m), the pixels
 // w[j] = I(p - A + j), j = 0 .. 2A, are read once (A = reach: what the vector path needs, below
@@ -28,7 +29,7 @@
 
 namespace lscan::pipeline::detail {
 
-inline constexpr int kRefineMaxLanes = 8;
+inline constexpr int kRefineMaxLanes = 16;
 inline constexpr int kRefineMaxWindow = 127;  // 2 * window_half + 1 at most
 inline constexpr int kRefineMaxRadius = 24;   // Steger kernel radius at most (ceil(4 * 6))
 inline constexpr int kRefineWidthWalk = 10;   // FWHM walk, as refine()
@@ -79,5 +80,7 @@ int refineLinesBaseline(const RefineParams& params, const std::uint8_t* max_valu
                         const std::uint16_t* peak, int lines, const RefineOutputs& out);
 int refineLinesAvx2(const RefineParams& params, const std::uint8_t* max_value,
                     const std::uint16_t* peak, int lines, const RefineOutputs& out);
+int refineLinesAvx512(const RefineParams& params, const std::uint8_t* max_value,
+                      const std::uint16_t* peak, int lines, const RefineOutputs& out);
 
 }  // namespace lscan::pipeline::detail

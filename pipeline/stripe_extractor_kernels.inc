@@ -1,7 +1,8 @@
 // The body of detail::refineLines* (see stripe_extractor_kernels.hpp), included once per
 // instruction set with these macros defined:
 //   LSCAN_REFINE_LINES         the function's name;
-//   LSCAN_REFINE_LANES         lines per vector (8 for AVX2, 4 for SSE2: native widths);
+//   LSCAN_REFINE_LANES         lines per vector (16 for AVX-512, 8 for AVX2, 4 for SSE2: native
+//                              widths);
 //   LSCAN_REFINE_LOAD(dst, s)  LSCAN_REFINE_LANES bytes at s to the floats of dst;
 //   LSCAN_SELECT(mask, a, b)   mask ? a : b per lane (mask lanes 0 or -1) for float vectors;
 //   LSCAN_REFINE_MASK(mask)    the lanes of an int mask vector as the bits of an int.
@@ -20,19 +21,34 @@ typedef std::uint8_t RefineVu8 __attribute__((vector_size(LSCAN_REFINE_LANES)));
 }  // namespace
 
 // Horizontal minimum and maximum of an int vector, by halving.
-#if LSCAN_REFINE_LANES == 8
+#if LSCAN_REFINE_LANES == 16
+#define LSCAN_REFINE_OCTETS(v) \
+  __builtin_shufflevector((v), (v), 8, 9, 10, 11, 12, 13, 14, 15, 0, 1, 2, 3, 4, 5, 6, 7)
+#define LSCAN_REFINE_HALVES(v) \
+  __builtin_shufflevector((v), (v), 4, 5, 6, 7, 0, 1, 2, 3, 12, 13, 14, 15, 8, 9, 10, 11)
+#define LSCAN_REFINE_PAIRS(v) \
+  __builtin_shufflevector((v), (v), 2, 3, 0, 1, 6, 7, 4, 5, 10, 11, 8, 9, 14, 15, 12, 13)
+#define LSCAN_REFINE_NEIGHBOURS(v) \
+  __builtin_shufflevector((v), (v), 1, 0, 3, 2, 5, 4, 7, 6, 9, 8, 11, 10, 13, 12, 15, 14)
+#elif LSCAN_REFINE_LANES == 8
+#define LSCAN_REFINE_OCTETS(v) (v)
+#define LSCAN_REFINE_HALVES(v) __builtin_shufflevector((v), (v), 4, 5, 6, 7, 0, 1, 2, 3)
 #define LSCAN_REFINE_HALVES(v) __builtin_shufflevector((v), (v), 4, 5, 6, 7, 0, 1, 2, 3)
 #define LSCAN_REFINE_PAIRS(v) __builtin_shufflevector((v), (v), 2, 3, 0, 1, 6, 7, 4, 5)
 #define LSCAN_REFINE_NEIGHBOURS(v) __builtin_shufflevector((v), (v), 1, 0, 3, 2, 5, 4, 7, 6)
 #elif LSCAN_REFINE_LANES == 4
+#define LSCAN_REFINE_OCTETS(v) (v)
 #define LSCAN_REFINE_HALVES(v) (v)
 #define LSCAN_REFINE_PAIRS(v) __builtin_shufflevector((v), (v), 2, 3, 0, 1)
 #define LSCAN_REFINE_NEIGHBOURS(v) __builtin_shufflevector((v), (v), 1, 0, 3, 2)
 #endif
 #define LSCAN_REFINE_REDUCE(v, op)                     \
   [](RefineVi x_) {                                    \
-    RefineVi y_ = LSCAN_REFINE_HALVES(x_);             \
+    RefineVi y_ = LSCAN_REFINE_OCTETS(x_);             \
     RefineVi keep_ = x_ op y_;                         \
+    x_ = (keep_ & x_) | (~keep_ & y_);                 \
+    y_ = LSCAN_REFINE_HALVES(x_);                      \
+    keep_ = x_ op y_;                                  \
     x_ = (keep_ & x_) | (~keep_ & y_);                 \
     y_ = LSCAN_REFINE_PAIRS(x_);                       \
     keep_ = x_ op y_;                                  \
@@ -295,6 +311,7 @@ int LSCAN_REFINE_LINES(const RefineParams& p, const std::uint8_t* max_value,
   return scalar_count;
 }
 
+#undef LSCAN_REFINE_OCTETS
 #undef LSCAN_REFINE_HALVES
 #undef LSCAN_REFINE_PAIRS
 #undef LSCAN_REFINE_NEIGHBOURS

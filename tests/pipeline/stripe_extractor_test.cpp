@@ -285,10 +285,10 @@ TEST(StripeExtractor, VectorPathAgreesWithScalarPathOnSmoothStripes) {
   }
 }
 
-// Steep and saturated stripes: eight neighbouring columns' windows start 0 to about 20 rows
-// apart, so the vector path moves its lanes by every combination of the 1-, 2-, 4- and 8-row
-// steps (and falls back to per-lane reads beyond 15). Against the scalar double path and the
-// true centres, and bit for bit across instruction sets.
+// Steep and saturated stripes: the windows of eight (AVX2) or sixteen (AVX-512) neighbouring
+// columns start 0 to about 20 (40) rows apart, so the vector path moves its lanes by every
+// combination of the 1-, 2-, 4- and 8-row steps (and falls back to per-lane reads beyond 15).
+// Against the scalar double path and the true centres, and bit for bit across instruction sets.
 TEST(StripeExtractor, VectorPathAgreesWithScalarPathOnSteepStripes) {
   const int w = 1000, h = 300;
   std::vector<double> centre(w);
