@@ -17,6 +17,7 @@
 #include <thread>
 #include <vector>
 
+#include "calib/resident.hpp"
 #include "pipeline/triangulate_profile.hpp"
 
 namespace lscan::pipeline {
@@ -66,6 +67,10 @@ bool RecordingSource::stableViews() const {
 
 long RecordingSource::sizeHint() const { return reader_->frameCount(); }
 
+FrameSize RecordingSource::frameSizeHint() const {
+  return {recording_->info.width, recording_->info.height};
+}
+
 // ---- LiveSource ----
 
 struct LiveSource::Impl {
@@ -78,6 +83,7 @@ struct LiveSource::Impl {
 
   CaptureFunction capture;
   LiveSourceOptions options;
+  FrameSize size;
   std::vector<GrayImage> images;  // buffer_frames + 2 (one held by the consumer, one filling)
   std::vector<int> free_slots;    // capacity reserved once
   std::vector<Queued> queue;      // ring of buffer_frames entries
@@ -147,10 +153,11 @@ LiveSource::LiveSource(int width, int height, CaptureFunction capture,
   m.free_slots.reserve(static_cast<std::size_t>(slots));
   for (int i = slots - 1; i >= 0; --i) m.free_slots.push_back(i);
   m.queue.resize(static_cast<std::size_t>(options.buffer_frames));
-  m.producer = std::thread([&m] { m.produce(); });
+  m.size = {width, height};
 }
 
 LiveSource::~LiveSource() {
+  if (!impl_->producer.joinable()) return;  // never started
   {
     std::lock_guard lock(impl_->mutex);
     impl_->stop = true;
@@ -159,8 +166,12 @@ LiveSource::~LiveSource() {
   impl_->producer.join();
 }
 
+FrameSize LiveSource::frameSizeHint() const { return impl_->size; }
+
 bool LiveSource::next(Frame& frame) {
   Impl& m = *impl_;
+  // next() runs on one thread at a time: the first call starts the stream.
+  if (!m.producer.joinable()) m.producer = std::thread([&m] { m.produce(); });
   std::unique_lock lock(m.mutex);
   if (m.held >= 0) {
     m.free_slots.push_back(m.held);
@@ -237,10 +248,18 @@ FrameLoopStats frameLoop(FrameSource& source, const FrameLoopOptions& options,
   stats.threads = plan.threads;
   stats.tokens = plan.tokens;
   // Latency and its parts per frame; reserved once (a live source of unknown length may grow them).
+  // Resident before the first frame: a first touch of a page costs a page fault (resident.hpp).
   std::array<std::vector<std::int64_t>, 5> latencies;  // total, fetch, queue, work, output
-  for (auto& v : latencies) v.reserve(static_cast<std::size_t>(std::max(4096L, source.sizeHint())));
+  for (auto& v : latencies) {
+    reserveResident(v, static_cast<std::size_t>(std::max(4096L, source.sizeHint())),
+                    std::int64_t{0});
+  }
   const bool copy = !source.stableViews();
   std::vector<LoopSlot> pool(static_cast<std::size_t>(plan.tokens));
+  // The image copies too, when the source tells the frames' size before the first one.
+  if (const FrameSize size = source.frameSizeHint(); copy && size.width > 0 && size.height > 0) {
+    for (LoopSlot& slot : pool) slot.copy = GrayImage(size.width, size.height);
+  }
   const auto doWork = [&](int k) {
     LoopSlot& slot = pool[static_cast<std::size_t>(k)];
     slot.work_start_ns = nowNs();

@@ -41,6 +41,12 @@ struct Frame {
 /// steady_clock now in ns, the clock of Frame::available_ns and of every latency.
 std::int64_t steadyNowNs();
 
+/// Width and height of a source's frames; {0, 0} when not known in advance.
+struct FrameSize {
+  int width = 0;
+  int height = 0;
+};
+
 /// Where frames come from. next() is called from one thread at a time, in order.
 class FrameSource {
  public:
@@ -52,6 +58,9 @@ class FrameSource {
   virtual bool stableViews() const = 0;
   /// Total number of frames when known, else -1 (used to size buffers and for progress).
   virtual long sizeHint() const { return -1; }
+  /// The size of every frame when known before the first next(), so that the pipeline allocates
+  /// its image copies up front (not while the first frames wait); {0, 0} when not known.
+  virtual FrameSize frameSizeHint() const { return {}; }
 };
 
 /// The frames of a scan recording, in order (frames.raw memory-mapped: stable views; PNG frames
@@ -65,6 +74,7 @@ class RecordingSource : public FrameSource {
   bool next(Frame& frame) override;
   bool stableViews() const override;
   long sizeHint() const override;
+  FrameSize frameSizeHint() const override;
 
  private:
   const calib::ScanRecording* recording_;
@@ -91,8 +101,10 @@ using CaptureFunction =
     std::function<bool(std::uint32_t index, GrayImage& image, std::int64_t& t_ns)>;
 
 /// A camera-like source: a producer thread captures frames at a fixed rate into a ring of
-/// buffer_frames + 2 images (allocated once). A frame's view stays valid until the next next()
-/// call. The destructor stops the producer and joins it.
+/// buffer_frames + 2 images (allocated once). The stream starts at the first next() call, as a
+/// camera's acquisition starts when its consumer is ready: what the consumer allocates before it
+/// delays no frame. A frame's view stays valid until the next next() call. The destructor stops
+/// the producer and joins it.
 class LiveSource : public FrameSource {
  public:
   LiveSource(int width, int height, CaptureFunction capture, const LiveSourceOptions& options = {});
@@ -102,6 +114,7 @@ class LiveSource : public FrameSource {
 
   bool next(Frame& frame) override;
   bool stableViews() const override { return false; }
+  FrameSize frameSizeHint() const override;
   /// Frames dropped so far (kDropOldest) and captured so far.
   long dropped() const;
   long captured() const;

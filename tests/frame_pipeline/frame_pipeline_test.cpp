@@ -6,10 +6,12 @@
 #include <gtest/gtest.h>
 
 #include <atomic>
+#include <chrono>
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
 #include <iostream>
+#include <thread>
 
 #include "calib/input_error.hpp"
 #include "calib/sensor_model_io.hpp"
@@ -341,6 +343,37 @@ TEST(LiveSource, BlockingPolicyLosesNoFrame) {
   EXPECT_EQ(parallel.stats.frames, f.spec.frame_count);
   EXPECT_EQ(parallel.stats.frames_rejected, serial.stats.frames_rejected);
   expectIdentical(serial.cloud, parallel.cloud);
+}
+
+// The stream starts at the first next(): before it nothing is captured (so a pipeline's set-up
+// delays no frame), and a source never read stops cleanly. The size is known up front.
+TEST(LiveSource, StreamStartsAtTheFirstNext) {
+  std::atomic<int> calls{0};
+  const auto capture = [&calls](std::uint32_t index, GrayImage& image, std::int64_t& t_ns) {
+    ++calls;
+    image.pixels[0] = static_cast<std::uint8_t>(index);
+    t_ns = 1'000'000 * static_cast<std::int64_t>(index + 1);
+    return index < 3;
+  };
+  LiveSourceOptions live;
+  live.rate_hz = 0.0;  // as fast as it can, once started
+  {
+    LiveSource unread(64, 48, capture, live);
+    EXPECT_EQ(unread.frameSizeHint().width, 64);
+    EXPECT_EQ(unread.frameSizeHint().height, 48);
+  }
+  LiveSource source(64, 48, capture, live);
+  std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  EXPECT_EQ(calls.load(), 0);
+  EXPECT_EQ(source.captured(), 0);
+  Frame frame;
+  std::vector<std::uint32_t> indices;
+  while (source.next(frame)) {
+    EXPECT_EQ(frame.image.data[0], frame.index);
+    indices.push_back(frame.index);
+  }
+  EXPECT_EQ(indices, (std::vector<std::uint32_t>{0, 1, 2}));
+  EXPECT_EQ(source.captured(), 3);
 }
 
 TEST(LiveSource, DropOldestPolicyCountsEveryLostFrame) {
