@@ -320,11 +320,16 @@ ProfileTriangulationStats triangulateColumns(const StripeProfile& profile,
     }
   }
   for (; j < m; ++j) scalarPoint(j);
-  // 3. The records of the kept points.
+  // 3. The records of the kept points (through plain pointers: a store to a byte may alias a
+  // vector's own pointer, which would then be reloaded at every point).
+  const std::uint8_t* peak_intensity = profile.peak_intensity.data();
+  const float* peak_width = profile.width_px.data();
+  std::uint8_t* out_intensity = out.intensity.data();
+  float* out_width = out.width_px.data();
   for (int k = 0; k < count; ++k) {
     const std::size_t i = static_cast<std::size_t>(line[k]) * static_cast<std::size_t>(slots);
-    out.intensity[k] = profile.peak_intensity[i];
-    out.width_px[k] = profile.width_px[i];
+    out_intensity[k] = peak_intensity[i];
+    out_width[k] = peak_width[i];
   }
   out.count = count;
   return stats;
