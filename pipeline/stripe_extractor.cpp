@@ -48,11 +48,6 @@ namespace detail {
 #define LSCAN_REFINE_LINES refineLinesBaseline
 #define LSCAN_REFINE_LANES 4
 #include "pipeline/stripe_extractor_kernels.inc"
-#undef LSCAN_REFINE_LINES
-#undef LSCAN_REFINE_LANES
-#undef LSCAN_REFINE_LOAD
-#undef LSCAN_SELECT
-#undef LSCAN_REFINE_MASK
 
 }  // namespace detail
 

@@ -20,10 +20,5 @@ namespace lscan::pipeline::detail {
 #define LSCAN_REFINE_LINES refineLinesAvx2
 #define LSCAN_REFINE_LANES 8
 #include "pipeline/stripe_extractor_kernels.inc"
-#undef LSCAN_REFINE_LINES
-#undef LSCAN_REFINE_LANES
-#undef LSCAN_REFINE_LOAD
-#undef LSCAN_SELECT
-#undef LSCAN_REFINE_MASK
 
 }  // namespace lscan::pipeline::detail

@@ -38,10 +38,5 @@ inline __mmask16 signBits16(__m512i x) {
 }  // namespace
 
 #include "pipeline/stripe_extractor_kernels.inc"
-#undef LSCAN_REFINE_LINES
-#undef LSCAN_REFINE_LANES
-#undef LSCAN_REFINE_LOAD
-#undef LSCAN_SELECT
-#undef LSCAN_REFINE_MASK
 
 }  // namespace lscan::pipeline::detail

@@ -6,6 +6,7 @@
 //   LSCAN_REFINE_LOAD(dst, s)  LSCAN_REFINE_LANES bytes at s to the floats of dst;
 //   LSCAN_SELECT(mask, a, b)   mask ? a : b per lane (mask lanes 0 or -1) for float vectors;
 //   LSCAN_REFINE_MASK(mask)    the lanes of an int mask vector as the bits of an int.
+// It undefines the five at its end.
 // Every lane computes the same operations, so the lane count does not change results. Only the
 // compiler's vector operations, intrinsics and plain loops: nothing with external linkage is
 // instantiated here, so no AVX2 code can be merged into the baseline's inline functions.
@@ -318,3 +319,9 @@ int LSCAN_REFINE_LINES(const RefineParams& p, const std::uint8_t* max_value,
 #undef LSCAN_REFINE_REDUCE
 #undef LSCAN_REFINE_HMIN
 #undef LSCAN_REFINE_HMAX
+// The includer's macros, so that the next instance starts clean.
+#undef LSCAN_REFINE_LINES
+#undef LSCAN_REFINE_LANES
+#undef LSCAN_REFINE_LOAD
+#undef LSCAN_SELECT
+#undef LSCAN_REFINE_MASK
