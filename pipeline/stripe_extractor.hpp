@@ -26,7 +26,8 @@
 /// vector unit) lines at a time in float, by `simd`; all give the same bits. It reads only the
 /// pixels it uses (+-11 px for the defaults) and writes the profile directly; lines it does not
 /// cover (near the border, saturated plateaus, Steger zeros more than a pixel from the peak) take
-/// the scalar double path, which the other policies use throughout. The two agree within 1e-6 px (tests/pipeline).
+/// the scalar double path, which the other policies use throughout. The two agree within 1e-6 px
+/// (tests/pipeline).
 ///
 /// A StripeExtractor holds scratch buffers: use one per thread. extract() does not allocate.
 
