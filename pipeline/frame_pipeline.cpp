@@ -423,23 +423,13 @@ FramePipeline::~FramePipeline() = default;
 
 namespace {
 
-// Slot 0's extraction verdicts of every line. One compare per verdict and line, no branch: with
-// one slot per line (the usual case) the loop vectorises.
+// Slot 0's extraction verdicts of every line, one compare per verdict and line (no branch).
 void countVerdicts(const StripeProfile& profile, int& valid, int& no_peak, int& refine_failed) {
-  const PointStatus* status = profile.status.data();
-  const std::ptrdiff_t step = profile.slots_per_line;
-  const auto count = [&](std::ptrdiff_t stride) {
-    for (std::ptrdiff_t l = 0; l < profile.line_count; ++l) {
-      const PointStatus v = status[l * stride];
-      valid += v == PointStatus::kValid;
-      no_peak += v == PointStatus::kNoPeak;
-      refine_failed += v == PointStatus::kRefineFailed;
-    }
-  };
-  if (step == 1) {
-    count(1);
-  } else {
-    count(step);
+  for (int l = 0; l < profile.line_count; ++l) {
+    const PointStatus v = profile.status[static_cast<std::size_t>(profile.index(l))];
+    valid += v == PointStatus::kValid;
+    no_peak += v == PointStatus::kNoPeak;
+    refine_failed += v == PointStatus::kRefineFailed;
   }
 }
 
