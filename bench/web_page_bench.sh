@@ -116,7 +116,7 @@ if [[ "$parts" == *" 3 "* ]] && [ "$soak_s" -gt 0 ]; then
   start_line soak $((soak_s + 120))
   (while kill -0 "$run_pid" 2>/dev/null; do
      echo "$(date +%s) $(awk '/VmRSS/ {print $2}' /proc/$run_pid/status 2>/dev/null)" >>"$tmp/rss.txt"
-     sleep 30
+     sleep ${RSS_EVERY_S:-30}
    done) &
   pids+=($!)
   node "$src/tests/web/drive_page.mjs" "$chromium" "$url" "$tmp/soak.png" 60 "$soak_s" >"$tmp/soak.json" || true

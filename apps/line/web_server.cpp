@@ -14,7 +14,7 @@ namespace lscan::apps {
 namespace {
 
 struct StaticFile {
-  std::string content;
+  std::shared_ptr<const std::string> content;
   std::string mime;
 };
 
@@ -47,6 +47,22 @@ long parseId(const std::string& s) {
   return v;
 }
 
+/// Sends `body` as it is. cpp-httplib compresses a body set with set_content whenever the client
+/// accepts it, brotli first, at brotli's highest quality: tens of megabytes of encoder state and
+/// some 100 ms of CPU per 150 kB live view, on the line's own machine, in each of the server's
+/// threads (each thread's allocator arena then keeps its peak: lscan's memory grew by hundreds of
+/// megabytes with one browser open). A body handed over by a content provider of known length is
+/// sent uncompressed, with its Content-Length, ranges and HEAD served as before.
+void sendUncompressed(httplib::Response& res, std::shared_ptr<const std::string> body,
+                      const std::string& mime) {
+  const std::size_t size = body->size();
+  res.set_content_provider(
+      size, mime, [body = std::move(body)](std::size_t offset, std::size_t length,
+                                           httplib::DataSink& sink) {
+        return sink.write(body->data() + offset, length);
+      });
+}
+
 }  // namespace
 
 bool isLoopbackAddress(const std::string& host) {
@@ -72,7 +88,8 @@ WebServer::WebServer(const WebServerOptions& options, const LineBoard& board,
   // Every file the page needs is read now: a missing one is an error at start, not a 404 later.
   for (const char* name : {"index.html", "app.js", "style.css"}) {
     const std::filesystem::path p = options.web_root / name;
-    m.files["/" + std::string(name)] = {readWholeFile(p), mimeOf(p)};
+    m.files["/" + std::string(name)] = {std::make_shared<const std::string>(readWholeFile(p)),
+                                        mimeOf(p)};
   }
   m.files["/"] = m.files["/index.html"];
   const std::pair<const char*, const char*> vendor[] = {
@@ -82,7 +99,7 @@ WebServer::WebServer(const WebServerOptions& options, const LineBoard& board,
   };
   for (const auto& [url, file] : vendor) {
     const std::filesystem::path p = options.javascript_root / file;
-    m.files[url] = {readWholeFile(p), mimeOf(p)};
+    m.files[url] = {std::make_shared<const std::string>(readWholeFile(p)), mimeOf(p)};
   }
 
   httplib::Server& s = m.server;
@@ -104,12 +121,13 @@ WebServer::WebServer(const WebServerOptions& options, const LineBoard& board,
 
   for (const auto& [url, file] : m.files) {
     s.Get(url, [&f = file](const httplib::Request&, httplib::Response& res) {
-      res.set_content(f.content, f.mime);
+      sendUncompressed(res, f.content, f.mime);
       res.set_header("Cache-Control", "no-cache");
     });
   }
   auto json = [](httplib::Response& res, std::string body) {
-    res.set_content(std::move(body), "application/json");
+    sendUncompressed(res, std::make_shared<const std::string>(std::move(body)),
+                     "application/json");
     res.set_header("Cache-Control", "no-store");
   };
   s.Get("/api/status", [&board, json](const httplib::Request&, httplib::Response& res) {
@@ -179,7 +197,9 @@ WebServer::WebServer(const WebServerOptions& options, const LineBoard& board,
     if (impl_->streams.fetch_add(1) >= max_streams) {
       impl_->streams.fetch_sub(1);
       res.status = 503;
-      res.set_content(R"j({"error": "too many event streams"})j", "application/json");
+      sendUncompressed(res,
+                       std::make_shared<const std::string>(R"j({"error": "too many event streams"})j"),
+                       "application/json");
       return;
     }
     res.set_header("Cache-Control", "no-store");

@@ -91,6 +91,35 @@ TEST(WebServer, AnswersTheApiAndItsBadRequests) {
   EXPECT_EQ(client.Post("/api/calibrate")->status, 501);  // no calibration hook
 }
 
+// A browser accepts brotli and gzip; the server sends every body as it is (compressing on the
+// line's machine cost tens of megabytes and ~100 ms of CPU per live view, see web_server.cpp).
+TEST(WebServer, SendsBodiesUncompressedToClientsThatAcceptCompression) {
+  LineBoard board;
+  board.setState("running");
+  board.addPart(part(7, 5000));
+  WebServer server(loopbackOptions(), board);
+  httplib::Client client("127.0.0.1", server.port());
+  const httplib::Headers accepts{{"Accept-Encoding", "gzip, deflate, br"}};
+  for (const char* path : {"/", "/app.js", "/vendor/three.min.js", "/api/status", "/api/live",
+                           "/api/parts?since=0", "/api/parts/7", "/api/parts/7/cloud"}) {
+    SCOPED_TRACE(path);
+    auto plain = client.Get(path);
+    auto browser = client.Get(path, accepts);
+    ASSERT_TRUE(plain);
+    ASSERT_TRUE(browser);
+    EXPECT_EQ(browser->status, 200);
+    EXPECT_FALSE(browser->has_header("Content-Encoding"));
+    EXPECT_EQ(browser->get_header_value("Content-Length"), std::to_string(browser->body.size()));
+    if (std::string(path) != "/api/status") {  // the status's uptime moves between the two
+      EXPECT_EQ(browser->body, plain->body);
+    }
+  }
+  auto head = client.Head("/api/parts/7/cloud");
+  ASSERT_TRUE(head);
+  EXPECT_EQ(head->status, 200);
+  EXPECT_TRUE(head->body.empty());
+}
+
 TEST(WebServer, CalibrationRequestsReachTheLine) {
   LineBoard board;
   std::atomic<int> calls{0};
