@@ -24,6 +24,7 @@ target_sources(lscan_calib PRIVATE
   scan_recording.cpp
   # calibration math (issue 4)
   hand_eye.cpp
+  eye_to_hand.cpp  # the camera fixed, the board on the flange
   plane_fit.cpp
   camera_calibration.cpp
   camera_file_io.cpp

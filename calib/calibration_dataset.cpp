@@ -20,9 +20,10 @@ namespace lscan::calib {
 namespace {
 
 constexpr int kDatasetFormatVersion = 1;
-constexpr std::array<std::string_view, 8> kDatasetKeys{
+constexpr std::array<std::string_view, 9> kDatasetKeys{
     "format_version", "board",        "robot_pose_format",    "robot_pose_unit",
-    "image_width",    "image_height", "laser_in_board_image", "laser_colour"};
+    "image_width",    "image_height", "laser_in_board_image", "laser_colour",
+    "mount"};
 constexpr std::array<std::string_view, 3> kChessboardKeys{"type", "inner_corners", "square_mm"};
 constexpr std::array<std::string_view, 4> kCircleKeys{"type", "grid", "pitch_mm", "inverted"};
 constexpr std::array<std::string_view, 6> kCharucoKeys{"type",      "squares",    "square_mm",
@@ -210,6 +211,17 @@ void readDatasetYaml(const std::filesystem::path& path, CalibrationDataset& data
                        "unknown colour '" + name + "' (allowed: red, green, blue)");
     }
   }
+  if (const YAML::Node mount = root["mount"]; mount.IsDefined() && !mount.IsNull()) {
+    const std::string name = detail::scalarAs<std::string>(mount, "mount", file, "a mount name");
+    if (name == "eye_in_hand") {
+      dataset.mount = Mount::kEyeInHand;
+    } else if (name == "eye_to_hand") {
+      dataset.mount = Mount::kEyeToHand;
+    } else {
+      throw InputError(file, detail::yamlLine(mount), "mount",
+                       "unknown mount '" + name + "' (allowed: eye_in_hand, eye_to_hand)");
+    }
+  }
   dataset.image_width =
       detail::positiveInt(detail::requireKey(root, "image_width", file, ""), "image_width", file);
   dataset.image_height =
@@ -328,6 +340,7 @@ void writeCalibrationDataset(const CalibrationDataset& dataset) {
                       std::any_of(dataset.captures.begin(), dataset.captures.end(),
                                   [](const Capture& c) { return c.singleImage(); });
   if (dataset.laser_in_board_image) yaml += "laser_in_board_image: true\n";
+  if (dataset.mount != Mount::kEyeInHand) yaml += "mount: " + std::string(mountName(dataset.mount)) + "\n";
   if (single) yaml += "laser_colour: " + std::string(laserColourName(dataset.laser_colour)) + "\n";
   yaml += "image_width: " + std::to_string(dataset.image_width) + "\n";
   yaml += "image_height: " + std::to_string(dataset.image_height) + "\n";

@@ -1,6 +1,6 @@
 #pragma once
 /// The calibration dataset directory (docs/formats.md, "Calibration dataset"):
-///   dataset.yaml   format_version, board, robot_pose_format, robot_pose_unit, image size
+///   dataset.yaml   format_version, board, robot_pose_format, robot_pose_unit, image size, mount
 ///                  (the pose keys only when captures.csv has pose columns)
 ///   captures.csv   view,board_image,laser_image,target[,<pose columns of the pose format>]
 /// One row per view: one robot pose with one placement of the target. Paths relative to the
@@ -14,6 +14,7 @@
 #include <Eigen/Geometry>
 
 #include "calib/robot_pose_format.hpp"
+#include "calib/sensor_model.hpp"
 
 namespace lscan::calib {
 
@@ -64,6 +65,10 @@ struct CalibrationDataset {
   bool laser_in_board_image = false;
   /// `laser_colour`: the line's colour in single-image views (default red).
   LaserColour laser_colour = LaserColour::kRed;
+  /// `mount`: eye_in_hand (default; the camera on the flange, the board fixed: T_end_cam) or
+  /// eye_to_hand (the camera fixed, the board on the flange: T_base_cam and T_end_board; the
+  /// `target` column then names the board's mounting on the flange).
+  Mount mount = Mount::kEyeInHand;
   std::vector<Capture> captures;
 };
 

@@ -98,6 +98,9 @@ JointRefinementResult refineJointly(const JointRefinementInput& input,
   result.model = input.initial;
   const CameraModel& cam0 = input.initial.camera;
   const double skew = cam0.skew;
+  // Eye-to-hand: the hand-eye block is T_base_cam and the per-placement block T_end_board.
+  const bool fixed = input.initial.mount == Mount::kEyeToHand;
+  const Eigen::Isometry3d& X0 = fixed ? input.initial.T_base_cam : input.initial.T_end_cam;
 
   // Which views are posed (placement seen from >= 2 robot poses)?
   std::map<int, int> posed_count;
@@ -110,7 +113,10 @@ JointRefinementResult refineJointly(const JointRefinementInput& input,
     posed[i] = v.T_base_end.has_value() && posed_count[v.target] >= 2;
   }
   if (std::none_of(posed.begin(), posed.end(), [](bool b) { return b; })) {
-    result.reason = "no placement is seen from two or more robot poses: T_end_cam is unobservable";
+    result.reason = fixed ? "the board is seen from fewer than two robot poses: T_base_cam is "
+                            "unobservable"
+                          : "no placement is seen from two or more robot poses: T_end_cam is "
+                            "unobservable";
     return result;
   }
   int stripe_total = 0;
@@ -123,7 +129,7 @@ JointRefinementResult refineJointly(const JointRefinementInput& input,
   Blocks b;
   b.intr = {cam0.fx, cam0.fy, cam0.cx, cam0.cy};
   for (int i = 0; i < kDistortion; ++i) b.dist[i] = cam0.distortion[i];
-  b.ec = poseToVector(input.initial.T_end_cam);
+  b.ec = poseToVector(X0);
   const Eigen::Vector3d n0 = input.initial.laser_plane.normal_cam.normalized();
   b.n = {n0.x(), n0.y(), n0.z()};
   b.d = {input.initial.laser_plane.distance_mm};
@@ -134,7 +140,8 @@ JointRefinementResult refineJointly(const JointRefinementInput& input,
     const auto& v = input.views[i];
     b.ct[i] = poseToVector(v.T_cam_target);
     if (posed[i] && !b.bt.count(v.target)) {
-      b.bt[v.target] = poseToVector(*v.T_base_end * input.initial.T_end_cam * v.T_cam_target);
+      b.bt[v.target] = poseToVector(fixed ? v.T_base_end->inverse() * X0 * v.T_cam_target
+                                          : *v.T_base_end * X0 * v.T_cam_target);
     }
   }
 
@@ -184,7 +191,7 @@ JointRefinementResult refineJointly(const JointRefinementInput& input,
         const Eigen::Vector3d& P = input.board_points_target_mm[point];
         if (posed[i]) {
           auto* cost = autoDiffCost(
-              FeaturePosed{P, v.features_px[f], *v.T_base_end, skew, 1.0 / feature_sigma});
+              FeaturePosed{P, v.features_px[f], *v.T_base_end, skew, 1.0 / feature_sigma, fixed});
           problem->AddResidualBlock(cost, new ceres::HuberLoss(huber), b.intr.data(), b.dist.data(),
                                     b.ec.data(), b.bt[v.target].data(), b.dpose[i].data());
         } else {
@@ -195,7 +202,7 @@ JointRefinementResult refineJointly(const JointRefinementInput& input,
       }
       for (const Eigen::Vector2d& uv : v.stripe_px) {
         if (posed[i]) {
-          auto* cost = autoDiffCost(StripePosed{uv, *v.T_base_end, skew, 1.0 / stripe_sigma});
+          auto* cost = autoDiffCost(StripePosed{uv, *v.T_base_end, skew, 1.0 / stripe_sigma, fixed});
           problem->AddResidualBlock(cost, new ceres::HuberLoss(huber), b.intr.data(), b.dist.data(),
                                     b.ec.data(), b.bt[v.target].data(), b.dpose[i].data(),
                                     b.n.data(), b.d.data());
@@ -269,7 +276,7 @@ JointRefinementResult refineJointly(const JointRefinementInput& input,
         double res[2];
         bool ok;
         if (posed[i]) {
-          ok = FeaturePosed{P, v.features_px[f], *v.T_base_end, skew, 1.0}(
+          ok = FeaturePosed{P, v.features_px[f], *v.T_base_end, skew, 1.0, fixed}(
               b.intr.data(), b.dist.data(), b.ec.data(), b.bt[v.target].data(), b.dpose[i].data(),
               res);
         } else {
@@ -282,7 +289,7 @@ JointRefinementResult refineJointly(const JointRefinementInput& input,
         double res;
         bool ok;
         if (posed[i]) {
-          ok = StripePosed{uv, *v.T_base_end, skew, 1.0}(b.intr.data(), b.dist.data(), b.ec.data(),
+          ok = StripePosed{uv, *v.T_base_end, skew, 1.0, fixed}(b.intr.data(), b.dist.data(), b.ec.data(),
                                                          b.bt[v.target].data(), b.dpose[i].data(),
                                                          b.n.data(), b.d.data(), &res);
         } else {
@@ -359,7 +366,7 @@ JointRefinementResult refineJointly(const JointRefinementInput& input,
   cam.cy = b.intr[3];
   for (int i = 0; i < kDistortion; ++i) cam.distortion[i] = b.dist[i];
   result.model.camera = cam;
-  result.model.T_end_cam = vectorToPose(b.ec.data());
+  (fixed ? result.model.T_base_cam : result.model.T_end_cam) = vectorToPose(b.ec.data());
   if (auto plane = makeLaserPlane({b.n[0], b.n[1], b.n[2]}, b.d[0])) {
     result.model.laser_plane = *plane;
   }
@@ -369,8 +376,10 @@ JointRefinementResult refineJointly(const JointRefinementInput& input,
     const JointView& v = input.views[i];
     if (posed[i]) {
       const Eigen::Isometry3d dT = vectorToPose(b.dpose[i].data());
-      result.T_cam_target.push_back((*v.T_base_end * dT * result.model.T_end_cam).inverse() *
-                                    vectorToPose(b.bt[v.target].data()));
+      const Eigen::Isometry3d bt = vectorToPose(b.bt[v.target].data());
+      result.T_cam_target.push_back(
+          fixed ? result.model.T_base_cam.inverse() * *v.T_base_end * dT * bt
+                : (*v.T_base_end * dT * result.model.T_end_cam).inverse() * bt);
     } else {
       result.T_cam_target.push_back(vectorToPose(b.ct[i].data()));
     }

@@ -18,6 +18,14 @@
 /// inverse Gauss-Newton Hessian at the solution, so the reported 1-sigma values follow the data.
 /// Poses are parametrised by rotation vectors; rotation sigmas are reported as small rotations
 /// about the axes of the left frame (the end frame for T_end_cam).
+///
+/// Eye-to-hand (initial.mount == Mount::kEyeToHand: the camera fixed, the board on the flange):
+/// the same problem with T_base_cam in place of T_end_cam and T_end_board (the board in the
+/// flange, per board mounting `target`) in place of T_base_target; a posed view's board is
+///   T_cam_board = T_base_cam^-1 * T_base_end * dT_i * T_end_board,
+/// with the same pose corrections dT_i and priors. Then the T_end_cam fields of JointSigmas are
+/// those of T_base_cam (rotations about base-frame axes), point_end_mm is in the base frame, and
+/// JointRefinementResult::T_base_target holds T_end_board.
 
 #include <array>
 #include <optional>
@@ -48,7 +56,7 @@ struct JointView {
 };
 
 struct JointRefinementInput {
-  SensorModel initial;  ///< closed-form camera, laser plane and T_end_cam
+  SensorModel initial;  ///< closed-form camera, laser plane and T_end_cam (or T_base_cam)
   std::vector<Eigen::Vector3d> board_points_target_mm;  ///< feature positions, z = 0
   std::vector<JointView> views;
   /// Starting T_base_target per placement (placements seen from >= 2 robot poses); a missing one

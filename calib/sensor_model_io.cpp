@@ -134,7 +134,7 @@ void writeSensorModel(const std::filesystem::path& path, const SensorModel& mode
     const cv::FileStorage check(text, cv::FileStorage::READ | cv::FileStorage::MEMORY);
     try {
       readSensorModelNodes(check.root(), file,
-                           SensorModelRequirement{model.has_laser_plane, model.has_hand_eye});
+                           SensorModelRequirement{model.has_laser_plane, model.has_hand_eye, true});
     } catch (const InputError& e) {
       throw InputError(file, 0, e.field(), "refusing to write an invalid model: " + e.reason());
     }

@@ -125,6 +125,37 @@ void camFromTargetPosed(const T* ec, const T* bt, const T* dpose,
   applyInversePose(ec, p_end, p_cam);
 }
 
+/// Board point -> camera frame for a posed view of a fixed camera (eye-to-hand): p_cam =
+/// T_base_cam^-1 T_base_end dT T_end_board p, with xc = T_base_cam and eb = T_end_board. dT is the
+/// same correction of the reported pose as in camFromTargetPosed (applied in the end frame).
+template <typename T>
+void camFromBoardFixed(const T* xc, const T* eb, const T* dpose,
+                       const Eigen::Isometry3d& T_base_end, const T* p_board, T* p_cam) {
+  T p_end[3], p_end_corrected[3];
+  applyPose(eb, p_board, p_end);
+  applyPose(dpose, p_end, p_end_corrected);
+  const Eigen::Matrix3d R = T_base_end.linear();
+  const Eigen::Vector3d t = T_base_end.translation();
+  T p_base[3];
+  for (int r = 0; r < 3; ++r) {
+    p_base[r] = T(R(r, 0)) * p_end_corrected[0] + T(R(r, 1)) * p_end_corrected[1] +
+                T(R(r, 2)) * p_end_corrected[2] + T(t[r]);
+  }
+  applyInversePose(xc, p_base, p_cam);
+}
+
+/// camFromTargetPosed (eye-in-hand: ec = T_end_cam, bt = T_base_target) or camFromBoardFixed
+/// (eye-to-hand: ec = T_base_cam, bt = T_end_board).
+template <typename T>
+void camFromPosed(bool fixed_camera, const T* ec, const T* bt, const T* dpose,
+                  const Eigen::Isometry3d& T_base_end, const T* p_target, T* p_cam) {
+  if (fixed_camera) {
+    camFromBoardFixed(ec, bt, dpose, T_base_end, p_target, p_cam);
+  } else {
+    camFromTargetPosed(ec, bt, dpose, T_base_end, p_target, p_cam);
+  }
+}
+
 template <typename T>
 bool projectToPixel(const T* intr, const T* k, double skew, const T* p_cam, T* uv) {
   if (scalarOf(p_cam[2]) <= 1e-9) return false;
@@ -156,18 +187,21 @@ bool stripePointOnBoard(const T* intr, const T* k, double skew, const Eigen::Vec
   return true;
 }
 
+/// A board feature of a posed view. fixed_camera (eye-to-hand): ec is T_base_cam and bt the
+/// board in the flange, T_end_board.
 struct FeaturePosed {
   Eigen::Vector3d P;
   Eigen::Vector2d obs;
   Eigen::Isometry3d T_base_end;
   double skew;
   double inv_sigma;
+  bool fixed_camera = false;
   template <typename T>
   bool operator()(const T* intr, const T* k, const T* ec, const T* bt, const T* dpose,
                   T* res) const {
     const T p[3] = {T(P.x()), T(P.y()), T(P.z())};
     T pc[3], uv[2];
-    camFromTargetPosed(ec, bt, dpose, T_base_end, p, pc);
+    camFromPosed(fixed_camera, ec, bt, dpose, T_base_end, p, pc);
     if (!projectToPixel(intr, k, skew, pc, uv)) return false;
     res[0] = (uv[0] - T(obs.x())) * T(inv_sigma);
     res[1] = (uv[1] - T(obs.y())) * T(inv_sigma);
@@ -197,19 +231,21 @@ T planeResidual(const T* n, const T* d, const T* p, double inv_sigma) {
   return (n[0] * p[0] + n[1] * p[1] + n[2] * p[2] - d[0]) * T(inv_sigma);
 }
 
+/// A stripe point of a posed view (fixed_camera: as in FeaturePosed).
 struct StripePosed {
   Eigen::Vector2d uv;
   Eigen::Isometry3d T_base_end;
   double skew;
   double inv_sigma;
+  bool fixed_camera = false;
   template <typename T>
   bool operator()(const T* intr, const T* k, const T* ec, const T* bt, const T* dpose, const T* n,
                   const T* d, T* res) const {
     const T zero[3] = {T(0), T(0), T(0)};
     const T ez[3] = {T(0), T(0), T(1)};
     T o[3], z1[3];
-    camFromTargetPosed(ec, bt, dpose, T_base_end, zero, o);
-    camFromTargetPosed(ec, bt, dpose, T_base_end, ez, z1);
+    camFromPosed(fixed_camera, ec, bt, dpose, T_base_end, zero, o);
+    camFromPosed(fixed_camera, ec, bt, dpose, T_base_end, ez, z1);
     const T a[3] = {z1[0] - o[0], z1[1] - o[1], z1[2] - o[2]};
     T p[3];
     if (!stripePointOnBoard(intr, k, skew, uv, o, a, p)) return false;

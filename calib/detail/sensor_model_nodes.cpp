@@ -128,13 +128,16 @@ void writeSensorModelNodes(cv::FileStorage& fs, const SensorModel& model) {
     fs << "laser_plane_normal" << column({n.x(), n.y(), n.z()});
     fs << "laser_plane_distance_mm" << model.laser_plane.distance_mm;
   }
+  // The mount is written only for a fixed sensor: files of a sensor on the arm stay as before.
+  if (model.mount == Mount::kEyeToHand) fs << "mount" << mountName(model.mount);
   if (!model.has_hand_eye) return;
   cv::Mat T(4, 4, CV_64F);
-  const Eigen::Matrix4d M = model.T_end_cam.matrix();
+  const bool fixed = model.mount == Mount::kEyeToHand;
+  const Eigen::Matrix4d M = fixed ? model.T_base_cam.matrix() : model.T_end_cam.matrix();
   for (int r = 0; r < 4; ++r) {
     for (int c = 0; c < 4; ++c) T.at<double>(r, c) = M(r, c);
   }
-  fs << "T_end_cam" << T;
+  fs << (fixed ? "T_base_cam" : "T_end_cam") << T;
 }
 
 SensorModel readSensorModelNodes(const cv::FileNode& root, const std::string& file,
@@ -229,21 +232,47 @@ SensorModel readSensorModelNodes(const cv::FileNode& root, const std::string& fi
                      "laser_plane is given: calibrate with laser images)");
   }
 
-  const bool has_T = !root["T_end_cam"].empty() && !root["T_end_cam"].isNone();
+  if (const cv::FileNode mount = root["mount"]; !mount.empty() && !mount.isNone()) {
+    const std::string name = mount.isString() ? static_cast<std::string>(mount) : std::string();
+    if (name == "eye_in_hand") {
+      model.mount = Mount::kEyeInHand;
+    } else if (name == "eye_to_hand") {
+      model.mount = Mount::kEyeToHand;
+    } else {
+      throw InputError(file, 0, "mount",
+                       "unknown mount '" + name + "' (allowed: eye_in_hand, eye_to_hand)");
+    }
+  }
+  const bool fixed = model.mount == Mount::kEyeToHand;
+  if (fixed && require.hand_eye && !require.eye_to_hand) {
+    throw InputError(file, 0, "mount",
+                     "the model is of a fixed sensor (eye_to_hand: T_base_cam, no T_end_cam); "
+                     "this command needs a sensor on the arm (eye_in_hand)");
+  }
+  const char* key = fixed ? "T_base_cam" : "T_end_cam";
+  const char* other = fixed ? "T_end_cam" : "T_base_cam";
+  if (!root[other].empty() && !root[other].isNone()) {
+    throw InputError(file, 0, other,
+                     std::string("does not belong to a model with mount ") + mountName(model.mount) +
+                         " (which has " + key + ")");
+  }
+  const bool has_T = !root[key].empty() && !root[key].isNone();
   if (!has_T && !require.hand_eye) {
     model.has_hand_eye = false;
     return model;
   }
   if (!has_T) {
-    throw InputError(file, 0, "T_end_cam",
-                     "missing key (calibrate with robot poses of one target placement)");
+    throw InputError(file, 0, key,
+                     fixed ? "missing key (calibrate an eye_to_hand dataset with robot poses of "
+                             "the board on the flange)"
+                           : "missing key (calibrate with robot poses of one target placement)");
   }
-  const std::vector<double> T = readFixedMatrix(root, "T_end_cam", 4, 4, file);
+  const std::vector<double> T = readFixedMatrix(root, key, 4, 4, file);
   const PoseParseResult pose = poseFromFields(T, PoseFormat::kMatrix, LengthUnit::kMillimetre);
   if (!pose.pose) {
-    throw InputError(file, 0, "T_end_cam", "not a rigid transform: " + pose.error.reason);
+    throw InputError(file, 0, key, "not a rigid transform: " + pose.error.reason);
   }
-  model.T_end_cam = *pose.pose;
+  (fixed ? model.T_base_cam : model.T_end_cam) = *pose.pose;
   return model;
 }
 
