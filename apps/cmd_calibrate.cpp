@@ -193,7 +193,22 @@ void printText(const pipeline::CalibrationStageResult& r, const calib::Calibrati
               << (lv.skipped.empty() ? "" : " (" + lv.skipped + ")") << "\n";
   }
   std::cout << "hand-eye:  " << statusText(r.hand_eye_status) << "\n";
-  if (r.hand_eye_status.ok) {
+  const bool fixed = r.closed_form.mount == calib::Mount::kEyeToHand;
+  const char* he_name = fixed ? "T_base_cam" : "T_end_cam";
+  if (r.hand_eye_status.ok && fixed) {
+    const Eigen::Vector3d t = r.closed_form.T_base_cam.translation();
+    const Eigen::Vector3d w = rotationVector(r.closed_form.T_base_cam.linear());
+    const Eigen::Vector3d tb = r.eye_to_hand.T_end_board.translation();
+    std::cout << "  mount eye_to_hand (camera fixed, board on the flange)\n"
+              << "  T_base_cam t = " << vec3(t, 3) << " mm, rotvec " << vec3(w, 5) << " rad\n"
+              << "  T_end_board t = " << vec3(tb, 3) << " mm, rotvec "
+              << vec3(rotationVector(r.eye_to_hand.T_end_board.linear()), 5) << " rad\n"
+              << "  pairs " << r.hand_eye.pairs_used.size() << ", residual RMS "
+              << formatFixed(radToDeg(r.hand_eye.rms_rotation_rad), 4) << " deg / "
+              << formatFixed(r.hand_eye.rms_translation_mm, 3) << " mm, board-in-flange spread "
+              << formatFixed(r.eye_to_hand.board_rms_translation_mm, 3) << " mm RMS, axis spread "
+              << formatFixed(radToDeg(r.hand_eye.axis_spread_rad), 1) << " deg\n";
+  } else if (r.hand_eye_status.ok) {
     const Eigen::Vector3d t = r.closed_form.T_end_cam.translation();
     const Eigen::Vector3d w = rotationVector(r.closed_form.T_end_cam.linear());
     std::cout << "  T_end_cam t = (" << formatFixed(t.x(), 3) << ", " << formatFixed(t.y(), 3)
@@ -210,8 +225,10 @@ void printText(const pipeline::CalibrationStageResult& r, const calib::Calibrati
     if (j.converged) {
       const auto& c0 = r.closed_form.camera;
       const auto& c1 = j.model.camera;
-      const Eigen::Vector3d t0 = r.closed_form.T_end_cam.translation();
-      const Eigen::Vector3d t1 = j.model.T_end_cam.translation();
+      const Eigen::Isometry3d& X0 = fixed ? r.closed_form.T_base_cam : r.closed_form.T_end_cam;
+      const Eigen::Isometry3d& X1 = fixed ? j.model.T_base_cam : j.model.T_end_cam;
+      const Eigen::Vector3d t0 = X0.translation();
+      const Eigen::Vector3d t1 = X1.translation();
       const calib::JointSigmas& sg = j.sigmas;
       std::cout << "  " << j.iterations << " iterations, " << j.residual_count << " residuals; "
                 << "reprojection RMS " << formatFixed(j.feature_rms_px, 3)
@@ -234,19 +251,17 @@ void printText(const pipeline::CalibrationStageResult& r, const calib::Calibrati
                 << " deg (" << formatFixed(radToDeg(sg.plane_normal_rad), 4) << ")\n";
       const char* axes = "xyz";
       for (int a = 0; a < 3; ++a) {
-        std::cout << "  T_end_cam t" << axes[a] << " [mm] " << formatFixed(t0[a], 3) << " -> "
+        std::cout << "  " << he_name << " t" << axes[a] << " [mm] " << formatFixed(t0[a], 3) << " -> "
                   << formatFixed(t1[a], 3) << " (" << formatFixed(sg.T_end_cam_translation_mm[a], 3)
                   << ")\n";
       }
-      std::cout << "  T_end_cam rotation moved "
-                << formatFixed(
-                       radToDeg(
-                           poseDifference(r.closed_form.T_end_cam, j.model.T_end_cam).rotation_rad),
-                       4)
+      std::cout << "  " << he_name << " rotation moved "
+                << formatFixed(radToDeg(poseDifference(X0, X1).rotation_rad), 4)
                 << " deg (1 sigma " << formatFixed(radToDeg(sg.T_end_cam_rotation_rad.x()), 4)
                 << ", " << formatFixed(radToDeg(sg.T_end_cam_rotation_rad.y()), 4) << ", "
                 << formatFixed(radToDeg(sg.T_end_cam_rotation_rad.z()), 4) << " deg)\n"
-                << "  predicted 1 sigma of a point at the working distance (end frame): "
+                << "  predicted 1 sigma of a point at the working distance ("
+                << (fixed ? "base" : "end") << " frame): "
                 << formatFixed(sg.point_end_mm.x(), 3) << ", "
                 << formatFixed(sg.point_end_mm.y(), 3) << ", "
                 << formatFixed(sg.point_end_mm.z(), 3) << " mm\n";
@@ -358,10 +373,23 @@ void printJson(const pipeline::CalibrationStageResult& r, double seconds, const 
       << ", \"distance_sigma_mm\": " << r.plane->distance_sigma_mm
       << ", \"rms_mm\": " << r.plane->rms_mm << ", \"inliers\": " << r.plane->inliers;
   }
-  j << "}, \"hand_eye\": {\"status\": " << status(r.hand_eye_status);
+  const bool fixed = r.closed_form.mount == calib::Mount::kEyeToHand;
+  const char* he_key = fixed ? "T_base_cam" : "T_end_cam";
+  j << "}, \"hand_eye\": {\"status\": " << status(r.hand_eye_status)
+    << ", \"mount\": \"" << calib::mountName(r.closed_form.mount) << "\"";
+  if (r.hand_eye_status.ok && fixed) {
+    j << ", \"T_end_board\": [";
+    const Eigen::Matrix4d B = r.eye_to_hand.T_end_board.matrix();
+    for (int i = 0; i < 16; ++i) j << (i ? ", " : "") << B(i / 4, i % 4);
+    j << "], \"board_rms_translation_mm\": " << r.eye_to_hand.board_rms_translation_mm;
+  }
+  if (!r.hand_eye_status.ok && fixed) {
+    j << ", \"distinct_rotations\": " << r.eye_to_hand.distinct_rotations;
+  }
   if (r.hand_eye_status.ok) {
-    j << ", \"T_end_cam\": [";
-    const Eigen::Matrix4d M = r.closed_form.T_end_cam.matrix();
+    j << ", \"" << he_key << "\": [";
+    const Eigen::Matrix4d M =
+        fixed ? r.closed_form.T_base_cam.matrix() : r.closed_form.T_end_cam.matrix();
     for (int i = 0; i < 16; ++i) j << (i ? ", " : "") << M(i / 4, i % 4);
     j << "], \"rms_rotation_rad\": " << r.hand_eye.rms_rotation_rad
       << ", \"rms_translation_mm\": " << r.hand_eye.rms_translation_mm
@@ -380,11 +408,12 @@ void printJson(const pipeline::CalibrationStageResult& r, double seconds, const 
       << ", \"stripe_rms_mm\": " << jr.stripe_rms_mm << ", \"sigmas\": {\"fx_px\": " << sg.fx_px
       << ", \"fy_px\": " << sg.fy_px << ", \"cx_px\": " << sg.cx_px << ", \"cy_px\": " << sg.cy_px
       << ", \"plane_normal_rad\": " << sg.plane_normal_rad
-      << ", \"plane_distance_mm\": " << sg.plane_distance_mm << ", \"T_end_cam_rotation_rad\": ["
-      << sg.T_end_cam_rotation_rad.x() << ", " << sg.T_end_cam_rotation_rad.y() << ", "
-      << sg.T_end_cam_rotation_rad.z() << "], \"T_end_cam_translation_mm\": ["
-      << sg.T_end_cam_translation_mm.x() << ", " << sg.T_end_cam_translation_mm.y() << ", "
-      << sg.T_end_cam_translation_mm.z() << "], \"point_end_mm\": [" << sg.point_end_mm.x() << ", "
+      << ", \"plane_distance_mm\": " << sg.plane_distance_mm << ", \"" << he_key
+      << "_rotation_rad\": [" << sg.T_end_cam_rotation_rad.x() << ", "
+      << sg.T_end_cam_rotation_rad.y() << ", " << sg.T_end_cam_rotation_rad.z() << "], \""
+      << he_key << "_translation_mm\": [" << sg.T_end_cam_translation_mm.x() << ", "
+      << sg.T_end_cam_translation_mm.y() << ", " << sg.T_end_cam_translation_mm.z() << "], \""
+      << (fixed ? "point_base_mm" : "point_end_mm") << "\": [" << sg.point_end_mm.x() << ", "
       << sg.point_end_mm.y() << ", " << sg.point_end_mm.z() << "]}}";
   }
   {
@@ -393,12 +422,14 @@ void printJson(const pipeline::CalibrationStageResult& r, double seconds, const 
       << ", \"cx_px\": " << m.camera.cx << ", \"cy_px\": " << m.camera.cy
       << ", \"laser_plane_normal\": [" << m.laser_plane.normal_cam.x() << ", "
       << m.laser_plane.normal_cam.y() << ", " << m.laser_plane.normal_cam.z()
-      << "], \"laser_plane_distance_mm\": " << m.laser_plane.distance_mm << ", \"T_end_cam\": [";
-    const Eigen::Matrix4d M = m.T_end_cam.matrix();
+      << "], \"laser_plane_distance_mm\": " << m.laser_plane.distance_mm << ", \"mount\": \""
+      << calib::mountName(m.mount) << "\", \"" << he_key << "\": [";
+    const Eigen::Matrix4d M = fixed ? m.T_base_cam.matrix() : m.T_end_cam.matrix();
     for (int i = 0; i < 16; ++i) j << (i ? ", " : "") << M(i / 4, i % 4);
     j << "]}";
   }
-  j << ", \"pose_set_check\": " << poseCheckJson(pose_check, pose_view_ids);
+  // The pose-set check reasons about a sensor on the arm; it does not run for eye_to_hand.
+  j << ", \"pose_set_check\": " << (fixed ? "null" : poseCheckJson(pose_check, pose_view_ids));
   j << ", \"report\": " << (report.empty() ? "null" : "\"" + jsonEscape(report) + "\"");
   j << ", \"warnings\": [";
   for (std::size_t i = 0; i < r.warnings.size(); ++i) {
@@ -428,7 +459,11 @@ void registerCalibrateCommand(CLI::App& app) {
       "stripe taken by colour (docs/formats.md). ChArUco boards (board type charuco) count every "
       "view with at least min_corners identified corners, also a board cut by the image edge. "
       "When too few views are usable, every view is "
-      "listed with its problem.\n"
+      "listed with its problem. A dataset with `mount: eye_to_hand` (the camera fixed in the "
+      "cell, the board on the flange) gives T_base_cam (and the board in the flange, "
+      "T_end_board) by AX = XB on the inverted robot poses and the same joint refinement; it "
+      "needs at least 3 distinct robot rotations and poses that fit a fixed camera (those of a "
+      "sensor on the arm are refused, with both residuals).\n"
       "Example: lscan calibrate build/demo/calibration --out build/demo/calib.yaml "
       "--report build/demo/calib_report");
   cmd->add_option("dataset", opts->dataset, "calibration dataset directory")->required();
@@ -470,6 +505,12 @@ void registerCalibrateCommand(CLI::App& app) {
       throw InputError(opts->report, 0, "--report", "exists and is not a directory");
     }
     const calib::CalibrationDataset dataset = calib::readCalibrationDataset(opts->dataset);
+    const bool fixed = dataset.mount == calib::Mount::kEyeToHand;
+    if (fixed && !opts->report.empty()) {
+      throw InputError((dataset.directory / "dataset.yaml").string(), 0, "mount",
+                       "--report does not support eye_to_hand datasets yet (its figures are of "
+                       "T_end_cam); calibrate without --report");
+    }
     if (!opts->camera.empty()) {
       options.camera.fixed_camera =
           calib::readCameraFile(opts->camera, dataset.image_width, dataset.image_height).camera;
@@ -530,7 +571,8 @@ void registerCalibrateCommand(CLI::App& app) {
     result.info.source = dataset.directory.string();
     for (const auto& w : result.warnings) result.info.warnings.push_back(w);
     result.info.residuals["compute_time_s"] = seconds;
-    const calib::PoseSetCheck pose_check = calib::checkPoseSet(poseSetInput(dataset, result));
+    const calib::PoseSetCheck pose_check =
+        fixed ? calib::PoseSetCheck{} : calib::checkPoseSet(poseSetInput(dataset, result));
     const std::vector<int> pose_view_ids = poseSetViewIds(dataset, result);
     // The report first (it appears complete or not at all), then the model; a model that cannot
     // be written takes the report with it.
@@ -567,7 +609,11 @@ void registerCalibrateCommand(CLI::App& app) {
       printJson(result, seconds, opts->out, pose_check, pose_view_ids, opts->report);
     } else {
       printText(result, dataset, seconds);
-      printPoseCheck(pose_check, pose_view_ids);
+      if (fixed) {
+        std::cout << "pose-set check: not run (it reasons about a sensor on the arm)\n";
+      } else {
+        printPoseCheck(pose_check, pose_view_ids);
+      }
       std::cout << "wrote " << opts->out << "\n";
       if (!opts->report.empty()) std::cout << "wrote " << opts->report << "/index.html\n";
     }

@@ -108,7 +108,9 @@ void runScan(const ScanOptions& o) {
     throw InputError(o.out, 0, "--out", "the output's directory does not exist");
   }
   const PipelineConfig config = o.config.empty() ? PipelineConfig{} : readPipelineConfig(o.config);
-  const calib::LoadedSensorModel model = calib::readSensorModel(o.calib);
+  calib::SensorModelRequirement require;
+  require.eye_to_hand = true;  // a fixed sensor: the cloud in the flange frame of the part
+  const calib::LoadedSensorModel model = calib::readSensorModel(o.calib, require);
   const calib::ScanRecording recording = calib::readScanRecording(o.sequence);
 
   ScanToCloudOptions options;
@@ -140,7 +142,10 @@ void registerScanCommand(CLI::App& app) {
       "removal, optional voxel downsampling). Settings from --config (config/pipeline.yaml; "
       "defaults without it; --threads, --frames-in-flight and --serial override it). Writes "
       "binary PCD or PLY (by the extension of --out) and prints counts of frames and points "
-      "rejected by reason, throughput, latency and the cloud filter's time.");
+      "rejected by reason, throughput, latency and the cloud filter's time. With a sensor model "
+      "of a fixed sensor (mount: eye_to_hand) the robot carries the part: the robot stream is "
+      "the flange holding it, and the cloud is in that flange frame (p_end = T_base_end(t)^-1 * "
+      "T_base_cam * p_cam; docs/conventions.md).");
   cmd->add_option("sequence", opts->sequence, "scan recording directory")->required();
   cmd->add_option("--calib", opts->calib, "sensor model YAML (lscan calibrate's output)")
       ->required();

@@ -62,7 +62,8 @@ void checkOutputDirectory(const std::filesystem::path& dir, bool force) {
 using Generator = sim::GenerateSummary (*)(const sim::Scenario&, const sim::GenerateOptions&);
 
 void run(const SimulateOptions& o, const char* kind, Generator generate,
-         std::optional<calib::LaserColour> single_image_colour = std::nullopt) {
+         std::optional<calib::LaserColour> single_image_colour = std::nullopt,
+         calib::Mount mount = calib::Mount::kEyeInHand) {
   sim::Scenario scenario =
       o.scenario.empty() ? sim::defaultScenario() : sim::readScenario(o.scenario);
   if (o.noise_free) scenario.imaging.noise_free = true;
@@ -74,6 +75,7 @@ void run(const SimulateOptions& o, const char* kind, Generator generate,
   g.directory = dir;
   g.seed = o.seed;
   g.single_image_colour = single_image_colour;
+  g.mount = mount;
   g.progress = [&](long done, long total) {
     if (!sized)
       sized = std::make_unique<ProgressBar>(std::string("simulate ") + kind, total, o.quiet);
@@ -90,9 +92,10 @@ void run(const SimulateOptions& o, const char* kind, Generator generate,
   char line[512];
   std::snprintf(
       line, sizeof(line),
-      "simulate %s: %d views, %d images in %s (seed %llu, %s), median render %.1f ms "
+      "simulate %s: %d views, %d images in %s (seed %llu, %s%s), median render %.1f ms "
       "an image, %.1f s in all",
       kind, s.views, s.images, dir.string().c_str(), static_cast<unsigned long long>(o.seed),
+      mount == calib::Mount::kEyeToHand ? "eye_to_hand, " : "",
       scenario.imaging.noise_free ? "noise-free" : "with noise", s.median_render_ms, seconds);
   std::cout << line << "\n";
 }
@@ -199,22 +202,33 @@ void registerSimulateCommand(CLI::App& app) {
 
   auto cal = std::make_shared<SimulateOptions>();
   auto cal_colour = std::make_shared<std::string>();
+  auto cal_mount = std::make_shared<std::string>("eye_in_hand");
   CLI::App* c = sim->add_subcommand(
       "calibration",
       "The paper's calibration procedure (III-E): 4 target placements at pose I, then 6 robot "
-      "poses with a board and a laser image each; 16 images, truth.yaml");
+      "poses with a board and a laser image each; 16 images, truth.yaml. With --mount "
+      "eye_to_hand the sensor is fixed above the platform and the robot presents the board, "
+      "held on a plate at its flange, in the same 10 camera-to-board poses (10 robot poses, "
+      "dataset.yaml mount: eye_to_hand; truth.yaml with T_base_cam and T_end_board)");
   addCommonOptions(c, *cal);
   c->add_option("--laser-colour", *cal_colour,
                 "write each laser view as one colour photo (laser on, board lit; captures.csv "
                 "laser_image = board_image) with a red, green or blue line, instead of a laser "
                 "and a clear image")
       ->check(CLI::IsMember({"red", "green", "blue"}));
-  c->callback([cal, cal_colour]() {
+  c->add_option("--mount", *cal_mount,
+                "eye_in_hand (the camera on the flange, the board on the platform) or eye_to_hand "
+                "(the camera fixed above the platform, the board on the flange)")
+      ->check(CLI::IsMember({"eye_in_hand", "eye_to_hand"}))
+      ->capture_default_str();
+  c->callback([cal, cal_colour, cal_mount]() {
     std::optional<calib::LaserColour> colour;
     if (*cal_colour == "red") colour = calib::LaserColour::kRed;
     if (*cal_colour == "green") colour = calib::LaserColour::kGreen;
     if (*cal_colour == "blue") colour = calib::LaserColour::kBlue;
-    run(*cal, "calibration", &sim::generateCalibrationDataset, colour);
+    const calib::Mount mount =
+        *cal_mount == "eye_to_hand" ? calib::Mount::kEyeToHand : calib::Mount::kEyeInHand;
+    run(*cal, "calibration", &sim::generateCalibrationDataset, colour, mount);
   });
 
   auto ver = std::make_shared<SimulateOptions>();

@@ -22,10 +22,11 @@ struct ScanToCloudOptions {
 };
 
 struct ScanToCloudResult {
-  pipeline::PointCloud cloud;  ///< base frame, mm
+  pipeline::PointCloud cloud;  ///< base frame, mm (eye_to_hand: the flange frame carrying the part)
   pipeline::FramePipelineStats stats;
   pipeline::CloudFilterStats cloud_filter;
-  /// Mean camera position over the robot stream (base frame, mm): where the sensor looked from.
+  /// Mean camera position over the robot stream (the cloud's frame, mm): where the sensor looked
+  /// from.
   Eigen::Vector3d mean_camera_base_mm = Eigen::Vector3d::Zero();
 };
 

@@ -227,8 +227,12 @@ CalibrationStageResult runCalibrationStage(const calib::CalibrationDataset& data
                                 "): board " + detections[i].reason);
       continue;
     }
+    // Eye-to-hand: the inverted pose (T_end_base) makes the consistency rule's board pose
+    // T_end_base X T_cam_board the board in the flange, constant within a mounting, as it is.
+    std::optional<Eigen::Isometry3d> pose = c.T_base_end;
+    if (pose && dataset.mount == calib::Mount::kEyeToHand) pose = pose->inverse();
     features.push_back(
-        {c.view, c.target, c.T_base_end, detections[i].features_px, detections[i].ambiguous_180,
+        {c.view, c.target, pose, detections[i].features_px, detections[i].ambiguous_180,
          detections[i].ambiguous_90, detections[i].feature_ids});
   }
   report("calibrating the camera", 0, 1);
@@ -285,10 +289,50 @@ CalibrationStageResult runCalibrationStage(const calib::CalibrationDataset& data
   }
   const bool any_pair = std::any_of(posed_per_target.begin(), posed_per_target.end(),
                                     [](const auto& kv) { return kv.second >= 2; });
+  const bool fixed = dataset.mount == calib::Mount::kEyeToHand;
+  result.model.mount = dataset.mount;
   if (!any_pair) {
     result.hand_eye_status.reason =
-        "no target placement was seen from two or more robot poses (the paper's step 2 needs "
-        "the target fixed and at least 3 robot poses)";
+        fixed ? "the board on the flange was seen from fewer than two robot poses (eye_to_hand "
+                "needs at least 3 robot poses with distinct rotations)"
+              : "no target placement was seen from two or more robot poses (the paper's step 2 "
+                "needs the target fixed and at least 3 robot poses)";
+  } else if (fixed) {
+    // Eye-to-hand: T_base_cam and T_end_board (calib/eye_to_hand.hpp).
+    report("hand-eye", 0, 1);
+    result.hand_eye_status.ran = true;
+    std::vector<calib::EyeToHandView> views;
+    for (const calib::HandEyeView& hv : hand_eye_views) {
+      views.push_back({hv.T_base_end, hv.T_cam_target, hv.target});
+    }
+    calib::EyeToHandOptions e2h;
+    e2h.hand_eye = options.hand_eye;
+    result.eye_to_hand = calib::calibrateEyeToHand(views, e2h);
+    result.hand_eye = result.eye_to_hand.solve;
+    if (result.eye_to_hand.valid) {
+      result.hand_eye_status.ok = true;
+      result.model.T_base_cam = result.eye_to_hand.T_base_cam;
+      result.model.has_hand_eye = true;
+      result.info.residuals["hand_eye_rms_rotation_rad"] = result.hand_eye.rms_rotation_rad;
+      result.info.residuals["hand_eye_rms_translation_mm"] = result.hand_eye.rms_translation_mm;
+      result.info.residuals["board_on_flange_rms_mm"] = result.eye_to_hand.board_rms_translation_mm;
+      if (result.hand_eye.axis_spread_rad < 3.0 * options.hand_eye.min_axis_spread_rad) {
+        result.warnings.push_back("hand-eye: the board's rotation axes spread only " +
+                                  fmt(result.hand_eye.axis_spread_rad * kRadToDeg, 1) +
+                                  " deg; a pose turning the board about base-frame axis (" +
+                                  fmt(result.hand_eye.weakest_axis_end.x(), 2) + ", " +
+                                  fmt(result.hand_eye.weakest_axis_end.y(), 2) + ", " +
+                                  fmt(result.hand_eye.weakest_axis_end.z(), 2) +
+                                  ") would strengthen it");
+      }
+      // The placement poses of the joint refinement are the board in the flange.
+      for (const auto& [target, T] : result.eye_to_hand.T_end_board_by_target) {
+        if (posed_per_target[target] >= 2) result.T_base_target_by_placement.emplace_back(target, T);
+      }
+    } else {
+      result.hand_eye_status.reason = result.eye_to_hand.reason;
+    }
+    report("hand-eye", 1, 1);
   } else {
     report("hand-eye", 0, 1);
     result.hand_eye_status.ran = true;
@@ -524,12 +568,13 @@ CalibrationStageResult runCalibrationStage(const calib::CalibrationDataset& data
         result.info.sigmas["plane_normal_rad"] = sg.plane_normal_rad;
         result.info.sigmas["plane_distance_mm"] = sg.plane_distance_mm;
         const char* axes[3] = {"x", "y", "z"};
+        // Eye-to-hand: the sigmas of T_base_cam, and the point in the base frame.
+        const std::string he = fixed ? "T_base_cam_" : "T_end_cam_";
+        const std::string point = fixed ? "point_base_" : "point_end_";
         for (int a = 0; a < 3; ++a) {
-          result.info.sigmas[std::string("T_end_cam_r") + axes[a] + "_rad"] =
-              sg.T_end_cam_rotation_rad[a];
-          result.info.sigmas[std::string("T_end_cam_t") + axes[a] + "_mm"] =
-              sg.T_end_cam_translation_mm[a];
-          result.info.sigmas[std::string("point_end_") + axes[a] + "_mm"] = sg.point_end_mm[a];
+          result.info.sigmas[he + "r" + axes[a] + "_rad"] = sg.T_end_cam_rotation_rad[a];
+          result.info.sigmas[he + "t" + axes[a] + "_mm"] = sg.T_end_cam_translation_mm[a];
+          result.info.sigmas[point + axes[a] + "_mm"] = sg.point_end_mm[a];
         }
       } else {
         result.warnings.push_back("joint refinement: no covariance: " + jr.reason);

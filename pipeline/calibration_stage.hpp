@@ -4,6 +4,8 @@
 ///  1. camera (III-B): the board is detected in every clear image (in parallel), Zhang's method on
 ///     all of them (both steps of the paper's procedure);
 ///  2. hand-eye (III-D): views with robot poses, paired within each target placement, AX = XB;
+///     a dataset with `mount: eye_to_hand` (the camera fixed, the board on the flange) solves
+///     T_base_cam and T_end_board instead (calib/eye_to_hand.hpp), and the model records the mount;
 ///  3. laser plane (III-C): in every view with a laser image the stripe is extracted (the frame
 ///     pipeline's own StripeExtractor) from the laser image minus its clear twin, which removes
 ///     board texture, ambient light and background (a single-image colour view: the laser's
@@ -21,6 +23,7 @@
 
 #include "calib/calibration_dataset.hpp"
 #include "calib/camera_calibration.hpp"
+#include "calib/eye_to_hand.hpp"
 #include "calib/hand_eye.hpp"
 #include "calib/image.hpp"
 #include "calib/joint_refinement.hpp"
@@ -106,7 +109,9 @@ struct CalibrationStageResult {
   calib::CalibrationInfo info;
   StageStatus camera_status, hand_eye_status, plane_status;
   calib::CameraCalibrationResult camera;
+  /// The AX = XB solve (eye_to_hand: the solve on the inverted poses, T_end_cam = T_base_cam).
   calib::HandEyeResult hand_eye;
+  calib::EyeToHandResult eye_to_hand;  ///< eye_to_hand datasets only
   std::optional<calib::PlaneFit> plane;
   std::vector<LaserViewReport> laser_views;
   /// Stripe points used for the fit (camera frame) and, per point, the index of its view in
@@ -115,7 +120,8 @@ struct CalibrationStageResult {
   std::vector<int> plane_point_views;
   /// Per entry of laser_views: the stripe pixels behind its plane points.
   std::vector<std::vector<Eigen::Vector2d>> plane_point_pixels;
-  /// Per placement with robot poses and a valid hand-eye: mean T_base_target over its views.
+  /// Per placement with robot poses and a valid hand-eye: mean T_base_target over its views
+  /// (eye_to_hand: T_end_board per board mounting).
   std::vector<std::pair<int, Eigen::Isometry3d>> T_base_target_by_placement;
   std::vector<std::string> warnings;
 

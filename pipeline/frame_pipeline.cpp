@@ -458,7 +458,11 @@ void FramePipeline::process(Slot& s) const {
   s.times.filter_ns = t0 - t1;
 
   // Eq. (2): p_base = T_base_end(t) * T_end_cam * p_cam, applied as each point is triangulated.
-  const Eigen::Isometry3d T_base_cam = s.pose.T_base_end * model_.T_end_cam;
+  // A fixed sensor (eye_to_hand) over a part the robot carries: the cloud is in the flange frame
+  // the part is fixed to, p_end = T_base_end(t)^-1 * T_base_cam * p_cam.
+  const Eigen::Isometry3d T_base_cam = model_.mount == calib::Mount::kEyeToHand
+                                           ? s.pose.T_base_end.inverse() * model_.T_base_cam
+                                           : s.pose.T_base_end * model_.T_end_cam;
   t1 = nowNs();
   s.times.transform_ns = t1 - t0;
   s.triangulation = triangulateProfileToBase(s.profile, *rays_, model_.laser_plane, T_base_cam,

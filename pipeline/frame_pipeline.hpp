@@ -5,6 +5,9 @@
 ///   RayTable built per sensor model; p_base = T_base_end(t) * T_end_cam * p_cam as each point is
 ///   made, with the records the cloud stores beside it; its SIMD level is the extractor's `simd`),
 /// and the points are appended to the cloud in frame order (bulk copies).
+/// A fixed sensor (SensorModel::mount == kEyeToHand) over a part the robot carries: the robot
+/// stream is the flange holding the part, and the cloud is in that flange frame,
+/// p_end = T_base_end(t)^-1 * T_base_cam * p_cam (docs/conventions.md).
 ///
 /// Two executions of the same per-frame functions: kSerial (a plain loop, the reference) and kTbb
 /// (a pipeline with a serial in-order input, a parallel middle and a serial in-order output; at

@@ -85,7 +85,10 @@ void writeTruth(const std::filesystem::path& path, const Scenario& s, const Proc
     model.camera = s.camera.model;
     model.laser_plane = s.laser.plane;
     model.T_end_cam = s.T_end_cam;
+    model.mount = plan.mount;
+    model.T_base_cam = plan.T_base_cam;
     calib::writeSensorModelNodes(fs, model);
+    if (plan.mount == calib::Mount::kEyeToHand) fs << "T_end_board" << toMat(plan.T_end_board);
     fs << "laser_origin_cam_mm"
        << cv::Vec3d(s.laser.origin_cam_mm.x(), s.laser.origin_cam_mm.y(),
                     s.laser.origin_cam_mm.z());
@@ -168,6 +171,7 @@ GenerateSummary generate(const Scenario& s, const GenerateOptions& options,
   }
   dataset.image_width = s.camera.model.width;
   dataset.image_height = s.camera.model.height;
+  dataset.mount = plan.mount;
   std::vector<ImageJob> jobs;
   char name[64];
   for (std::size_t i = 0; i < plan.views.size(); ++i) {
@@ -259,7 +263,10 @@ Eigen::Isometry3d reportedStaticPose(const Scenario& s, const Eigen::Isometry3d&
 
 GenerateSummary generateCalibrationDataset(const Scenario& scenario,
                                            const GenerateOptions& options) {
-  return generate(scenario, options, planCalibration(scenario), "calibration");
+  return generate(scenario, options,
+                  options.mount == calib::Mount::kEyeToHand ? planEyeToHandCalibration(scenario)
+                                                            : planCalibration(scenario),
+                  "calibration");
 }
 
 GenerateSummary generateVerificationDataset(const Scenario& scenario,

@@ -26,6 +26,10 @@ struct GenerateOptions {
   /// view in all three channels (each with its own noise) and the stripe, rendered without noise,
   /// added to the laser colour's channel (clipped at 255). No crosstalk between channels.
   std::optional<calib::LaserColour> single_image_colour;
+  /// Calibration datasets: kEyeToHand renders the camera fixed above the platform and the board on
+  /// the flange (sim/procedure.hpp, planEyeToHandCalibration); dataset.yaml says `mount:
+  /// eye_to_hand` and truth.yaml holds mount, T_base_cam and T_end_board instead of T_end_cam.
+  calib::Mount mount = calib::Mount::kEyeInHand;
   /// Called after each image with (done, total); serialised, possibly from a worker thread.
   std::function<void(long done, long total)> progress;
 };

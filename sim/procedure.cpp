@@ -49,7 +49,9 @@ bool reach(const Scenario& s, const Eigen::Isometry3d& T_base_cam, PlannedView& 
 SceneView viewScene(const Scenario& s, const ProcedurePlan& plan, const PlannedView& v) {
   SceneView scene;
   scene.T_cam_target = v.T_cam_target;
-  scene.T_cam_platform = (v.T_base_end * s.T_end_cam).inverse() * plan.T_base_platform;
+  const Eigen::Isometry3d T_base_cam =
+      plan.mount == calib::Mount::kEyeToHand ? plan.T_base_cam : v.T_base_end * s.T_end_cam;
+  scene.T_cam_platform = T_base_cam.inverse() * plan.T_base_platform;
   return scene;
 }
 
@@ -143,6 +145,59 @@ ProcedurePlan planCalibration(const Scenario& s) {
                                          translation(0, 0, -D2) *
                                          rotation({0, 0, 1}, degToRad(orbits[k].roll_deg));
     if (!reach(s, T_base_cam, v, plan)) return plan;
+    plan.views.push_back(v);
+  }
+  return plan;
+}
+
+Eigen::Isometry3d eyeToHandBoardMount(const Scenario& s) {
+  const double half_diagonal =
+      0.5 * std::hypot(s.board.square_cols * s.board.square_mm + 2 * s.board.margin_mm,
+                       s.board.square_rows * s.board.square_mm + 2 * s.board.margin_mm);
+  const Eigen::Vector3d c = boardCentreTarget(s.board);
+  // Target z (into the board) along flange z (down): the printed face looks up, away from the
+  // flange's direction.
+  return translation(0.0, half_diagonal + 60.0, 40.0) * rotation({0, 0, 1}, degToRad(5.0)) *
+         translation(-c.x(), -c.y(), 0.0);
+}
+
+ProcedurePlan planEyeToHandCalibration(const Scenario& s) {
+  const ProcedurePlan relative = planCalibration(s);
+  if (!relative.valid) return relative;
+  ProcedurePlan plan = emptyPlan(s);
+  plan.mount = calib::Mount::kEyeToHand;
+  plan.T_end_board = eyeToHandBoardMount(s);
+  const Eigen::Vector3d c = boardCentreTarget(s.board);
+  const Eigen::Isometry3d T_base_look = flatBoardPose(s) * translation(c.x(), c.y(), 0.0);
+  // The camera looks down like the look frame, above it by the deepest view plus the clearance.
+  const double half_diagonal =
+      0.5 * std::hypot(s.board.square_cols * s.board.square_mm + 2 * s.board.margin_mm,
+                       s.board.square_rows * s.board.square_mm + 2 * s.board.margin_mm);
+  double deepest = 0.0;
+  for (const PlannedView& v : relative.views) {
+    deepest = std::max(deepest, (v.T_cam_target * c).z());
+  }
+  plan.T_base_cam = T_base_look * translation(0.0, 0.0, -(deepest + half_diagonal + 60.0));
+  const Eigen::Isometry3d T_board_end = plan.T_end_board.inverse();
+  for (std::size_t k = 0; k < relative.views.size(); ++k) {
+    PlannedView v;
+    v.view = relative.views[k].view;
+    v.target = 0;
+    v.robot_pose = static_cast<int>(k);
+    v.laser_image = relative.views[k].laser_image;
+    const Eigen::Isometry3d T_base_end_wanted =
+        plan.T_base_cam * relative.views[k].T_cam_target * T_board_end;
+    const auto q = ur5InverseNearest(dhOf(s), T_base_end_wanted, ur5HomeJoints());
+    if (!q) {
+      plan.valid = false;
+      plan.reason = "view " + std::to_string(v.view) +
+                    ": the UR5 cannot reach the pose presenting the board to the fixed camera";
+      return plan;
+    }
+    v.joints = *q;
+    v.T_base_end = ur5Forward(dhOf(s), *q);
+    v.T_base_target = v.T_base_end * plan.T_end_board;
+    v.T_cam_target = plan.T_base_cam.inverse() * v.T_base_target;
     plan.views.push_back(v);
   }
   return plan;

@@ -18,3 +18,8 @@ set_tests_properties(cli.pose_and_bad_inputs PROPERTIES TIMEOUT 600 LABELS cli)
 add_test(NAME cli.scene_scans
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/scene_cli_test.sh $<TARGET_FILE:lscan>)
 set_tests_properties(cli.scene_scans PROPERTIES TIMEOUT 600 LABELS cli)
+# Eye-to-hand through lscan: simulate --mount eye_to_hand, calibrate against truth, and its bad
+# inputs (unknown mount, too few distinct rotations, poses of a sensor on the arm, --report).
+add_test(NAME cli.eye_to_hand
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/eye_to_hand_cli_test.sh $<TARGET_FILE:lscan>)
+set_tests_properties(cli.eye_to_hand PROPERTIES TIMEOUT 600 LABELS cli)

@@ -307,5 +307,137 @@ TEST(JointRefinement, ResidualJacobiansMatchCentralDifferences) {
       StripeFree{stripe[stripe.size() / 2], 0.0, 1.0}, 1, {intr, dist, vec(T_cam_target), n, d});
 }
 
+// Eye-to-hand (initial.mount = kEyeToHand): the same camera-to-board views made by a fixed camera
+// and a board on the flange, T_base_end_i = T_base_cam * T_cam_board_i * T_end_board^-1. From a
+// perturbed start the refinement recovers T_base_cam and T_end_board exactly without noise.
+struct FixedRig {
+  Eigen::Isometry3d T_base_cam = isometryFromAxisAngle({420.0, -180.0, 950.0}, {3.1, 0.04, 0.3});
+  Eigen::Isometry3d T_end_board =
+      isometryFromAxisAngle({-45.0, 120.0, 40.0}, {0.01, -0.02, 0.087});
+};
+
+JointRefinementInput observeFixed(const Truth& t, const FixedRig& rig, double feature_noise_px,
+                                  std::mt19937& rng) {
+  std::normal_distribution<double> g(0.0, 1.0);
+  JointRefinementInput in;
+  in.initial = t.model;
+  in.initial.mount = Mount::kEyeToHand;
+  in.initial.T_base_cam = rig.T_base_cam;
+  in.board_points_target_mm = t.board;
+  for (std::size_t i = 0; i < t.T_base_end.size(); ++i) {
+    // The eye-in-hand view's camera-to-board pose, made by the fixed camera.
+    const Eigen::Isometry3d T_cam_board =
+        (t.T_base_end[i] * t.model.T_end_cam).inverse() * t.T_base_target;
+    JointView v;
+    v.view = static_cast<int>(i);
+    v.target = 0;
+    v.T_base_end = rig.T_base_cam * T_cam_board * rig.T_end_board.inverse();
+    for (const auto& P : t.board) {
+      v.features_px.push_back(*project(t.model.camera, T_cam_board * P) +
+                              feature_noise_px * Eigen::Vector2d(g(rng), g(rng)));
+    }
+    v.stripe_px = stripePixels(t, T_cam_board);
+    v.T_cam_target = T_cam_board;
+    in.views.push_back(v);
+  }
+  return in;
+}
+
+TEST(JointRefinement, EyeToHandRecoversTheFixedCameraAndTheBoardOnTheFlange) {
+  std::mt19937 rng(3);
+  const Truth t = makeTruth();
+  const FixedRig rig;
+  JointRefinementInput in = observeFixed(t, rig, 0.0, rng);
+  perturb(in);
+  in.initial.T_base_cam =
+      in.initial.T_base_cam * isometryFromAxisAngle({0.8, -0.5, 0.6}, {0.003, -0.002, 0.004});
+  JointRefinementOptions opt;
+  opt.feature_sigma_px = 0.1;
+  opt.stripe_sigma_mm = 0.01;
+  const JointRefinementResult r = refineJointly(in, opt);
+  ASSERT_TRUE(r.converged) << r.reason;
+  EXPECT_EQ(r.model.mount, Mount::kEyeToHand);
+  const PoseDifference cam = poseDifference(r.model.T_base_cam, rig.T_base_cam);
+  EXPECT_LT(cam.translation_mm, 1e-6);
+  EXPECT_LT(cam.rotation_rad, 1e-9);
+  // T_end_cam is not touched by an eye-to-hand refinement.
+  EXPECT_TRUE(r.model.T_end_cam.isApprox(in.initial.T_end_cam));
+  ASSERT_EQ(r.T_base_target.size(), 1u);
+  const PoseDifference board = poseDifference(r.T_base_target[0].second, rig.T_end_board);
+  EXPECT_LT(board.translation_mm, 1e-6);
+  EXPECT_LT(board.rotation_rad, 1e-9);
+  EXPECT_NEAR(r.model.camera.fx, t.model.camera.fx, 1e-5);
+  EXPECT_LT(angleBetweenRad(r.model.laser_plane, t.model.laser_plane), 1e-9);
+  // The refined board poses are the fixed camera's.
+  for (std::size_t i = 0; i < in.views.size(); ++i) {
+    EXPECT_LT(poseDifference(r.T_cam_target[i], in.views[i].T_cam_target).translation_mm, 1e-6);
+  }
+}
+
+TEST(JointRefinement, EyeToHandSigmasHoldTheErrors) {
+  // Feature noise 0.1 px over 10 seeds: the T_base_cam translation error within 3 sigma per axis
+  // in at least 90 % of the axis-seeds.
+  const Truth t = makeTruth();
+  const FixedRig rig;
+  int inside = 0, total = 0;
+  for (std::uint32_t seed = 1; seed <= 10; ++seed) {
+    std::mt19937 rng(seed);
+    JointRefinementInput in = observeFixed(t, rig, 0.1, rng);
+    perturb(in);
+    JointRefinementOptions opt;
+    opt.robot_translation_sigma_mm = 0.0;  // exact robot poses
+    opt.robot_rotation_sigma_rad = 0.0;
+    const JointRefinementResult r = refineJointly(in, opt);
+    ASSERT_TRUE(r.converged && r.has_covariance) << r.reason;
+    const Eigen::Vector3d e = r.model.T_base_cam.translation() - rig.T_base_cam.translation();
+    for (int a = 0; a < 3; ++a) {
+      ASSERT_GT(r.sigmas.T_end_cam_translation_mm[a], 0.0);
+      inside += std::abs(e[a]) < 3.0 * r.sigmas.T_end_cam_translation_mm[a];
+      ++total;
+    }
+  }
+  std::printf("[ measured ] eye-to-hand T_base_cam translation within 3 sigma: %d of %d\n", inside,
+              total);
+  EXPECT_GE(inside, (9 * total) / 10);
+}
+
+TEST(JointRefinement, EyeToHandResidualJacobiansMatchCentralDifferences) {
+  using namespace detail;
+  const Truth t = makeTruth();
+  const FixedRig rig;
+  const auto& c = t.model.camera;
+  std::vector<double> intr = {c.fx, c.fy, c.cx, c.cy};
+  std::vector<double> dist(c.distortion.begin(), c.distortion.end());
+  auto vec = [](const Eigen::Isometry3d& T) {
+    const Eigen::Vector3d w = rotationVector(T.linear());
+    return std::vector<double>{
+        w.x(), w.y(), w.z(), T.translation().x(), T.translation().y(), T.translation().z()};
+  };
+  const std::vector<double> xc = vec(rig.T_base_cam), eb = vec(rig.T_end_board);
+  const std::vector<double> dpose = {1e-4, -2e-4, 1e-4, 0.02, -0.01, 0.03};
+  const std::vector<double> n = {t.model.laser_plane.normal_cam.x(),
+                                 t.model.laser_plane.normal_cam.y(),
+                                 t.model.laser_plane.normal_cam.z()};
+  const std::vector<double> d = {t.model.laser_plane.distance_mm};
+  const Eigen::Isometry3d T_cam_board =
+      (t.T_base_end[1] * t.model.T_end_cam).inverse() * t.T_base_target;
+  const Eigen::Isometry3d T_base_end = rig.T_base_cam * T_cam_board * rig.T_end_board.inverse();
+  const auto stripe = stripePixels(t, T_cam_board);
+  ASSERT_FALSE(stripe.empty());
+  expectJacobiansMatch<FeaturePosed, kIntrinsics, kDistortion, kPose, kPose, kPose>(
+      FeaturePosed{t.board[17], Eigen::Vector2d(600, 500), T_base_end, 0.0, 1.0, true}, 2,
+      {intr, dist, xc, eb, dpose});
+  expectJacobiansMatch<StripePosed, kIntrinsics, kDistortion, kPose, kPose, kPose, 3, 1>(
+      StripePosed{stripe[stripe.size() / 3], T_base_end, 0.0, 1.0, true}, 1,
+      {intr, dist, xc, eb, dpose, n, d});
+  // The fixed-camera chain gives the board pose the views were made with.
+  double p_cam[3];
+  const double p_board[3] = {t.board[17].x(), t.board[17].y(), t.board[17].z()};
+  const double zero[6] = {0, 0, 0, 0, 0, 0};
+  camFromBoardFixed(xc.data(), eb.data(), zero, T_base_end, p_board, p_cam);
+  EXPECT_LT((Eigen::Vector3d(p_cam[0], p_cam[1], p_cam[2]) - T_cam_board * t.board[17]).norm(),
+            1e-9);
+}
+
 }  // namespace
 }  // namespace lscan::calib
