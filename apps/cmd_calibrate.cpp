@@ -383,9 +383,6 @@ void printJson(const pipeline::CalibrationStageResult& r, double seconds, const 
     for (int i = 0; i < 16; ++i) j << (i ? ", " : "") << B(i / 4, i % 4);
     j << "], \"board_rms_translation_mm\": " << r.eye_to_hand.board_rms_translation_mm;
   }
-  if (!r.hand_eye_status.ok && fixed) {
-    j << ", \"distinct_rotations\": " << r.eye_to_hand.distinct_rotations;
-  }
   if (r.hand_eye_status.ok) {
     j << ", \"" << he_key << "\": [";
     const Eigen::Matrix4d M =

@@ -35,6 +35,40 @@ Eigen::Isometry3d meanPose(const std::vector<Eigen::Isometry3d>& poses) {
   return mean;
 }
 
+/// calibrateHandEye on the views with the camera frame turned by Q: T_cam_target_i -> Q^-1 *
+/// T_cam_target_i turns B into Q^-1 B Q, whose solution is X Q (A X Q = X Q Q^-1 B Q); X Q is
+/// returned as X again. Residual angles and translations are those of X (conjugation keeps them).
+HandEyeResult solveTurned(std::vector<HandEyeView> views, const Eigen::Matrix3d& Q,
+                          const HandEyeOptions& options) {
+  Eigen::Isometry3d Q_inv = Eigen::Isometry3d::Identity();
+  Q_inv.linear() = Q.transpose();
+  for (HandEyeView& v : views) v.T_cam_target = Q_inv * v.T_cam_target;
+  HandEyeResult r = calibrateHandEye(views, options);
+  if (r.valid) r.T_end_cam = r.T_end_cam * Q_inv;
+  return r;
+}
+
+/// AX = XB for X far from a half turn. Tsai-Lenz's tan(theta/2) parameters diverge as X nears
+/// 180 degrees, and a fixed camera looking down is close to a half turn from the base frame (a
+/// 0.9 deg error from 0.01 deg of noise on the twin). A first solve gives X roughly; the second
+/// solves for X Q with Q = R(X)^T, near the identity, where the method is well conditioned.
+HandEyeResult solveWellConditioned(const std::vector<HandEyeView>& views,
+                                   const HandEyeOptions& options) {
+  HandEyeResult first;
+  // Exactly a half turn gives no finite first solution: start from a quarter-turned frame then.
+  const Eigen::Matrix3d starts[3] = {
+      Eigen::Matrix3d::Identity(),
+      Eigen::AngleAxisd(0.5 * 3.14159265358979323846, Eigen::Vector3d::UnitX()).toRotationMatrix(),
+      Eigen::AngleAxisd(0.5 * 3.14159265358979323846, Eigen::Vector3d::UnitY()).toRotationMatrix()};
+  for (const Eigen::Matrix3d& Q0 : starts) {
+    first = solveTurned(views, Q0, options);
+    if (first.valid || first.reason.find("non-finite") == std::string::npos) break;
+  }
+  if (!first.valid) return first;
+  HandEyeResult second = solveTurned(views, first.T_end_cam.linear().transpose(), options);
+  return second.valid ? second : first;
+}
+
 }  // namespace
 
 int countDistinctRotations(const std::vector<Eigen::Isometry3d>& T_base_end,
@@ -76,7 +110,7 @@ EyeToHandResult calibrateEyeToHand(const std::vector<EyeToHandView>& views,
     inverted.push_back({v.T_base_end.inverse(), v.T_cam_board, v.target});
     as_given.push_back({v.T_base_end, v.T_cam_board, v.target});
   }
-  result.solve = calibrateHandEye(inverted, options.hand_eye);
+  result.solve = solveWellConditioned(inverted, options.hand_eye);
   if (!result.solve.valid) {
     result.reason = result.solve.reason;
     return result;
@@ -94,7 +128,7 @@ EyeToHandResult calibrateEyeToHand(const std::vector<EyeToHandView>& views,
   const double pairs = static_cast<double>(std::max<std::size_t>(1, result.solve.pairs_used.size()));
   result.rotation_noise_rad = std::sqrt(sum_sq / pairs);
 
-  const HandEyeResult alternative = calibrateHandEye(as_given, options.hand_eye);
+  const HandEyeResult alternative = solveWellConditioned(as_given, options.hand_eye);
   result.eye_in_hand_valid = alternative.valid;
   result.eye_in_hand_rms_rotation_rad = alternative.rms_rotation_rad;
   result.eye_in_hand_rms_translation_mm = alternative.rms_translation_mm;

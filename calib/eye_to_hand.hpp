@@ -7,7 +7,10 @@
 ///   A X = X B,  A = T_end_base_j^-1 * T_end_base_i = T_base_end_j * T_base_end_i^-1,
 ///               B = T_cam_board_j * T_cam_board_i^-1,
 /// solved by calibrateHandEye (calib/hand_eye.hpp) on the inverted poses (OpenCV's documented
-/// eye-to-hand use of calibrateHandEye). T_end_board follows as the mean over the views.
+/// eye-to-hand use of calibrateHandEye). A fixed camera looking down is nearly a half turn from
+/// the base frame, where Tsai-Lenz is ill-conditioned: the solve runs twice, the second time for
+/// X Q with Q the inverse rotation of the first X (near the identity), and returns X.
+/// T_end_board follows as the mean over the views.
 ///
 /// Checks (valid = false otherwise, with a reason): at least 3 distinct robot rotations (at least
 /// min_pair_rotation_rad apart), everything calibrateHandEye checks, and consistency. A pair's

@@ -157,7 +157,7 @@ Eigen::Isometry3d eyeToHandBoardMount(const Scenario& s) {
   const Eigen::Vector3d c = boardCentreTarget(s.board);
   // Target z (into the board) along flange z (down): the printed face looks up, away from the
   // flange's direction.
-  return translation(0.0, half_diagonal + 60.0, 40.0) * rotation({0, 0, 1}, degToRad(5.0)) *
+  return translation(0.0, -(half_diagonal + 60.0), 40.0) * rotation({0, 0, 1}, degToRad(5.0)) *
          translation(-c.x(), -c.y(), 0.0);
 }
 

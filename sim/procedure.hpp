@@ -56,7 +56,7 @@ ProcedurePlan planCalibration(const Scenario& scenario);
 ProcedurePlan planEyeToHandCalibration(const Scenario& scenario);
 
 /// The board on the flange for eye-to-hand: the flange pointing down, the board's face up on a
-/// plate beside the flange (its centre 60 mm plus half a board diagonal along flange y and 40 mm
+/// plate beside the flange (its centre 60 mm plus half a board diagonal along flange -y and 40 mm
 /// below the flange face, turned 5 degrees about the flange axis), so that a camera above sees
 /// the board past the flange.
 Eigen::Isometry3d eyeToHandBoardMount(const Scenario& scenario);

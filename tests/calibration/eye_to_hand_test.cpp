@@ -173,6 +173,30 @@ TEST(EyeToHand, OpenCvMethodsThroughTheOptions) {
   }
 }
 
+// A camera looking straight down is a half turn from the base frame, where Tsai-Lenz's
+// parameters diverge: solved as accurately as a camera turned any other way (and as OpenCV's
+// calibrateRobotWorldHandEye), over several seeds.
+TEST(EyeToHand, ACameraLookingStraightDownIsSolvedAsAccurately) {
+  for (std::uint32_t seed = 1; seed <= 5; ++seed) {
+    Rig rig = makeRig(10, seed);
+    const Eigen::Isometry3d T_base_board0 = rig.T_base_cam * pose({0, 0, 0}, {0, 0, 350});
+    rig.T_base_cam = pose({3.14159265358979323846, 0, 0}, {400, -150, 900});  // exactly down
+    // The same board motions below the new camera.
+    for (Eigen::Isometry3d& T : rig.T_base_end) {
+      T = rig.T_base_cam * pose({0, 0, 0}, {0, 0, 350}) * T_base_board0.inverse() * T;
+    }
+    const std::vector<EyeToHandView> views = viewsOf(rig, degToRad(0.01), 0.05, 300 + seed);
+    const EyeToHandResult r = calibrateEyeToHand(views);
+    ASSERT_TRUE(r.valid) << r.reason;
+    const PoseDifference e = poseDifference(r.T_base_cam, rig.T_base_cam);
+    std::printf("[ measured ] seed %u, camera looking straight down: T_base_cam error %.4f deg / "
+                "%.3f mm\n",
+                seed, radToDeg(e.rotation_rad), e.translation_mm);
+    EXPECT_LT(radToDeg(e.rotation_rad), 0.05);
+    EXPECT_LT(e.translation_mm, 1.5);
+  }
+}
+
 // Fewer than 3 distinct robot rotations: one clear reason, whatever the number of poses.
 TEST(EyeToHand, FewerThanThreeDistinctRotationsIsAClearFailure) {
   const Rig rig = makeRig(2, 3);

@@ -317,6 +317,7 @@ struct FixedRig {
 };
 
 JointRefinementInput observeFixed(const Truth& t, const FixedRig& rig, double feature_noise_px,
+                                  double stripe_noise_px, double robot_t_mm, double robot_r_rad,
                                   std::mt19937& rng) {
   std::normal_distribution<double> g(0.0, 1.0);
   JointRefinementInput in;
@@ -331,12 +332,17 @@ JointRefinementInput observeFixed(const Truth& t, const FixedRig& rig, double fe
     JointView v;
     v.view = static_cast<int>(i);
     v.target = 0;
-    v.T_base_end = rig.T_base_cam * T_cam_board * rig.T_end_board.inverse();
+    const Eigen::Vector3d dt(g(rng), g(rng), g(rng)), dr(g(rng), g(rng), g(rng));
+    v.T_base_end = rig.T_base_cam * T_cam_board * rig.T_end_board.inverse() *
+                   isometryFromAxisAngle(dt * robot_t_mm, dr * robot_r_rad);
     for (const auto& P : t.board) {
       v.features_px.push_back(*project(t.model.camera, T_cam_board * P) +
                               feature_noise_px * Eigen::Vector2d(g(rng), g(rng)));
     }
-    v.stripe_px = stripePixels(t, T_cam_board);
+    for (auto uv : stripePixels(t, T_cam_board)) {
+      uv.y() += stripe_noise_px * g(rng);
+      v.stripe_px.push_back(uv);
+    }
     v.T_cam_target = T_cam_board;
     in.views.push_back(v);
   }
@@ -347,7 +353,7 @@ TEST(JointRefinement, EyeToHandRecoversTheFixedCameraAndTheBoardOnTheFlange) {
   std::mt19937 rng(3);
   const Truth t = makeTruth();
   const FixedRig rig;
-  JointRefinementInput in = observeFixed(t, rig, 0.0, rng);
+  JointRefinementInput in = observeFixed(t, rig, 0.0, 0.0, 0.0, 0.0, rng);
   perturb(in);
   in.initial.T_base_cam =
       in.initial.T_base_cam * isometryFromAxisAngle({0.8, -0.5, 0.6}, {0.003, -0.002, 0.004});
@@ -368,43 +374,64 @@ TEST(JointRefinement, EyeToHandRecoversTheFixedCameraAndTheBoardOnTheFlange) {
   EXPECT_LT(board.rotation_rad, 1e-9);
   EXPECT_NEAR(r.model.camera.fx, t.model.camera.fx, 1e-5);
   EXPECT_LT(angleBetweenRad(r.model.laser_plane, t.model.laser_plane), 1e-9);
-  // The refined board poses are the fixed camera's.
+  // The refined board poses are the fixed camera's (the start values were perturbed).
   for (std::size_t i = 0; i < in.views.size(); ++i) {
-    EXPECT_LT(poseDifference(r.T_cam_target[i], in.views[i].T_cam_target).translation_mm, 1e-6);
+    const Eigen::Isometry3d T_cam_board =
+        (t.T_base_end[i] * t.model.T_end_cam).inverse() * t.T_base_target;
+    EXPECT_LT(poseDifference(r.T_cam_target[i], T_cam_board).translation_mm, 1e-6);
   }
 }
 
 TEST(JointRefinement, EyeToHandSigmasHoldTheErrors) {
-  // Feature noise 0.1 px over 10 seeds: the T_base_cam translation error within 3 sigma per axis
-  // in at least 90 % of the axis-seeds.
+  // The noise of NoisyDataGivesAccurateParametersAndHonestSigmas (features 0.1 px, stripes
+  // 0.05 px, robot 0.05 mm / 0.005 deg) on the fixed camera: every error of T_base_cam and the
+  // plane within 4 sigma, most within 2.
   const Truth t = makeTruth();
   const FixedRig rig;
-  int inside = 0, total = 0;
-  for (std::uint32_t seed = 1; seed <= 10; ++seed) {
-    std::mt19937 rng(seed);
-    JointRefinementInput in = observeFixed(t, rig, 0.1, rng);
+  int inside_2sigma = 0, total = 0;
+  for (int seed = 0; seed < 6; ++seed) {
+    std::mt19937 rng(200 + seed);
+    JointRefinementInput in = observeFixed(t, rig, 0.1, 0.05, 0.05, degToRad(0.005), rng);
     perturb(in);
-    JointRefinementOptions opt;
-    opt.robot_translation_sigma_mm = 0.0;  // exact robot poses
-    opt.robot_rotation_sigma_rad = 0.0;
-    const JointRefinementResult r = refineJointly(in, opt);
+    const JointRefinementResult r = refineJointly(in);
     ASSERT_TRUE(r.converged && r.has_covariance) << r.reason;
-    const Eigen::Vector3d e = r.model.T_base_cam.translation() - rig.T_base_cam.translation();
-    for (int a = 0; a < 3; ++a) {
-      ASSERT_GT(r.sigmas.T_end_cam_translation_mm[a], 0.0);
-      inside += std::abs(e[a]) < 3.0 * r.sigmas.T_end_cam_translation_mm[a];
+    const JointSigmas& s = r.sigmas;
+    const Eigen::Vector3d dt = r.model.T_base_cam.translation() - rig.T_base_cam.translation();
+    const Eigen::Vector3d dr =
+        rotationVector(r.model.T_base_cam.linear() * rig.T_base_cam.linear().transpose());
+    const std::vector<std::pair<double, double>> checks = {
+        {dt.x(), s.T_end_cam_translation_mm.x()},
+        {dt.y(), s.T_end_cam_translation_mm.y()},
+        {dt.z(), s.T_end_cam_translation_mm.z()},
+        {dr.x(), s.T_end_cam_rotation_rad.x()},
+        {dr.y(), s.T_end_cam_rotation_rad.y()},
+        {dr.z(), s.T_end_cam_rotation_rad.z()},
+        {r.model.camera.fx - t.model.camera.fx, s.fx_px},
+        {r.model.laser_plane.distance_mm - t.model.laser_plane.distance_mm, s.plane_distance_mm},
+    };
+    for (std::size_t i = 0; i < checks.size(); ++i) {
+      const auto [err, sigma] = checks[i];
+      ASSERT_GT(sigma, 0.0) << "parameter " << i;
+      EXPECT_LT(std::abs(err), 4.0 * sigma) << "parameter " << i << " seed " << seed;
+      inside_2sigma += std::abs(err) < 2.0 * sigma;
       ++total;
     }
+    std::printf("[ measured ] eye-to-hand seed %d: |dt| %.3f mm (sigma %.3f %.3f %.3f), |dr| %.4f "
+                "deg\n",
+                seed, dt.norm(), s.T_end_cam_translation_mm.x(), s.T_end_cam_translation_mm.y(),
+                s.T_end_cam_translation_mm.z(), radToDeg(dr.norm()));
   }
-  std::printf("[ measured ] eye-to-hand T_base_cam translation within 3 sigma: %d of %d\n", inside,
-              total);
-  EXPECT_GE(inside, (9 * total) / 10);
+  std::printf("[ measured ] eye-to-hand: %d of %d errors within 2 sigma\n", inside_2sigma, total);
+  EXPECT_GE(inside_2sigma, static_cast<int>(0.85 * total)) << inside_2sigma << " of " << total;
 }
 
 TEST(JointRefinement, EyeToHandResidualJacobiansMatchCentralDifferences) {
   using namespace detail;
   const Truth t = makeTruth();
-  const FixedRig rig;
+  // The camera near the base origin: central differences of a chain through points about 1 m out
+  // would lose their last digits to rounding (the analytic side does not care).
+  FixedRig rig;
+  rig.T_base_cam = isometryFromAxisAngle({40.0, -20.0, 60.0}, {3.1, 0.04, 0.3});
   const auto& c = t.model.camera;
   std::vector<double> intr = {c.fx, c.fy, c.cx, c.cy};
   std::vector<double> dist(c.distortion.begin(), c.distortion.end());
@@ -414,7 +441,9 @@ TEST(JointRefinement, EyeToHandResidualJacobiansMatchCentralDifferences) {
         w.x(), w.y(), w.z(), T.translation().x(), T.translation().y(), T.translation().z()};
   };
   const std::vector<double> xc = vec(rig.T_base_cam), eb = vec(rig.T_end_board);
-  const std::vector<double> dpose = {1e-4, -2e-4, 1e-4, 0.02, -0.01, 0.03};
+  // Corrections large enough that the central differences' relative step is not lost in the
+  // rounding of a base-frame point about 1 m from the origin.
+  const std::vector<double> dpose = {1e-2, -2e-2, 1e-2, 0.5, -0.3, 0.4};
   const std::vector<double> n = {t.model.laser_plane.normal_cam.x(),
                                  t.model.laser_plane.normal_cam.y(),
                                  t.model.laser_plane.normal_cam.z()};

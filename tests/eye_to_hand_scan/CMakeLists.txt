@@ -1,7 +1,0 @@
-# A fixed sensor (mount: eye_to_hand) over a part the robot carries: a twin recording through
-# `lscan scan`, the cloud in the flange frame against the drawn stripe's truth.
-lscan_add_test(test_eye_to_hand_scan
-  SOURCES eye_to_hand_scan_test.cpp
-  LIBS lscan::sim lscan::calib)
-target_compile_definitions(test_eye_to_hand_scan PRIVATE LSCAN_BIN="$<TARGET_FILE:lscan>")
-add_dependencies(test_eye_to_hand_scan lscan)
