@@ -72,7 +72,6 @@ expect_error "poses of a sensor on the arm" "do not fit a fixed camera" "$tmp/ou
 out=$("$lscan" calibrate "$tmp/eih" --out "$tmp/out/eih.yaml" 2>&1)
 grep -qF "read as a sensor on the arm (eye_in_hand) they fit with" <<<"$out" ||
   fail "the wrong-mount error lacks the eye_in_hand residuals: $out"
-echo "[ measured ] $out" | grep -o '\[ measured \].*' | head -1
 
 # --report does not support eye_to_hand yet: refused before any work.
 expect_error "--report with eye_to_hand" "--report does not support eye_to_hand" \
