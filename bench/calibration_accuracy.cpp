@@ -42,11 +42,15 @@
 #include <vector>
 
 #include <Eigen/Eigenvalues>
+#include <opencv2/aruco/charuco.hpp>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include "calib/calibration_dataset.hpp"
 #include "calib/camera_calibration.hpp"
+#include "calib/charuco_board.hpp"
 #include "calib/dense_solvers.hpp"
 #include "calib/laser_plane.hpp"
 #include "calib/pose.hpp"
@@ -107,45 +111,123 @@ Eigen::Isometry3d fromRvecTvec(const cv::Mat& rvec, const cv::Mat& tvec) {
   return T;
 }
 
+/// The baseline's own images: decoded by OpenCV from the dataset's files (grey; a colour file's
+/// luma), nothing of lscan's loading or background handling.
+cv::Mat readGray(const calib::CalibrationDataset& dataset, const fs::path& file) {
+  return cv::imread((dataset.directory / file).string(), cv::IMREAD_GRAYSCALE);
+}
+
+/// A classic threshold-centroid stripe (the paper's ref. [3]) per image column of the laser
+/// image alone: the column's brightest pixel when at least kStripeMinPeak DN, then the centroid of
+/// the contiguous run of pixels above half of it, weights I - half (the pedestal of the scene
+/// under ambient light drops out); a run longer than the classic +-7 px window is not a stripe
+/// (e.g. a lit white square where the stripe crosses a black one) and gives no point. Pixels
+/// (u, v), pixel centres at integers.
+constexpr int kStripeMinPeak = 30;
+constexpr int kStripeMaxRun = 15;
+std::vector<cv::Point2d> classicCentroidStripe(const cv::Mat& laser) {
+  std::vector<cv::Point2d> out;
+  for (int u = 0; u < laser.cols; ++u) {
+    int best = 0, best_v = -1;
+    for (int v = 0; v < laser.rows; ++v) {
+      const int value = laser.at<std::uint8_t>(v, u);
+      if (value > best) {
+        best = value;
+        best_v = v;
+      }
+    }
+    if (best < kStripeMinPeak) continue;
+    const double half = 0.5 * best;
+    int lo = best_v, hi = best_v;
+    while (lo > 0 && laser.at<std::uint8_t>(lo - 1, u) > half) --lo;
+    while (hi + 1 < laser.rows && laser.at<std::uint8_t>(hi + 1, u) > half) ++hi;
+    if (hi - lo + 1 > kStripeMaxRun) continue;
+    double sum = 0.0, sum_v = 0.0;
+    for (int v = lo; v <= hi; ++v) {
+      const double w = laser.at<std::uint8_t>(v, u) - half;
+      sum += w;
+      sum_v += w * v;
+    }
+    if (sum > 0.0) out.emplace_back(u, sum_v / sum);
+  }
+  return out;
+}
+
+/// ChArUco corners by OpenCV alone: markers, then the interpolated corners (ids = lscan's
+/// canonical index r * cols + c, OpenCV's numbering).
+bool detectCharucoCv(const cv::Mat& img, const calib::BoardSpec& b, std::vector<cv::Point2f>& corners,
+                     std::vector<int>& ids) {
+  const auto names = calib::arucoDictionaryNames();
+  const auto it = std::find(names.begin(), names.end(), b.dictionary);
+  if (it == names.end()) return false;
+  const cv::Ptr<cv::aruco::Dictionary> dict = cv::aruco::getPredefinedDictionary(
+      static_cast<cv::aruco::PREDEFINED_DICTIONARY_NAME>(it - names.begin()));
+  const cv::Ptr<cv::aruco::CharucoBoard> board = cv::aruco::CharucoBoard::create(
+      b.cols + 1, b.rows + 1, static_cast<float>(b.spacing_mm), static_cast<float>(b.marker_mm),
+      dict);
+  std::vector<std::vector<cv::Point2f>> marker_corners;
+  std::vector<int> marker_ids;
+  cv::aruco::detectMarkers(img, dict, marker_corners, marker_ids);
+  if (marker_ids.empty()) return false;
+  cv::aruco::interpolateCornersCharuco(marker_corners, marker_ids, img, board, corners, ids);
+  return static_cast<int>(ids.size()) >= std::max(6, b.min_corners);
+}
+
 BaselineResult runBaseline(const calib::CalibrationDataset& dataset,
-                           const pipeline::CalibrationImages& images,
                            const pipeline::CalibrationStageResult& stage) {
   BaselineResult out;
-  // Camera: plain cv::findChessboardCornersSB (default flags, full resolution) on every view lscan
-  // calibrated; its corners are put into lscan's canonical numbering by matching each to the
-  // nearest lscan corner (a renumbering only: the positions are OpenCV's), so that the target
-  // frame is the same in both. Then Zhang's method with OpenCV's default flags.
+  // Camera: plain OpenCV detection on the views lscan calibrated, from the image files:
+  // cv::findChessboardCornersSB (default flags, full resolution) for chessboards, markers and
+  // interpolateCornersCharuco for ChArUco boards. Chessboard corners are put into lscan's
+  // canonical numbering by matching each to the nearest lscan corner (a renumbering only: the
+  // positions are OpenCV's), so that each placement's target frame is the same in all its views;
+  // ChArUco ids are already canonical. Then Zhang's method with OpenCV's default flags.
   const std::vector<Eigen::Vector3d> board = calib::boardPointsTargetMm(dataset.board);
+  const bool charuco = dataset.board.type == calib::BoardType::kCharuco;
   std::map<int, int> capture_of_view;
   for (std::size_t i = 0; i < dataset.captures.size(); ++i) {
     capture_of_view[dataset.captures[i].view] = static_cast<int>(i);
   }
   std::vector<std::vector<cv::Point3f>> object_points;
   std::vector<std::vector<cv::Point2f>> image_points;
+  std::vector<const calib::CalibratedView*> used_views;
   for (const calib::CalibratedView& v : stage.camera.views) {
-    const ImageView iv = images.board[capture_of_view.at(v.view)].view();
-    const cv::Mat img(iv.height, iv.width, CV_8UC1, const_cast<std::uint8_t*>(iv.data),
-                      static_cast<std::size_t>(iv.stride_bytes));
+    const cv::Mat img = readGray(dataset, dataset.captures[capture_of_view.at(v.view)].board_image);
     std::vector<cv::Point2f> raw;
-    if (!cv::findChessboardCornersSB(img, cv::Size(dataset.board.cols, dataset.board.rows), raw,
-                                     0) ||
-        raw.size() != board.size()) {
-      out.reason = "camera: findChessboardCornersSB failed on view " + std::to_string(v.view);
-      return out;
-    }
     std::vector<cv::Point3f> op;
     std::vector<cv::Point2f> ip;
-    for (std::size_t k = 0; k < v.features_px.size() && k < board.size(); ++k) {
-      const cv::Point2f ref(static_cast<float>(v.features_px[k].x()),
-                            static_cast<float>(v.features_px[k].y()));
-      const auto nearest = std::min_element(raw.begin(), raw.end(), [&](const auto& a, const auto& b) {
-        return cv::norm(a - ref) < cv::norm(b - ref);
-      });
-      op.emplace_back(static_cast<float>(board[k].x()), static_cast<float>(board[k].y()), 0.f);
-      ip.push_back(*nearest);
+    if (charuco) {
+      std::vector<int> ids;
+      if (!detectCharucoCv(img, dataset.board, raw, ids)) continue;  // OpenCV misses the view
+      for (std::size_t k = 0; k < ids.size(); ++k) {
+        const Eigen::Vector3d& p = board[static_cast<std::size_t>(ids[k])];
+        op.emplace_back(static_cast<float>(p.x()), static_cast<float>(p.y()), 0.f);
+        ip.push_back(raw[k]);
+      }
+    } else {
+      if (!cv::findChessboardCornersSB(img, cv::Size(dataset.board.cols, dataset.board.rows), raw,
+                                       0) ||
+          raw.size() != board.size()) {
+        continue;  // OpenCV misses the view: it calibrates without it
+      }
+      for (std::size_t k = 0; k < v.features_px.size() && k < board.size(); ++k) {
+        const cv::Point2f ref(static_cast<float>(v.features_px[k].x()),
+                              static_cast<float>(v.features_px[k].y()));
+        const auto nearest = std::min_element(raw.begin(), raw.end(), [&](const auto& a, const auto& b) {
+          return cv::norm(a - ref) < cv::norm(b - ref);
+        });
+        op.emplace_back(static_cast<float>(board[k].x()), static_cast<float>(board[k].y()), 0.f);
+        ip.push_back(*nearest);
+      }
     }
     object_points.push_back(std::move(op));
     image_points.push_back(std::move(ip));
+    used_views.push_back(&v);
+  }
+  if (used_views.size() < 3) {
+    out.reason = "camera: OpenCV detected the board in only " + std::to_string(used_views.size()) +
+                 " views";
+    return out;
   }
   cv::Mat K, dist;
   std::vector<cv::Mat> rvecs, tvecs;
@@ -162,21 +244,28 @@ BaselineResult runBaseline(const calib::CalibrationDataset& dataset,
   cam.distortion = {};
   for (int i = 0; i < 5; ++i) cam.distortion[i] = dist.at<double>(i);
   std::map<int, Eigen::Isometry3d> T_cam_target;  // by view id
-  std::map<int, int> target_of;
-  for (std::size_t k = 0; k < stage.camera.views.size(); ++k) {
-    T_cam_target[stage.camera.views[k].view] = fromRvecTvec(rvecs[k], tvecs[k]);
-    target_of[stage.camera.views[k].view] = stage.camera.views[k].target;
+  std::map<int, std::vector<cv::Point2f>> hull_of;  // by view id: OpenCV's corners' convex hull
+  for (std::size_t k = 0; k < used_views.size(); ++k) {
+    T_cam_target[used_views[k]->view] = fromRvecTvec(rvecs[k], tvecs[k]);
+    cv::convexHull(image_points[k], hull_of[used_views[k]->view]);
   }
 
-  // Plane: the same stripe pixels, on each board plane by eq. (10), then eq. (14).
+  // Plane: the classic centroid stripe of each laser view, inside the hull of OpenCV's corners,
+  // undistorted, on the board plane by eq. (10), then eq. (14) by least squares.
   cv::Mat A(0, 3, CV_64F), b(0, 1, CV_64F);
-  for (std::size_t vi = 0; vi < stage.laser_views.size() && vi < stage.plane_point_pixels.size();
-       ++vi) {
-    const auto& pixels = stage.plane_point_pixels[vi];
-    const auto it = T_cam_target.find(stage.laser_views[vi].view);
-    if (pixels.empty() || it == T_cam_target.end()) continue;
+  for (const calib::Capture& c : dataset.captures) {
+    const auto it = T_cam_target.find(c.view);
+    if (c.laser_image.empty() || c.singleImage() || it == T_cam_target.end()) continue;
+    const std::vector<cv::Point2d> stripe = classicCentroidStripe(readGray(dataset, c.laser_image));
     std::vector<cv::Point2d> uv, xy;
-    for (const auto& p : pixels) uv.emplace_back(p.x(), p.y());
+    const std::vector<cv::Point2f>& hull = hull_of.at(c.view);
+    for (const cv::Point2d& p : stripe) {
+      if (cv::pointPolygonTest(hull, cv::Point2f(static_cast<float>(p.x), static_cast<float>(p.y)),
+                               false) >= 0) {
+        uv.push_back(p);
+      }
+    }
+    if (uv.empty()) continue;
     cv::undistortPoints(uv, xy, K, dist);
     const Eigen::Vector3d a = it->second.linear().col(2);
     const double at = a.dot(it->second.translation());
@@ -310,6 +399,9 @@ struct Args {
   bool known_intrinsics = false;  // the twin's true camera as `--camera` (held fixed)
   int only_target = -1;           // >= 0: keep the views of this target placement only
   bool json = false;
+  bool matrix = false;  // --matrix: the scenario matrix (issue 17), one factor at a time
+  bool floor = false;   // --floor: the hand-eye information floor on the paper's rig
+  bool seeds_given = false;
   std::string keep;
   sim::Scenario scenario = sim::defaultScenario();  // --scenario FILE, read once
 };
@@ -370,7 +462,13 @@ SeedResult runSeed(std::uint64_t seed, const Args& args) {
   r.total_s = secondsSince(t0);
   r.cpu_s = processCpuSeconds() - cpu0;
   r.step_s[step] += secondsSince(t_step);
-  if (args.keep.empty()) fs::remove_all(dir);
+  // The baseline reads the image files itself: the directory goes when this seed is done.
+  struct RemoveDir {
+    fs::path dir;
+    ~RemoveDir() {
+      if (!dir.empty()) fs::remove_all(dir);
+    }
+  } remove_dir{args.keep.empty() ? dir : fs::path()};
   if (!stage.complete()) {
     r.reason = "lscan: " + stage.camera_status.reason + stage.hand_eye_status.reason +
                stage.plane_status.reason;
@@ -380,7 +478,7 @@ SeedResult runSeed(std::uint64_t seed, const Args& args) {
     r.reason = "lscan: joint refinement: " + (stage.refined ? stage.refined->reason : "not run");
     return r;
   }
-  const BaselineResult base = runBaseline(dataset, images, stage);
+  const BaselineResult base = runBaseline(dataset, stage);
   if (!base.valid) {
     r.reason = "baseline: " + base.reason;
     return r;
@@ -406,7 +504,12 @@ Args parseArgs(int argc, char** argv) {
       }
       return argv[++i];
     };
-    if (s == "--seeds") a.seeds = std::stoi(next());
+    if (s == "--seeds") {
+      a.seeds = std::stoi(next());
+      a.seeds_given = true;
+    }
+    else if (s == "--matrix") a.matrix = true;
+    else if (s == "--floor") a.floor = true;
     else if (s == "--first-seed") a.first_seed = std::stoull(next());
     else if (s == "--threads") a.threads = std::stoi(next());
     else if (s == "--fix-k3") a.fix_k3 = std::stoi(next());
@@ -428,11 +531,276 @@ Args parseArgs(int argc, char** argv) {
       std::fprintf(stderr,
                    "usage: calibration_accuracy [--seeds N] [--first-seed S] [--threads T] "
                    "[--fix-k3 0|1] [--robot-prior 0|1] [--known-intrinsics] "
-                   "[--only-target ID] [--json] [--keep DIR] [--scenario FILE]\n");
+                   "[--only-target ID] [--json] [--keep DIR] [--scenario FILE] "
+                   "[--matrix] [--floor]\n");
       std::exit(s == "--help" || s == "-h" ? 0 : 2);
     }
   }
   return a;
+}
+
+// ---------------------------------------------------------------------------------------------
+// The scenario matrix (--matrix): one factor at a time from the paper's rig, plus two combined
+// worst cases.
+
+struct MatrixScenario {
+  std::string name;    // short, for the table
+  std::string change;  // what differs from the paper's rig
+  sim::Scenario scenario;
+};
+
+/// A lens of `focal_mm` on the paper's camera (its 12 mm lens gives eq. 18's fx, fy).
+void setLens(sim::Scenario& s, double focal_mm) {
+  const double k = focal_mm / 12.0;
+  s.camera.model.fx *= k;
+  s.camera.model.fy *= k;
+}
+
+void setRobotNoise(sim::Scenario& s, double sigma_mm) {
+  const sim::Scenario paper = sim::defaultScenario();
+  s.robot.pose_sigma_rad = paper.robot.pose_sigma_rad * sigma_mm / paper.robot.pose_sigma_mm;
+  s.robot.pose_sigma_mm = sigma_mm;
+}
+
+/// The 8 mm lens: fx, fy two thirds of the paper's, strong barrel distortion.
+void setLens8(sim::Scenario& s) {
+  setLens(s, 8.0);
+  s.camera.model.distortion = {-0.30, 0.10, 0.0005, -0.0003, 0.0};
+}
+
+/// The 25 mm lens: the board (136 x 106 mm with its margin) fills the view from about 620 mm, so
+/// the procedure keeps its angles at 1.9x the distances, and the emitter sits 120 mm from the
+/// camera with the plane through the optical axis at 640 mm (the paper's triangulation angle).
+void setLens25(sim::Scenario& s) {
+  setLens(s, 25.0);
+  s.procedure.pose_i_distance_mm = 620.0;
+  s.procedure.step2_distance_mm = 680.0;
+  s.procedure.verification_distance_mm = 660.0;
+  s.laser.origin_cam_mm = Eigen::Vector3d(0.0, -120.0, 0.0);
+  s.laser.plane = calib::planeFromPaperForm({0.02, 640.0 / 120.0, 640.0});
+}
+
+void setResolution(sim::Scenario& s, int width, int height) {
+  s.camera.model.cx += 0.5 * (width - s.camera.model.width);
+  s.camera.model.cy += 0.5 * (height - s.camera.model.height);
+  s.camera.model.width = width;
+  s.camera.model.height = height;
+}
+
+std::vector<MatrixScenario> matrixScenarios(const sim::Scenario& paper) {
+  std::vector<MatrixScenario> m;
+  const auto add = [&](std::string name, std::string change, const auto& edit) {
+    MatrixScenario x{std::move(name), std::move(change), paper};
+    edit(x.scenario);
+    m.push_back(std::move(x));
+  };
+  add("paper", "the paper's rig: 12 mm, 1280x1024, blur 0.7 px, read noise 2 DN, robot 0.05 mm",
+      [](sim::Scenario&) {});
+  add("blur-0.4", "optical blur sigma 0.4 px", [](sim::Scenario& s) { s.imaging.blur_sigma_px = 0.4; });
+  add("blur-1.3", "optical blur sigma 1.3 px", [](sim::Scenario& s) { s.imaging.blur_sigma_px = 1.3; });
+  add("read-1", "read noise 1 DN", [](sim::Scenario& s) { s.imaging.read_noise_dn = 1.0; });
+  add("read-4", "read noise 4 DN", [](sim::Scenario& s) { s.imaging.read_noise_dn = 4.0; });
+  add("lens-8mm", "8 mm lens, k1 -0.30 k2 0.10", setLens8);
+  add("lens-25mm", "25 mm lens, 1.9x the distances, emitter 120 mm off", setLens25);
+  add("board-9x9", "chessboard 9 x 9 inner corners (square, quarter-turn ambiguous)",
+      [](sim::Scenario& s) { s.board.square_rows = s.board.square_cols = 10; });
+  add("charuco-cut", "ChArUco 16 x 12 squares of 12 mm, every view cut by the image edge",
+      [](sim::Scenario& s) {
+        s.board.charuco = true;
+        s.board.square_cols = 16;
+        s.board.square_rows = 12;
+        s.board.square_mm = 12.0;
+        s.board.marker_mm = 8.4;
+        s.board.dictionary = "DICT_5X5_100";
+      });
+  add("res-1920", "1920 x 1200 sensor (same pixel pitch)",
+      [](sim::Scenario& s) { setResolution(s, 1920, 1200); });
+  add("robot-0.02", "robot pose noise 0.02 mm (0.002 deg)",
+      [](sim::Scenario& s) { setRobotNoise(s, 0.02); });
+  add("robot-0.10", "robot pose noise 0.10 mm (0.010 deg)",
+      [](sim::Scenario& s) { setRobotNoise(s, 0.10); });
+  add("worst-8mm", "8 mm lens + blur 1.3 px + read noise 4 DN + robot 0.10 mm",
+      [](sim::Scenario& s) {
+        setLens8(s);
+        s.imaging.blur_sigma_px = 1.3;
+        s.imaging.read_noise_dn = 4.0;
+        setRobotNoise(s, 0.10);
+      });
+  add("worst-1920", "1920x1200 + 9x9 board + blur 0.4 px + read noise 4 DN + robot 0.10 mm",
+      [](sim::Scenario& s) {
+        setResolution(s, 1920, 1200);
+        s.board.square_rows = s.board.square_cols = 10;
+        s.imaging.blur_sigma_px = 0.4;
+        s.imaging.read_noise_dn = 4.0;
+        setRobotNoise(s, 0.10);
+      });
+  return m;
+}
+
+struct Summary {
+  int ok = 0;
+  std::array<double, kParamCount> baseline{}, refined{}, ratio{};
+  int inside = 0, total = 0;
+  double coverage = 0.0;
+  double trans_sigma_median = 0.0;
+  std::string first_failure;
+};
+
+Summary summarise(const std::vector<SeedResult>& results) {
+  Summary sm;
+  std::array<std::vector<double>, kParamCount> eb, er;
+  std::vector<double> sig;
+  for (const SeedResult& r : results) {
+    if (!r.ok) {
+      if (sm.first_failure.empty()) sm.first_failure = r.reason;
+      continue;
+    }
+    ++sm.ok;
+    for (int p = 0; p < kParamCount; ++p) {
+      eb[p].push_back(r.baseline[p]);
+      er[p].push_back(r.refined[p]);
+    }
+    sig.push_back(r.trans_sigma_mm);
+    for (const auto& [name, z] : r.z) {
+      sm.inside += std::isfinite(z) && z <= 2.0;
+      ++sm.total;
+    }
+  }
+  for (int p = 0; p < kParamCount; ++p) {
+    sm.baseline[p] = median(eb[p]);
+    sm.refined[p] = median(er[p]);
+    sm.ratio[p] = sm.refined[p] / sm.baseline[p];
+  }
+  sm.coverage = sm.total ? 100.0 * sm.inside / sm.total : 0.0;
+  sm.trans_sigma_median = median(sig);
+  return sm;
+}
+
+int runMatrix(const Args& base_args) {
+  Args args = base_args;
+  if (!args.seeds_given) args.seeds = 10;
+  const std::vector<MatrixScenario> scenarios = matrixScenarios(args.scenario);
+  std::vector<Summary> summaries;
+  std::vector<bool> passes;
+  bool all_pass = true;
+  for (std::size_t k = 0; k < scenarios.size(); ++k) {
+    Args a = args;
+    a.scenario = scenarios[k].scenario;
+    if (!a.keep.empty()) a.keep = (fs::path(args.keep) / scenarios[k].name).string();
+    std::vector<SeedResult> results;
+    for (int i = 0; i < a.seeds; ++i) {
+      const std::uint64_t seed = a.first_seed + static_cast<std::uint64_t>(i);
+      const auto t0 = Clock::now();
+      SeedResult r = runSeed(seed, a);
+      std::fprintf(stderr, "[%zu/%zu %s] seed %llu: %s (%.0f s)\n", k + 1, scenarios.size(),
+                   scenarios[k].name.c_str(), static_cast<unsigned long long>(seed),
+                   r.ok ? "ok" : r.reason.c_str(), secondsSince(t0));
+      results.push_back(std::move(r));
+    }
+    Summary sm = summarise(results);
+    bool pass = sm.ok == a.seeds && sm.coverage >= 90.0;
+    for (int p = 0; p < kParamCount; ++p) pass &= sm.refined[p] <= sm.baseline[p];
+    all_pass &= pass;
+    summaries.push_back(std::move(sm));
+    passes.push_back(pass);
+  }
+
+  FILE* text = args.json ? stderr : stdout;
+  std::fprintf(text,
+               "scenario matrix: %d seeds per scenario (from %llu), %d threads; median |error| vs "
+               "truth, lscan (joint refinement) / plain OpenCV baseline\n",
+               args.seeds, static_cast<unsigned long long>(args.first_seed), args.threads);
+  std::fprintf(text, "ratio = lscan / baseline per parameter (<= 1: lscan at least as good)\n");
+  std::fprintf(text, "%-12s %4s", "scenario", "ok");
+  for (int p = 0; p < kParamCount; ++p) std::fprintf(text, " %8.8s", kParamName[p]);
+  std::fprintf(text, " %8s  %s\n", "cover2s", "verdict");
+  for (std::size_t k = 0; k < scenarios.size(); ++k) {
+    const Summary& sm = summaries[k];
+    std::fprintf(text, "%-12s %2d/%-2d", scenarios[k].name.c_str(), sm.ok, args.seeds);
+    for (int p = 0; p < kParamCount; ++p) std::fprintf(text, " %8.3f", sm.ratio[p]);
+    std::fprintf(text, " %7.1f%%  %s\n", sm.coverage, passes[k] ? "PASS" : "FAIL");
+  }
+  std::fprintf(text, "\nmedians, lscan | baseline:\n%-12s", "scenario");
+  for (int p = 0; p < kParamCount; ++p) {
+    std::fprintf(text, " %17s", (std::string(kParamName[p]) + " " + kParamUnit[p]).c_str());
+  }
+  std::fprintf(text, "\n");
+  for (std::size_t k = 0; k < scenarios.size(); ++k) {
+    const Summary& sm = summaries[k];
+    std::fprintf(text, "%-12s", scenarios[k].name.c_str());
+    for (int p = 0; p < kParamCount; ++p) {
+      std::fprintf(text, " %8.4f|%-8.4f", sm.refined[p], sm.baseline[p]);
+    }
+    std::fprintf(text, "\n");
+  }
+  std::fprintf(text, "\nscenarios:\n");
+  for (std::size_t k = 0; k < scenarios.size(); ++k) {
+    std::fprintf(text, "  %-12s %s%s%s\n", scenarios[k].name.c_str(), scenarios[k].change.c_str(),
+                 summaries[k].first_failure.empty() ? "" : "; a seed failed: ",
+                 summaries[k].first_failure.c_str());
+  }
+  std::fprintf(text,
+               "  not in the matrix: circle grids (7 x 7, asymmetric 4 x 11): the twin renders "
+               "chessboards and ChArUco boards only\n");
+  std::fprintf(text, "bar: lscan <= baseline on every parameter and 2-sigma coverage >= 90 %%: %s\n",
+               all_pass ? "PASS" : "FAIL");
+  if (args.json) {
+    std::printf("{\"seeds\": %d, \"first_seed\": %llu, \"scenarios\": [", args.seeds,
+                static_cast<unsigned long long>(args.first_seed));
+    for (std::size_t k = 0; k < scenarios.size(); ++k) {
+      const Summary& sm = summaries[k];
+      std::printf("%s{\"name\": \"%s\", \"change\": \"%s\", \"ok_seeds\": %d, \"parameters\": {",
+                  k ? ", " : "", scenarios[k].name.c_str(), scenarios[k].change.c_str(), sm.ok);
+      for (int p = 0; p < kParamCount; ++p) {
+        std::printf("%s\"%s\": {\"unit\": \"%s\", \"lscan\": %.6g, \"baseline\": %.6g, "
+                    "\"ratio\": %.6g}",
+                    p ? ", " : "", kParamName[p], kParamUnit[p], sm.refined[p], sm.baseline[p],
+                    sm.ratio[p]);
+      }
+      std::printf("}, \"coverage_2sigma\": {\"inside\": %d, \"total\": %d, \"percent\": %.3f}, "
+                  "\"pass\": %s}",
+                  sm.inside, sm.total, sm.coverage, passes[k] ? "true" : "false");
+    }
+    std::printf("], \"pass\": %s}\n", all_pass ? "true" : "false");
+  }
+  return all_pass ? 0 : 1;
+}
+
+/// --floor: the refined hand-eye translation error's median against the refinement's own stated
+/// 1-sigma: for an isotropic 3-D Gaussian error the median |error| is 0.888 times the norm of
+/// the per-axis sigmas (the median of a chi distribution with 3 degrees of freedom, 1.538, over
+/// sqrt 3). Bar: within 10 %.
+int runFloor(const Args& base_args) {
+  Args args = base_args;
+  if (!args.seeds_given) args.seeds = 20;
+  std::vector<SeedResult> results;
+  for (int i = 0; i < args.seeds; ++i) {
+    const std::uint64_t seed = args.first_seed + static_cast<std::uint64_t>(i);
+    SeedResult r = runSeed(seed, args);
+    std::fprintf(stderr, "[floor] seed %llu: %s\n", static_cast<unsigned long long>(seed),
+                 r.ok ? "ok" : r.reason.c_str());
+    results.push_back(std::move(r));
+  }
+  const Summary sm = summarise(results);
+  const double floor_mm = 0.888 * sm.trans_sigma_median;
+  const double measured = sm.refined[kTranslation];
+  const double rel = measured / floor_mm - 1.0;
+  const bool pass = sm.ok == args.seeds && std::abs(rel) <= 0.10;
+  FILE* text = args.json ? stderr : stdout;
+  std::fprintf(text,
+               "hand-eye floor over %d of %d seeds (from %llu): median refined translation error "
+               "%.4f mm, stated-1-sigma-implied median %.4f mm (0.888 x median sigma norm %.4f "
+               "mm): %+.1f %% (bar: within 10 %%)  %s\n",
+               sm.ok, args.seeds, static_cast<unsigned long long>(args.first_seed), measured,
+               floor_mm, sm.trans_sigma_median, 100.0 * rel, pass ? "PASS" : "FAIL");
+  if (args.json) {
+    std::printf("{\"seeds\": %d, \"ok_seeds\": %d, \"median_error_mm\": %.6g, "
+                "\"implied_median_mm\": %.6g, \"median_sigma_norm_mm\": %.6g, "
+                "\"relative\": %.6g, \"pass\": %s}\n",
+                args.seeds, sm.ok, measured, floor_mm, sm.trans_sigma_median, rel,
+                pass ? "true" : "false");
+  }
+  return pass ? 0 : 1;
 }
 
 }  // namespace
@@ -441,6 +809,8 @@ int main(int argc, char** argv) {
   const Args args = parseArgs(argc, argv);
   tbb::global_control threads(tbb::global_control::max_allowed_parallelism,
                               static_cast<std::size_t>(std::max(1, args.threads)));
+  if (args.matrix) return runMatrix(args);
+  if (args.floor) return runFloor(args);
   FILE* text = args.json ? stderr : stdout;
 
   std::vector<SeedResult> results;

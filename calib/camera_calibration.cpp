@@ -510,13 +510,19 @@ std::vector<Eigen::Vector3d> boardPointsTargetMm(const BoardSpec& board) {
   return pts;
 }
 
+double subpixPresmoothSigmaPx(double edge_sigma_px, const BoardDetectionOptions& options) {
+  const double b = options.subpix_band_limit_sigma_px;
+  return std::sqrt(std::max(0.0, b * b - edge_sigma_px * edge_sigma_px));
+}
+
 namespace {
 
 /// cornerSubPix half window for a detected chessboard: a fraction of the smallest distance
 /// between neighbouring corners (row-major grid of cols x rows), so that the window never
-/// reaches the next corner and grows with the squares' size in the image.
+/// reaches the next corner and grows with the squares' size in the image; at least
+/// `min_half_px` (the smoothed edge's gradient must fit in).
 int subpixHalfWindow(const std::vector<cv::Point2f>& corners, const BoardSpec& board,
-                     const BoardDetectionOptions& options) {
+                     const BoardDetectionOptions& options, int min_half_px) {
   if (options.subpix_half_window_px > 0) return options.subpix_half_window_px;
   double min_spacing = 1e300;
   for (int r = 0; r < board.rows; ++r) {
@@ -532,8 +538,83 @@ int subpixHalfWindow(const std::vector<cv::Point2f>& corners, const BoardSpec& b
       }
     }
   }
-  const int w = static_cast<int>(std::floor(options.subpix_window_fraction * min_spacing));
+  const int w = std::max(static_cast<int>(std::floor(options.subpix_window_fraction * min_spacing)),
+                         min_half_px);
   return std::clamp(w, 3, std::max(3, options.subpix_max_half_window_px));
+}
+
+/// Bilinear sample at (x, y), pixel centres at integer coordinates; NaN outside the image.
+double sampleBilinear(const ImageView& image, double x, double y) {
+  const double fx = std::floor(x), fy = std::floor(y);
+  const int x0 = static_cast<int>(fx), y0 = static_cast<int>(fy);
+  if (x0 < 0 || y0 < 0 || x0 + 1 >= image.width || y0 + 1 >= image.height) return std::nan("");
+  const double ax = x - fx, ay = y - fy;
+  const std::uint8_t* r0 = image.data + static_cast<std::ptrdiff_t>(y0) * image.stride_bytes;
+  const std::uint8_t* r1 = r0 + image.stride_bytes;
+  const double top = (1.0 - ax) * r0[x0] + ax * r0[x0 + 1];
+  const double bottom = (1.0 - ax) * r1[x0] + ax * r1[x0 + 1];
+  return (1.0 - ay) * top + ay * bottom;
+}
+
+/// Position (along the profile, in samples) where y crosses `level`, searching outward from
+/// index `from` in direction `dir` (+1 or -1); linear between samples. NaN when it does not.
+double crossingFrom(const std::vector<double>& y, int from, int dir, double level) {
+  for (int k = from; k + dir >= 0 && k + dir < static_cast<int>(y.size()); k += dir) {
+    const double a = y[static_cast<std::size_t>(k)], b = y[static_cast<std::size_t>(k + dir)];
+    if ((a - level) * (b - level) <= 0.0 && a != b) return k + dir * (level - a) / (b - a);
+  }
+  return std::nan("");
+}
+
+/// Edge spread (1-sigma, px) of one square edge from corner p to corner q (see the header).
+std::optional<double> edgeSigmaPx(const ImageView& image, const Eigen::Vector2d& p,
+                                  const Eigen::Vector2d& q) {
+  constexpr double kStep = 0.25;        // across the edge, px
+  constexpr double kBilinearVar = 1.0 / 6.0;  // the bilinear sampling's own spread, px^2
+  const double length = (q - p).norm();
+  if (!(length >= 8.0)) return std::nullopt;
+  const Eigen::Vector2d d = (q - p) / length;
+  const Eigen::Vector2d n(-d.y(), d.x());
+  const double half = 0.3 * length;
+  const int count = 2 * static_cast<int>(std::floor(half / kStep)) + 1;
+  std::vector<double> profile(static_cast<std::size_t>(count), 0.0);
+  int lines = 0;
+  for (double t = 0.3 * length; t <= 0.7 * length; t += 1.0) {
+    const Eigen::Vector2d c = p + t * d;
+    bool inside = true;
+    for (int k = 0; k < count && inside; ++k) {
+      const Eigen::Vector2d x = c + n * ((k - count / 2) * kStep);
+      const double v = sampleBilinear(image, x.x(), x.y());
+      inside = std::isfinite(v);
+      if (inside) profile[static_cast<std::size_t>(k)] += v;
+    }
+    if (!inside) return std::nullopt;
+    ++lines;
+  }
+  if (lines < 3) return std::nullopt;
+  // Plateaus: the outer 15 % of the profile on each side.
+  const int outer = std::max(2, count * 15 / 100);
+  double lo = 0.0, hi = 0.0;
+  for (int k = 0; k < outer; ++k) {
+    lo += profile[static_cast<std::size_t>(k)];
+    hi += profile[static_cast<std::size_t>(count - 1 - k)];
+  }
+  lo /= outer;
+  hi /= outer;
+  if (std::abs(hi - lo) < 10.0 * lines) return std::nullopt;  // under 10 DN of contrast
+  std::vector<double> y(profile.size());
+  for (std::size_t k = 0; k < y.size(); ++k) y[k] = (profile[k] - lo) / (hi - lo);
+  // The 50 % crossing nearest the middle, then the 25 % and 75 % crossings outward from it.
+  const int mid = count / 2;
+  const double right = crossingFrom(y, mid, +1, 0.5), left = crossingFrom(y, mid, -1, 0.5);
+  double c50 = right;
+  if (!std::isfinite(c50) || (std::isfinite(left) && mid - left < right - mid)) c50 = left;
+  if (!std::isfinite(c50)) return std::nullopt;
+  const int k50 = static_cast<int>(std::lround(c50));
+  const double s25 = crossingFrom(y, k50, -1, 0.25), s75 = crossingFrom(y, k50, +1, 0.75);
+  if (!std::isfinite(s25) || !std::isfinite(s75) || s75 <= s25) return std::nullopt;
+  const double sigma = (s75 - s25) * kStep / 1.3490;
+  return std::sqrt(std::max(0.0, sigma * sigma - kBilinearVar));
 }
 
 /// A ChArUco board: the identified corners, numbered by their ids; the view counts with at least
@@ -568,6 +649,35 @@ BoardDetection detectCharuco(const ImageView& image, const BoardSpec& board) {
 }
 
 }  // namespace
+
+std::optional<double> measureChessboardEdgeSigmaPx(const ImageView& image,
+                                                   const std::vector<Eigen::Vector2d>& corners_px,
+                                                   int cols, int rows) {
+  if (cols < 2 || rows < 2 || corners_px.size() != static_cast<std::size_t>(cols * rows)) {
+    return std::nullopt;
+  }
+  // Every edge between neighbouring corners, thinned to at most about 48 evenly spread ones.
+  const int edges = (cols - 1) * rows + cols * (rows - 1);
+  const int stride = std::max(1, edges / 48);
+  std::vector<double> sigmas;
+  int e = 0;
+  for (int r = 0; r < rows; ++r) {
+    for (int c = 0; c < cols; ++c) {
+      const Eigen::Vector2d& p = corners_px[static_cast<std::size_t>(r * cols + c)];
+      for (int dir = 0; dir < 2; ++dir) {
+        const int c2 = c + (dir == 0), r2 = r + (dir == 1);
+        if (c2 >= cols || r2 >= rows) continue;
+        if (e++ % stride != 0) continue;
+        const auto s = edgeSigmaPx(image, p, corners_px[static_cast<std::size_t>(r2 * cols + c2)]);
+        if (s) sigmas.push_back(*s);
+      }
+    }
+  }
+  if (sigmas.size() < 4) return std::nullopt;
+  std::nth_element(sigmas.begin(), sigmas.begin() + static_cast<std::ptrdiff_t>(sigmas.size() / 2),
+                   sigmas.end());
+  return sigmas[sigmas.size() / 2];
+}
 
 BoardDetection detectBoard(const ImageView& image, const BoardSpec& board,
                            const BoardDetectionOptions& options) {
@@ -606,11 +716,24 @@ BoardDetection detectBoard(const ImageView& image, const BoardSpec& board,
                                             cv::CALIB_CB_FAST_CHECK);
     }
     if (found && raw.size() == static_cast<std::size_t>(board.cols * board.rows)) {
-      const int w = subpixHalfWindow(raw, board, options);
+      // Settings from the image itself (see BoardDetectionOptions): its edge spread sets the
+      // pre-smoothing, the smoothed spread and the corner spacing set the window.
+      std::vector<Eigen::Vector2d> approx;
+      approx.reserve(raw.size());
+      for (const cv::Point2f& p : raw) approx.emplace_back(p.x, p.y);
+      const std::optional<double> edge =
+          measureChessboardEdgeSigmaPx(image, approx, board.cols, board.rows);
+      out.edge_sigma_px = edge.value_or(0.0);
+      double presmooth = options.subpix_presmooth_sigma_px;
+      if (presmooth < 0.0) presmooth = subpixPresmoothSigmaPx(out.edge_sigma_px, options);
+      const double smoothed_spread =
+          std::sqrt(out.edge_sigma_px * out.edge_sigma_px + presmooth * presmooth);
+      const int w = subpixHalfWindow(raw, board, options,
+                                     static_cast<int>(std::ceil(3.0 * smoothed_spread)));
+      out.presmooth_sigma_px = presmooth;
+      out.subpix_half_window_px = w;
       cv::Mat smoothed;
-      if (options.subpix_presmooth_sigma_px > 0.0) {
-        cv::GaussianBlur(img, smoothed, cv::Size(), options.subpix_presmooth_sigma_px);
-      }
+      if (presmooth > 0.0) cv::GaussianBlur(img, smoothed, cv::Size(), presmooth);
       cv::cornerSubPix(
           smoothed.empty() ? img : smoothed, raw, cv::Size(w, w), cv::Size(-1, -1),
           cv::TermCriteria(cv::TermCriteria::EPS + cv::TermCriteria::COUNT, 50, 1e-3));

@@ -59,29 +59,59 @@ namespace lscan::calib {
 /// Chessboards: cv::findChessboardCornersSB (flags 0: no histogram equalisation, no exhaustive
 /// search, no CALIB_CB_ACCURACY upsampling, which costs 7x the time), on a half-resolution copy of
 /// large images (4x fewer pixels), then at full resolution if that fails; then, if enabled, the
-/// classic detector. Every chessboard detection is refined by cv::cornerSubPix at full resolution
-/// with a window scaled to the board's square size in the image, on a Gaussian-smoothed copy:
-/// cornerSubPix takes finite-difference gradients of bilinearly interpolated samples, which on a
-/// sharp image (edge blur about a pixel) depend on the corner's sub-pixel phase and bias it by a
-/// few hundredths of a pixel; smoothing band-limits the image so that both are accurate, and a
-/// symmetric filter does not move the centre of an X-junction. Measured on 20 twin datasets
-/// (default noise) against the true corners, RMS error per axis: 0.020 px unsmoothed, 0.013 px
-/// at sigma 1 px, 0.012 px at 1.5 and at 2 px (noise-free: 0.017, 0.0095, 0.008, 0.008); plain
-/// full-resolution SB: 0.024 px.
+/// classic detector. Every chessboard detection is refined by cv::cornerSubPix at full resolution.
+///
+/// cornerSubPix takes finite-difference gradients of bilinearly interpolated samples; on a sharp
+/// image (an edge spread under about a pixel) they depend on the corner's sub-pixel phase and bias
+/// it by a few hundredths of a pixel (aliasing). Its settings are therefore derived per image from
+/// what the image shows, not fixed for one camera:
+///  - edge spread: measureChessboardEdgeSigmaPx() on the detected grid (the 1-sigma of the blur
+///    across the square edges, optics and pixel together);
+///  - pre-smoothing: a Gaussian of sigma sqrt(max(0, B^2 - e^2)), e the measured edge spread and
+///    B = subpix_band_limit_sigma_px, so that the image cornerSubPix refines on is band-limited:
+///    a Gaussian edge of 1-sigma B keeps exp(-pi^2 B^2 / 2) of its amplitude at the Nyquist
+///    frequency (6e-5 at B = 1.4 px), i.e. no aliasing left for the gradients to see. A sharp
+///    image gets about 1.3 px, an image blurred by 1.4 px or more none; a symmetric filter does
+///    not move the centre of an X-junction;
+///  - window: the half window is subpix_window_fraction of the smallest corner spacing in the
+///    image (it never reaches the next corner), at least 3 edge-spread sigmas of the smoothed
+///    image (it holds the whole gradient of each edge) and at least 3 px, at most
+///    subpix_max_half_window_px.
+/// With the old fixed 1.5 px pre-smoothing (the twin's blur 0.7 px), 20 twin datasets gave an RMS
+/// corner error per axis of 0.020 px unsmoothed, 0.013 px at sigma 1 px, 0.012 px at 1.5 and 2 px;
+/// plain full-resolution SB 0.024 px. tests/calibration/derived_constants_test.cpp checks the
+/// derived settings on three blur levels against the rendered truth.
 struct BoardDetectionOptions {
   bool use_sector_based = true;  ///< cv::findChessboardCornersSB first (chessboards)
   bool fallback_classic = true;  ///< then cv::findChessboardCorners + cv::cornerSubPix
   /// SB runs on a half-resolution copy first when the image's smaller side is at least this.
   int sector_based_half_resolution_min_px = 800;
   /// cornerSubPix half window: this fraction of the smallest distance between neighbouring
-  /// corners in the image, clamped to [3, subpix_max_half_window_px]. A fixed half window when
-  /// subpix_half_window_px > 0.
+  /// corners in the image (and at least 3 edge-spread sigmas), clamped to
+  /// [3, subpix_max_half_window_px]. A fixed half window when subpix_half_window_px > 0.
   double subpix_window_fraction = 0.3;
   int subpix_max_half_window_px = 21;
   int subpix_half_window_px = 0;
-  /// Gaussian pre-smoothing (sigma, px) of the image cornerSubPix refines on; 0: none.
-  double subpix_presmooth_sigma_px = 1.5;
+  /// Gaussian pre-smoothing (sigma, px) of the image cornerSubPix refines on: < 0 derived from
+  /// the measured edge spread (the rule above), 0 none, > 0 this fixed sigma.
+  double subpix_presmooth_sigma_px = -1.0;
+  /// B of the rule above: the edge spread (1-sigma, px) at which sampling no longer aliases.
+  double subpix_band_limit_sigma_px = 1.4;
 };
+
+/// The edge spread of a chessboard image: the 1-sigma (px) of the blur across the square edges
+/// between neighbouring corners (`corners_px`: cols x rows inner corners, row-major, approximate
+/// positions suffice). Each edge's middle 40 % is sampled across (bilinear, 0.25 px steps, out to
+/// 0.3 of the corner spacing each side) and averaged along; the crossing points of 25 % and 75 %
+/// of the step between the two plateaus give sigma = (s75 - s25) / 1.349 (a Gaussian edge), less
+/// the bilinear sampling's own spread in quadrature (1/6 px^2). Median over the edges; nullopt
+/// when no edge gives a clean step (fewer than 4 usable edges, spacing under 8 px).
+std::optional<double> measureChessboardEdgeSigmaPx(const ImageView& image,
+                                                   const std::vector<Eigen::Vector2d>& corners_px,
+                                                   int cols, int rows);
+
+/// The pre-smoothing sigma (px) the rule above gives for a measured edge spread.
+double subpixPresmoothSigmaPx(double edge_sigma_px, const BoardDetectionOptions& options = {});
 
 /// Why a view could not be used, by kind (the reason text says more).
 enum class ViewProblem {
@@ -106,6 +136,11 @@ struct BoardDetection {
   /// ChArUco boards: the canonical index (the corner id) of each entry of features_px, ascending;
   /// a view may hold any subset of the corners. Empty for the other boards: all cols x rows.
   std::vector<int> feature_ids;
+  /// Chessboards: the measured edge spread (1-sigma, px; 0 when it could not be measured) and
+  /// the pre-smoothing sigma and half window cornerSubPix used (BoardDetectionOptions).
+  double edge_sigma_px = 0.0;
+  double presmooth_sigma_px = 0.0;
+  int subpix_half_window_px = 0;
 };
 
 /// Board-frame coordinates (mm, z = 0) of the features in canonical order.

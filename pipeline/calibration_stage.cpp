@@ -335,9 +335,29 @@ CalibrationStageResult runCalibrationStage(const calib::CalibrationDataset& data
     result.plane_status.reason = "no calibrated view has a laser image";
   } else {
     result.plane_status.ran = true;
-    StripeExtractor extractor(dataset.image_width, dataset.image_height, options.stripe);
+    StripeExtractorOptions stripe_options = options.stripe;
     StripeProfile profile;
     GrayImage difference;
+    if (options.derive_steger_sigma) {
+      // The stripe's width (FWHM, measured on the raw pixels, whatever the smoothing) over every
+      // laser view sets Steger's smoothing.
+      StripeExtractor probe(dataset.image_width, dataset.image_height, stripe_options);
+      std::vector<double> widths;
+      for (const int k : laser_views) {
+        const int i = capture_of_view.at(result.camera.views[k].view);
+        subtractBackground(images.laser[i], images.laser_clear[i], difference);
+        probe.extract(difference.view(), profile);
+        appendStripeWidths(profile, widths);
+      }
+      if (!widths.empty()) {
+        std::nth_element(widths.begin(),
+                         widths.begin() + static_cast<std::ptrdiff_t>(widths.size() / 2),
+                         widths.end());
+        stripe_options.steger_sigma_px = stegerSigmaForStripeWidth(widths[widths.size() / 2]);
+      }
+    }
+    result.steger_sigma_px = stripe_options.steger_sigma_px;
+    StripeExtractor extractor(dataset.image_width, dataset.image_height, stripe_options);
     std::vector<Eigen::Vector2d> pixels;
     const double s = dataset.board.spacing_mm;
     const double margin = options.board_margin_spacings * s;

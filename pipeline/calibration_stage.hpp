@@ -40,6 +40,10 @@ struct CalibrationStageOptions {
   calib::HandEyeOptions hand_eye;
   calib::PlaneFitOptions plane;
   StripeExtractorOptions stripe = calibrationStripeOptions();
+  /// Steger's smoothing from the stripe itself: the median FWHM of the unsaturated stripe points
+  /// of every laser view (a first pass) sets stripe.steger_sigma_px by
+  /// stegerSigmaForStripeWidth(); false keeps stripe.steger_sigma_px as given.
+  bool derive_steger_sigma = true;
   ProfileFilterOptions stripe_filter;
   /// Channel of colour laser images (and of their clear twins, for the difference): red for a
   /// 635 nm laser. Clear images for board detection always use luma.
@@ -50,7 +54,7 @@ struct CalibrationStageOptions {
   /// Refine camera, plane and hand-eye jointly after the closed-form stages (when all three ran).
   bool joint_refinement = true;
   /// Every n-th stripe point of a view (along the stripe) enters the joint refinement. Neighbouring
-  /// columns share their errors (the extractor's Steger smoothing, sigma 1.5 px, the optics' blur
+  /// columns share their errors (the extractor's Steger smoothing, about 1.5 px, the optics' blur
   /// and the speckle): counted as independent they would overstate the information on the plane
   /// and understate its sigma. At 4 columns the smoothing's correlation is below 0.2.
   int refinement_stripe_stride = 4;
@@ -118,6 +122,8 @@ struct CalibrationStageResult {
   /// Per placement with robot poses and a valid hand-eye: mean T_base_target over its views.
   std::vector<std::pair<int, Eigen::Isometry3d>> T_base_target_by_placement;
   std::vector<std::string> warnings;
+  /// Steger's smoothing the stripe extraction used (derived or given), px.
+  double steger_sigma_px = 0.0;
 
   bool complete() const { return camera_status.ok && hand_eye_status.ok && plane_status.ok; }
 };

@@ -107,6 +107,11 @@ struct StripeExtractor::Peak {
   std::uint16_t saturated = 0;
 };
 
+double stegerSigmaForStripeWidth(double fwhm_px) {
+  if (!std::isfinite(fwhm_px) || fwhm_px <= 0.0) return 1.5;
+  return std::clamp(fwhm_px / 2.3548, 1.0, 6.0);
+}
+
 StripeExtractor::StripeExtractor(int width, int height, const StripeExtractorOptions& options)
     : width_(width), height_(height), options_(options) {
   assert(width >= 1 && width <= 65535 && height >= 1 && height <= 65535);

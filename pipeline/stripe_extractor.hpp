@@ -67,6 +67,13 @@ struct StripeExtractorOptions {
   SimdLevel simd = detectSimdLevel();  ///< instruction set of the coarse search
 };
 
+/// Steger's smoothing derived from the stripe's own width: the matched filter, sigma = FWHM /
+/// 2.3548 (the 1-sigma of a Gaussian stripe of that width), which also meets Steger's condition
+/// for a bar-shaped (saturated) profile of that width (sigma >= FWHM / (2 sqrt 3)); at least 1 px
+/// (the Hermite root's accuracy needs a smoothed width of 1.2 px) and at most 6 px. A non-finite
+/// or non-positive width gives 1.5 px.
+double stegerSigmaForStripeWidth(double fwhm_px);
+
 class StripeExtractor {
  public:
   /// Precondition: width, height in [1, 65535]; options within the documented ranges and

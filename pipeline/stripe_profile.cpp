@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cassert>
+#include <cmath>
 #include <utility>
 
 namespace lscan::pipeline {
@@ -34,6 +35,15 @@ void StripeProfile::swapSlots(int i, int j) {
   std::swap(peak_intensity[i], peak_intensity[j]);
   std::swap(saturated_count[i], saturated_count[j]);
   std::swap(status[i], status[j]);
+}
+
+void appendStripeWidths(const StripeProfile& profile, std::vector<double>& widths) {
+  for (int line = 0; line < profile.line_count; ++line) {
+    const int i = profile.index(line);
+    if (profile.valid(i) && !profile.saturated(i) && std::isfinite(profile.width_px[i])) {
+      widths.push_back(profile.width_px[i]);
+    }
+  }
 }
 
 }  // namespace lscan::pipeline

@@ -61,4 +61,8 @@ struct StripeProfile {
   void swapSlots(int i, int j);
 };
 
+/// Widths (FWHM, px) of the valid, unsaturated slot-0 points of `profile` with a finite width,
+/// appended to `widths` (to take their median over several frames).
+void appendStripeWidths(const StripeProfile& profile, std::vector<double>& widths);
+
 }  // namespace lscan::pipeline

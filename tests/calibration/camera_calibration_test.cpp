@@ -261,7 +261,8 @@ double cornerRmsAgainstTruth(const BoardDetectionOptions& options) {
   return n ? std::sqrt(sum_sq / n) : 1e9;
 }
 
-// cornerSubPix on a smoothed copy (BoardDetectionOptions::subpix_presmooth_sigma_px) is closer to
+// cornerSubPix on a smoothed copy (BoardDetectionOptions::subpix_presmooth_sigma_px, derived from
+// the image's edge spread by default) is closer to
 // the true corners than on the sharp image, whose finite-difference gradients of interpolated
 // samples depend on the corner's sub-pixel phase.
 TEST(CameraCalibration, PresmoothingMakesCornersMoreAccurate) {
@@ -269,8 +270,8 @@ TEST(CameraCalibration, PresmoothingMakesCornersMoreAccurate) {
   sharp.subpix_presmooth_sigma_px = 0.0;
   const double rms_sharp = cornerRmsAgainstTruth(sharp);
   const double rms_smoothed = cornerRmsAgainstTruth(BoardDetectionOptions{});
-  std::printf("[ measured ] corner RMS vs truth: sharp %.4f px, smoothed (sigma %.1f px) %.4f px\n",
-              rms_sharp, BoardDetectionOptions{}.subpix_presmooth_sigma_px, rms_smoothed);
+  std::printf("[ measured ] corner RMS vs truth: sharp %.4f px, smoothed (derived sigma) %.4f px\n",
+              rms_sharp, rms_smoothed);
   EXPECT_LT(rms_smoothed, rms_sharp);
   EXPECT_LT(rms_smoothed, 0.05);
 }
