@@ -54,9 +54,12 @@
 #include "calib/dense_solvers.hpp"
 #include "calib/laser_plane.hpp"
 #include "calib/pose.hpp"
+#include "calib/pose_set_check.hpp"
 #include "calib/sensor_model_io.hpp"
 #include "pipeline/calibration_stage.hpp"
 #include "sim/dataset_generator.hpp"
+#include "sim/image_renderer.hpp"
+#include "sim/procedure.hpp"
 #include "sim/scenario.hpp"
 
 namespace {
@@ -277,10 +280,29 @@ BaselineResult runBaseline(const calib::CalibrationDataset& dataset,
       b.push_back(p.z());
     }
   }
+  // Ordinary least squares, then twice again without the points whose residual exceeds 3
+  // robust sigmas (1.4826 x the median absolute residual): the classic guard against stray
+  // stripe points.
   cv::Mat l;
-  if (A.rows < 3 || !cv::solve(A, b, l, cv::DECOMP_NORMAL | cv::DECOMP_CHOLESKY)) {
-    out.reason = "plane: too few or degenerate stripe points";
-    return out;
+  for (int round = 0; round < 3; ++round) {
+    if (A.rows < 3 || !cv::solve(A, b, l, cv::DECOMP_NORMAL | cv::DECOMP_CHOLESKY)) {
+      out.reason = "plane: too few or degenerate stripe points";
+      return out;
+    }
+    if (round == 2) break;
+    const cv::Mat residual = cv::abs(A * l - b);
+    std::vector<double> r(residual.begin<double>(), residual.end<double>());
+    std::nth_element(r.begin(), r.begin() + static_cast<std::ptrdiff_t>(r.size() / 2), r.end());
+    const double limit = 3.0 * 1.4826 * r[r.size() / 2];
+    cv::Mat A2(0, 3, CV_64F), b2(0, 1, CV_64F);
+    for (int i = 0; i < A.rows; ++i) {
+      if (residual.at<double>(i) <= limit) {
+        A2.push_back(A.row(i));
+        b2.push_back(b.row(i));
+      }
+    }
+    A = A2;
+    b = b2;
   }
   out.model.laser_plane =
       calib::planeFromPaperForm({l.at<double>(0), l.at<double>(1), l.at<double>(2)});
@@ -401,6 +423,8 @@ struct Args {
   bool json = false;
   bool matrix = false;  // --matrix: the scenario matrix (issue 17), one factor at a time
   bool floor = false;   // --floor: the hand-eye information floor on the paper's rig
+  int advice = 0;       // --advice N: the procedure plus N poses the pose-set check suggests
+  std::string only_scenarios;  // --scenarios a,b: these matrix scenarios only
   bool seeds_given = false;
   std::string keep;
   sim::Scenario scenario = sim::defaultScenario();  // --scenario FILE, read once
@@ -510,6 +534,8 @@ Args parseArgs(int argc, char** argv) {
     }
     else if (s == "--matrix") a.matrix = true;
     else if (s == "--floor") a.floor = true;
+    else if (s == "--advice") a.advice = std::stoi(next());
+    else if (s == "--scenarios") a.only_scenarios = next();
     else if (s == "--first-seed") a.first_seed = std::stoull(next());
     else if (s == "--threads") a.threads = std::stoi(next());
     else if (s == "--fix-k3") a.fix_k3 = std::stoi(next());
@@ -532,7 +558,7 @@ Args parseArgs(int argc, char** argv) {
                    "usage: calibration_accuracy [--seeds N] [--first-seed S] [--threads T] "
                    "[--fix-k3 0|1] [--robot-prior 0|1] [--known-intrinsics] "
                    "[--only-target ID] [--json] [--keep DIR] [--scenario FILE] "
-                   "[--matrix] [--floor]\n");
+                   "[--matrix [--scenarios A,B]] [--floor] [--advice N]\n");
       std::exit(s == "--help" || s == "-h" ? 0 : 2);
     }
   }
@@ -568,16 +594,19 @@ void setLens8(sim::Scenario& s) {
   s.camera.model.distortion = {-0.30, 0.10, 0.0005, -0.0003, 0.0};
 }
 
-/// The 25 mm lens: the board (136 x 106 mm with its margin) fills the view from about 620 mm, so
-/// the procedure keeps its angles at 1.9x the distances, and the emitter sits 120 mm from the
-/// camera with the plane through the optical axis at 640 mm (the paper's triangulation angle).
+/// The 25 mm lens (a narrow view: 96 x 77 mm at 400 mm): a board of 5 mm squares (60 x 45 mm,
+/// 4 mm margin) seen from 400 / 440 mm (the UR5 does not reach the 620 mm a 10 mm board would
+/// need), the emitter 80 mm from the camera with the plane through the optical axis at 420 mm
+/// (about the paper's triangulation angle).
 void setLens25(sim::Scenario& s) {
   setLens(s, 25.0);
-  s.procedure.pose_i_distance_mm = 620.0;
-  s.procedure.step2_distance_mm = 680.0;
-  s.procedure.verification_distance_mm = 660.0;
-  s.laser.origin_cam_mm = Eigen::Vector3d(0.0, -120.0, 0.0);
-  s.laser.plane = calib::planeFromPaperForm({0.02, 640.0 / 120.0, 640.0});
+  s.board.square_mm = 5.0;
+  s.board.margin_mm = 4.0;
+  s.procedure.pose_i_distance_mm = 400.0;
+  s.procedure.step2_distance_mm = 440.0;
+  s.procedure.verification_distance_mm = 430.0;
+  s.laser.origin_cam_mm = Eigen::Vector3d(0.0, -80.0, 0.0);
+  s.laser.plane = calib::planeFromPaperForm({0.02, 420.0 / 80.0, 420.0});
 }
 
 void setResolution(sim::Scenario& s, int width, int height) {
@@ -601,7 +630,7 @@ std::vector<MatrixScenario> matrixScenarios(const sim::Scenario& paper) {
   add("read-1", "read noise 1 DN", [](sim::Scenario& s) { s.imaging.read_noise_dn = 1.0; });
   add("read-4", "read noise 4 DN", [](sim::Scenario& s) { s.imaging.read_noise_dn = 4.0; });
   add("lens-8mm", "8 mm lens, k1 -0.30 k2 0.10", setLens8);
-  add("lens-25mm", "25 mm lens, 1.9x the distances, emitter 120 mm off", setLens25);
+  add("lens-25mm", "25 mm lens, 5 mm squares from 400 mm, emitter 80 mm off", setLens25);
   add("board-9x9", "chessboard 9 x 9 inner corners (square, quarter-turn ambiguous)",
       [](sim::Scenario& s) { s.board.square_rows = s.board.square_cols = 10; });
   add("charuco-cut", "ChArUco 16 x 12 squares of 12 mm, every view cut by the image edge",
@@ -679,7 +708,17 @@ Summary summarise(const std::vector<SeedResult>& results) {
 int runMatrix(const Args& base_args) {
   Args args = base_args;
   if (!args.seeds_given) args.seeds = 10;
-  const std::vector<MatrixScenario> scenarios = matrixScenarios(args.scenario);
+  std::vector<MatrixScenario> scenarios = matrixScenarios(args.scenario);
+  if (!args.only_scenarios.empty()) {
+    const std::string list = "," + args.only_scenarios + ",";
+    std::erase_if(scenarios, [&](const MatrixScenario& m) {
+      return list.find("," + m.name + ",") == std::string::npos;
+    });
+    if (scenarios.empty()) {
+      std::fprintf(stderr, "calibration_accuracy: error: --scenarios names no matrix scenario\n");
+      return 2;
+    }
+  }
   std::vector<Summary> summaries;
   std::vector<bool> passes;
   bool all_pass = true;
@@ -803,6 +842,159 @@ int runFloor(const Args& base_args) {
   return pass ? 0 : 1;
 }
 
+// ---------------------------------------------------------------------------------------------
+// --advice N: does the pose-set advice help? Per seed the twin's procedure is calibrated; then N
+// times the pose-set check (calib/pose_set_check.hpp, what `lscan calibrate` prints) is asked for
+// the best extra pose (its thresholds set so that it always proposes one), the robot goes there
+// (the suggested flange pose, reported with the twin's pose noise of a new distinct pose), the
+// twin renders that view's board and laser images, and the dataset is calibrated again.
+
+struct AdviceSeed {
+  bool ok = false;
+  std::string reason;
+  double before_mm = 0.0, after_mm = 0.0;
+  int added = 0;
+};
+
+std::optional<std::string> calibrateInto(const calib::CalibrationDataset& dataset,
+                                         pipeline::CalibrationStageResult& stage) {
+  const pipeline::CalibrationStageOptions options;
+  const pipeline::CalibrationImages images =
+      pipeline::loadCalibrationImages(dataset, options.laser_channel);
+  stage = pipeline::runCalibrationStage(dataset, images, options);
+  if (!stage.complete() || !stage.refined || !stage.refined->converged) {
+    return "lscan: " + stage.camera_status.reason + stage.hand_eye_status.reason +
+           stage.plane_status.reason;
+  }
+  return std::nullopt;
+}
+
+AdviceSeed runAdviceSeed(std::uint64_t seed, const Args& args) {
+  AdviceSeed r;
+  const fs::path dir = fs::temp_directory_path() /
+                       ("lscan_calacc_advice_" + std::to_string(::getpid()) + "_" +
+                        std::to_string(seed));
+  struct RemoveDir {
+    fs::path dir;
+    ~RemoveDir() { fs::remove_all(dir); }
+  } remove_dir{dir};
+  fs::remove_all(dir);
+  sim::GenerateOptions g;
+  g.directory = dir;
+  g.seed = seed;
+  const sim::GenerateSummary summary = sim::generateCalibrationDataset(args.scenario, g);
+  if (!summary.valid) {
+    r.reason = "twin: " + summary.reason;
+    return r;
+  }
+  calib::CalibrationDataset dataset = calib::readCalibrationDataset(dir);
+  const calib::SensorModel truth = calib::readSensorModel(dir / "truth.yaml").model;
+  pipeline::CalibrationStageResult stage;
+  if (auto why = calibrateInto(dataset, stage)) {
+    r.reason = *why;
+    return r;
+  }
+  r.before_mm = poseDifference(stage.model.T_end_cam, truth.T_end_cam).translation_mm;
+
+  const sim::ProcedurePlan plan = sim::planCalibration(args.scenario);
+  const sim::ImageRenderer renderer(args.scenario);
+  const std::vector<Eigen::Vector3d> board = calib::boardPointsTargetMm(dataset.board);
+  Eigen::Vector3d centre = Eigen::Vector3d::Zero();
+  for (const Eigen::Vector3d& p : board) centre += p;
+  centre /= static_cast<double>(board.size());
+  calib::PoseSetCheckOptions check_options;
+  check_options.max_information_condition = 1.0;  // always weak: always propose the best pose
+  for (int k = 0; k < args.advice; ++k) {
+    std::map<int, const calib::Capture*> capture_of_view;
+    for (const calib::Capture& c : dataset.captures) capture_of_view[c.view] = &c;
+    calib::PoseSetInput in;
+    for (const calib::CalibratedView& v : stage.camera.views) {
+      const calib::Capture* c = capture_of_view.at(v.view);
+      if (c->T_base_end) in.views.push_back({*c->T_base_end, v.T_cam_target, v.target});
+    }
+    in.T_end_cam = stage.model.T_end_cam;
+    in.board_centre_target_mm = centre;
+    const calib::PoseSetCheck check = calib::checkPoseSet(in, check_options);
+    if (!check.suggestion) break;
+    const calib::SuggestedPose& sp = *check.suggestion;
+    const int target = in.views[static_cast<std::size_t>(sp.reference_view)].target;
+    const auto placed = std::find_if(plan.views.begin(), plan.views.end(),
+                                     [&](const sim::PlannedView& v) { return v.target == target; });
+    if (placed == plan.views.end()) break;
+    // The robot goes to the suggested pose; it reports it with its pose noise (a new pose id).
+    sim::PlannedView pv = *placed;
+    pv.view = 100 + k;
+    pv.robot_pose = 1000 + k;
+    pv.laser_image = true;
+    pv.T_base_end = sp.T_base_end;
+    pv.T_cam_target = (pv.T_base_end * args.scenario.T_end_cam).inverse() * pv.T_base_target;
+    const sim::SceneView scene = sim::viewScene(args.scenario, plan, pv);
+    const GrayImage clear =
+        renderer.render(scene, sim::ImageKind::kClear, seed * 7919 + 2 * static_cast<std::uint64_t>(k));
+    const GrayImage laser = renderer.render(scene, sim::ImageKind::kLaserCalibration,
+                                            seed * 7919 + 2 * static_cast<std::uint64_t>(k) + 1);
+    calib::Capture c;
+    c.view = pv.view;
+    c.target = target;
+    c.board_image = "images/advice" + std::to_string(k) + "_board.png";
+    c.laser_image = "images/advice" + std::to_string(k) + "_laser.png";
+    c.T_base_end = sim::reportedStaticPose(args.scenario, pv.T_base_end, seed, pv.robot_pose);
+    const auto write = [&](const GrayImage& img, const fs::path& file) {
+      const cv::Mat m(img.height, img.width, CV_8UC1, const_cast<std::uint8_t*>(img.pixels.data()));
+      cv::imwrite((dir / file).string(), m);
+    };
+    write(clear, c.board_image);
+    write(laser, c.laser_image);
+    dataset.captures.push_back(c);
+    if (auto why = calibrateInto(dataset, stage)) {
+      r.reason = "with " + std::to_string(k + 1) + " suggested poses: " + *why;
+      return r;
+    }
+    r.added = k + 1;
+  }
+  r.after_mm = poseDifference(stage.model.T_end_cam, truth.T_end_cam).translation_mm;
+  r.ok = true;
+  return r;
+}
+
+int runAdvice(const Args& base_args) {
+  Args args = base_args;
+  if (!args.seeds_given) args.seeds = 10;
+  std::vector<double> before, after;
+  int ok = 0;
+  for (int i = 0; i < args.seeds; ++i) {
+    const std::uint64_t seed = args.first_seed + static_cast<std::uint64_t>(i);
+    const AdviceSeed r = runAdviceSeed(seed, args);
+    if (r.ok) {
+      ++ok;
+      before.push_back(r.before_mm);
+      after.push_back(r.after_mm);
+      std::fprintf(stderr, "[advice] seed %llu: hand-eye translation %.4f mm -> %.4f mm (%d poses added)\n",
+                   static_cast<unsigned long long>(seed), r.before_mm, r.after_mm, r.added);
+    } else {
+      std::fprintf(stderr, "[advice] seed %llu: FAILED: %s\n",
+                   static_cast<unsigned long long>(seed), r.reason.c_str());
+    }
+  }
+  const double b = median(before), a = median(after);
+  const double cut = 1.0 - a / b;
+  const bool pass = ok == args.seeds && cut >= 0.30;
+  FILE* text = args.json ? stderr : stdout;
+  std::fprintf(text,
+               "pose-set advice over %d of %d seeds (from %llu): median hand-eye translation error "
+               "%.4f mm with the procedure's poses, %.4f mm with %d suggested poses added: cut "
+               "%.1f %% (bar: >= 30 %%)  %s\n",
+               ok, args.seeds, static_cast<unsigned long long>(args.first_seed), b, a, args.advice,
+               100.0 * cut, pass ? "PASS" : "FAIL");
+  if (args.json) {
+    std::printf("{\"seeds\": %d, \"ok_seeds\": %d, \"suggested_poses\": %d, "
+                "\"median_before_mm\": %.6g, \"median_after_mm\": %.6g, \"cut\": %.6g, "
+                "\"pass\": %s}\n",
+                args.seeds, ok, args.advice, b, a, cut, pass ? "true" : "false");
+  }
+  return pass ? 0 : 1;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -811,6 +1003,7 @@ int main(int argc, char** argv) {
                               static_cast<std::size_t>(std::max(1, args.threads)));
   if (args.matrix) return runMatrix(args);
   if (args.floor) return runFloor(args);
+  if (args.advice > 0) return runAdvice(args);
   FILE* text = args.json ? stderr : stdout;
 
   std::vector<SeedResult> results;
