@@ -45,6 +45,8 @@ target_link_libraries(lscan PRIVATE lscan::app_config)
 add_subdirectory(experiment)  # lscan::experiment and `lscan experiment` (apps/experiment/CMakeLists.txt)
 # lscan pose (apps/cloud_input.cmake: its sources and their PCL io / OpenCV dependencies).
 include(${CMAKE_CURRENT_SOURCE_DIR}/cloud_input.cmake)
+# lscan timing: the clock offset from a back-and-forth recording (pipeline/clock_offset.hpp).
+target_sources(lscan PRIVATE cmd_timing.cpp)
 # lscan::line — the production line behind `lscan run` (apps/line/): line.yaml, the scan signal,
 # on-site calibration, the live cell source and the line's loop; also linked by tests/line.
 add_library(lscan_line STATIC line/line_config.cpp line/cell_source.cpp line/scan_signal.cpp

@@ -2,6 +2,7 @@
 // docs/twin.md) in the documented formats, with truth.yaml beside them.
 #include <CLI/CLI.hpp>
 #include <chrono>
+#include <cmath>
 #include <cstdint>
 #include <cstdio>
 #include <filesystem>
@@ -108,6 +109,9 @@ struct ScanCliOptions {
   std::string part = "prism";
   std::string support = "platform";
   bool no_part = false;
+  std::string sweep = "straight";
+  double clock_offset_ms = 0.0;
+  CLI::Option* clock_offset = nullptr;  ///< given: robot.csv on a clock offset the recording hides
 };
 
 void runScan(const ScanCliOptions& o) {
@@ -134,6 +138,19 @@ void runScan(const ScanCliOptions& o) {
   }
   if (o.angle->count() > 0) spec.platform_angle_deg = o.angle_deg;
   if (o.speed->count() > 0) spec.sweep_speed_mm_s = o.speed_mm_s;
+  sim::SweepKind sweep = sim::SweepKind::kStraight;
+  if (!sim::parseSweepKind(o.sweep, sweep)) {
+    throw InputError("<command line>", 0, "--sweep",
+                     "unknown sweep '" + o.sweep + "' (straight, back_and_forth or ramp)");
+  }
+  const bool offset_hidden = o.clock_offset->count() > 0;
+  if (offset_hidden) {
+    if (!std::isfinite(o.clock_offset_ms) || std::abs(o.clock_offset_ms) > 1000.0) {
+      throw InputError("<command line>", 0, "--clock-offset-ms",
+                       "must be a number of milliseconds within +-1000");
+    }
+    spec.robot_clock_offset_ns = std::llround(o.clock_offset_ms * 1e6);
+  }
   const std::filesystem::path dir(o.common.out);
   checkOutputDirectory(dir, o.common.force);
   std::unique_ptr<ProgressBar> bar;
@@ -142,6 +159,8 @@ void runScan(const ScanCliOptions& o) {
   g.seed = o.common.seed;
   g.png = o.png;
   g.scene = scene;
+  g.sweep = sweep;
+  g.offset_known = !offset_hidden;
   g.progress = [&](long done, long total) {
     if (!bar) bar = std::make_unique<ProgressBar>("simulate scan", total, o.common.quiet);
     bar->update(done);
@@ -158,14 +177,17 @@ void runScan(const ScanCliOptions& o) {
   char line[512];
   std::snprintf(line, sizeof(line),
                 "simulate scan: %d frames, %d robot samples in %s (seed %llu, %s, %s%s on the %s, "
-                "platform %.1f deg, %.1f mm/s), median render %.1f ms a frame, %.1f s in all",
+                "platform %.1f deg, %.1f mm/s, %s sweep, clock offset %.3f ms%s), median render "
+                "%.1f ms a frame, %.1f s in all",
                 s.frames, s.robot_samples, dir.string().c_str(),
                 static_cast<unsigned long long>(o.common.seed),
                 scenario.imaging.noise_free ? "noise-free" : "with noise",
                 scene.part_present ? sim::partKindName(scene.part) : "no part",
                 scene.clamps > 0 || scene.neighbour ? " with clutter" : "",
                 sim::supportKindName(scene.support), spec.platform_angle_deg,
-                spec.sweep_speed_mm_s, s.median_render_ms, seconds);
+                spec.sweep_speed_mm_s, sim::sweepKindName(sweep),
+                static_cast<double>(spec.robot_clock_offset_ns) * 1e-6,
+                offset_hidden ? ", sequence.yaml says 0" : "", s.median_render_ms, seconds);
   std::cout << line << "\n";
 }
 
@@ -274,6 +296,18 @@ void registerSimulateCommand(CLI::App& app) {
   sc->add_option("--line-length-mm", scene.line_length_mm,
                  "length of the laser line across the sweep (0: the whole view)")
       ->capture_default_str();
+  sc->add_option("--sweep", scan->sweep,
+                 "how the sensor travels: straight (once, constant speed), back_and_forth "
+                 "(forward, a turn at 500 mm/s^2, back over the same line: for `lscan timing`) or "
+                 "ramp (once, the speed rising from 0.5 to 1.5 x --speed)")
+      ->check(CLI::IsMember({"straight", "back_and_forth", "ramp"}))
+      ->capture_default_str();
+  scan->clock_offset = sc->add_option(
+      "--clock-offset-ms", scan->clock_offset_ms,
+      "true robot-camera clock offset (camera clock = robot clock + this): robot.csv's stamps "
+      "follow it but sequence.yaml says robot_clock_offset_ns: 0, so a reader is wrong by "
+      "exactly this (truth.yaml keeps it). Default: scan.robot_clock_offset_ns (3.2 ms), "
+      "recorded in sequence.yaml");
   sc->callback([scan]() { runScan(*scan); });
 
   auto model = std::make_shared<SimulateOptions>();

@@ -14,6 +14,7 @@
 namespace lscan::apps {
 void registerDevicesCommand(CLI::App& app);  // lscan devices (apps/cmd_devices.cpp)
 void registerRecordCommand(CLI::App& app);   // lscan record (apps/cmd_record.cpp)
+void registerTimingCommand(CLI::App& app);   // lscan timing (apps/cmd_timing.cpp)
 }  // namespace lscan::apps
 
 int main(int argc, char** argv) {
@@ -39,6 +40,7 @@ int main(int argc, char** argv) {
   lscan::apps::registerDevicesCommand(app);
   lscan::apps::registerResultsCommand(app);
   lscan::apps::registerRecordCommand(app);
+  lscan::apps::registerTimingCommand(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::RuntimeError& e) {

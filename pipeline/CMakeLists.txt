@@ -14,6 +14,7 @@ target_sources(lscan_pipeline PRIVATE
   frame_pipeline.cpp
   point_cloud_io.cpp
   verification.cpp
+  clock_offset.cpp
 )
 # The coarse peak search dispatches at run time (never -march=native): SSE2 is the x86-64
 # baseline; the AVX2 kernels live in their own translation unit compiled with -mavx2 and are

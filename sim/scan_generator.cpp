@@ -112,16 +112,71 @@ cv::Mat toMat(const Eigen::Isometry3d& T) {
 
 }  // namespace
 
+const char* sweepKindName(SweepKind kind) {
+  switch (kind) {
+    case SweepKind::kStraight:
+      return "straight";
+    case SweepKind::kBackAndForth:
+      return "back_and_forth";
+    case SweepKind::kRamp:
+      return "ramp";
+  }
+  return "straight";
+}
+
+bool parseSweepKind(const std::string& name, SweepKind& kind) {
+  for (SweepKind k : {SweepKind::kStraight, SweepKind::kBackAndForth, SweepKind::kRamp}) {
+    if (name == sweepKindName(k)) {
+      kind = k;
+      return true;
+    }
+  }
+  return false;
+}
+
+double sweepTravelMm(SweepKind kind, double v, double length_mm, double tau) {
+  switch (kind) {
+    case SweepKind::kStraight:
+      return v * tau;
+    case SweepKind::kRamp: {
+      // v(tau) = 0.5 v + (v / T) tau over T = length / v: 0.5 v at the start, 1.5 v at the end.
+      const double T = length_mm / v;
+      return 0.5 * v * tau + 0.5 * (v / T) * tau * tau;
+    }
+    case SweepKind::kBackAndForth: {
+      const double t1 = length_mm / v;                     // end of the forward leg
+      const double turn = 2.0 * v / kTurnAccelerationMmS2;  // the turn: v to -v
+      if (tau <= t1) return v * tau;
+      if (tau <= t1 + turn) {
+        const double u = tau - t1;
+        return length_mm + v * u - 0.5 * kTurnAccelerationMmS2 * u * u;
+      }
+      return length_mm - v * (tau - t1 - turn);
+    }
+  }
+  return v * tau;
+}
+
+double sweepDurationS(SweepKind kind, double v, double length_mm) {
+  return kind == SweepKind::kBackAndForth ? 2.0 * length_mm / v + 2.0 * v / kTurnAccelerationMmS2
+                                          : length_mm / v;
+}
+
 Eigen::Isometry3d ScanPlan::trueTBaseEnd(std::int64_t t_cam_ns, const Scenario& s) const {
   Eigen::Isometry3d T_base_cam = T_base_cam_start;
-  T_base_cam.translation() +=
-      velocity_base_mm_s * (static_cast<double>(t_cam_ns - t_start_ns) * 1e-9);
+  const double speed = velocity_base_mm_s.norm();
+  const double tau = static_cast<double>(t_cam_ns - t_start_ns) * 1e-9;
+  if (speed > 0.0) {
+    T_base_cam.translation() +=
+        velocity_base_mm_s / speed * sweepTravelMm(sweep, speed, sweep_length_mm, tau);
+  }
   return T_base_cam * s.T_end_cam.inverse();
 }
 
 ScanPlan planScan(const Scenario& s, const ScanSpec& spec, std::uint64_t seed, int max_frames,
-                  const ScanScene& scene) {
+                  const ScanScene& scene, SweepKind sweep) {
   ScanPlan plan;
+  plan.sweep = sweep;
   plan.T_base_platform.translation() = s.platform.centre_base_mm;
   const SceneLayout layout =
       layoutScene(s, scene, plan.T_base_platform, degToRad(spec.platform_angle_deg));
@@ -155,8 +210,9 @@ ScanPlan planScan(const Scenario& s, const ScanSpec& spec, std::uint64_t seed, i
   plan.T_base_cam_start.translation() =
       Eigen::Vector3d(c.x(), c.y() + start_y + y_s, c.z() + spec.standoff_mm);
   plan.velocity_base_mm_s = Eigen::Vector3d(0.0, spec.sweep_speed_mm_s, 0.0);
+  plan.sweep_length_mm = length;
   plan.t_start_ns = 1'000'000'000;
-  const double duration_s = length / spec.sweep_speed_mm_s;
+  const double duration_s = sweepDurationS(sweep, spec.sweep_speed_mm_s, length);
   int n = static_cast<int>(std::floor(duration_s * spec.frame_rate_hz)) + 1;
   int first = 0;
   if (max_frames > 0 && max_frames < n) {
@@ -178,11 +234,17 @@ ScanPlan planScan(const Scenario& s, const ScanSpec& spec, std::uint64_t seed, i
     if (t > hi) break;
     plan.robot_t_ns.push_back(t);
   }
-  // Reachability: both ends of the sweep in joint space.
+  // Reachability: both ends of the sweep in joint space, and the far end of a turn.
   const Ur5Dh dh{s.robot.dh_d_mm, s.robot.dh_a_mm};
-  for (std::int64_t t : {plan.robot_t_ns.front(), plan.robot_t_ns.back()}) {
-    if (!ur5InverseNearest(dh, plan.trueTBaseEnd(t + spec.robot_clock_offset_ns, s),
-                           ur5HomeJoints())) {
+  std::vector<std::int64_t> checked{plan.robot_t_ns.front() + spec.robot_clock_offset_ns,
+                                    plan.robot_t_ns.back() + spec.robot_clock_offset_ns};
+  if (sweep == SweepKind::kBackAndForth) {
+    const double turn_mid_s =
+        length / spec.sweep_speed_mm_s + spec.sweep_speed_mm_s / kTurnAccelerationMmS2;
+    checked.push_back(plan.t_start_ns + std::llround(turn_mid_s * 1e9));
+  }
+  for (std::int64_t t : checked) {
+    if (!ur5InverseNearest(dh, plan.trueTBaseEnd(t, s), ur5HomeJoints())) {
       plan.reason = "the sweep leaves the UR5's reach";
       return plan;
     }
@@ -420,7 +482,8 @@ ScanSummary generateScanRecording(const Scenario& s, const ScanSpec& spec,
                                   const ScanOptions& options) {
   ScanSummary summary;
   validateScene(options.scene);
-  const ScanPlan plan = planScan(s, spec, options.seed, options.max_frames, options.scene);
+  const ScanPlan plan =
+      planScan(s, spec, options.seed, options.max_frames, options.scene, options.sweep);
   if (!plan.valid) {
     summary.reason = plan.reason;
     return summary;
@@ -437,7 +500,7 @@ ScanSummary generateScanRecording(const Scenario& s, const ScanSpec& spec,
   info.frame_rate_hz = spec.frame_rate_hz;
   info.storage = options.png ? calib::FrameStorage::kPngDirectory : calib::FrameStorage::kRaw;
   info.frames = options.png ? "frames/" : "frames.raw";
-  info.robot_clock_offset_ns = spec.robot_clock_offset_ns;
+  info.robot_clock_offset_ns = options.offset_known ? spec.robot_clock_offset_ns : 0;
   calib::ScanRecordingWriter writer(dir, info);
 
   // Reported robot stream: the true pose with the controller's error (sim/robot_stream_error).
@@ -512,7 +575,13 @@ ScanSummary generateScanRecording(const Scenario& s, const ScanSpec& spec,
     fs << "T_base_object" << toMat(plan.T_base_object);
     fs << "T_base_platform" << toMat(plan.T_base_platform);
     fs << "platform_angle_deg" << spec.platform_angle_deg;
+    fs << "sweep" << sweepKindName(plan.sweep);
+    fs << "sweep_speed_mm_s" << spec.sweep_speed_mm_s;
+    fs << "sweep_leg_length_mm" << plan.sweep_length_mm;
+    // camera clock = robot clock + robot_clock_offset_ns (the truth); sequence.yaml says
+    // recorded_robot_clock_offset_ns (0 for a recording whose offset is unknown).
     fs << "robot_clock_offset_ns" << std::to_string(spec.robot_clock_offset_ns);
+    fs << "recorded_robot_clock_offset_ns" << std::to_string(info.robot_clock_offset_ns);
     fs << "robot_error"
        << "{";
     fs << "jitter_mm" << (noisy ? spec.robot_jitter_mm : 0.0);
