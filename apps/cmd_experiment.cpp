@@ -10,6 +10,7 @@
 
 #include <filesystem>
 #include <iostream>
+#include <map>
 #include <memory>
 #include <stdexcept>
 #include <string>
@@ -45,6 +46,9 @@ struct PoseCliOptions {
   bool quiet = false;
   bool scenes = false;
   int poses = 10;
+  bool coverage = false;
+  int angles = 6;
+  int seeds = 3;
   std::vector<std::string> scene_names;
 };
 
@@ -112,9 +116,36 @@ void runScenes(const PoseCliOptions& o, const sim::Scenario& scenario,
   }
 }
 
+void runCoverage(const PoseCliOptions& o, const sim::Scenario& scenario,
+                 const calib::SensorModel& sensor, const std::string& sensor_name,
+                 const std::map<std::string, double>& calibration_sigmas) {
+  experiment::CoverageBenchOptions options;
+  options.angles = o.angles;
+  options.seeds = o.seeds;
+  options.seed = o.seed;
+  options.sweep_speed_mm_s = o.speed_mm_s;
+  options.calibration_sigmas = calibration_sigmas;
+  const int total = static_cast<int>(options.parts.size()) * o.angles * o.seeds;
+  std::ostream& text = o.json ? std::cerr : std::cout;
+  if (!o.quiet) {
+    text << "coverage bench: " << options.parts.size() << " parts x " << o.angles << " angles x "
+         << o.seeds << " seeds, sensor model: " << sensor_name << "\n";
+  }
+  ProgressBar bar("scans", total, o.quiet);
+  const experiment::CoverageBenchResult result = experiment::runCoverageBench(
+      scenario, sensor, options, [&bar](int done, int) { bar.update(done); });
+  bar.finish();
+  if (o.json) {
+    std::cout << experiment::coverageBenchJson(result) << "\n";
+  } else {
+    experiment::printCoverageBench(result, std::cout);
+  }
+}
+
 void runPose(const PoseCliOptions& o) {
   const sim::Scenario scenario = sim::defaultScenario();
   calib::SensorModel sensor;
+  std::map<std::string, double> calibration_sigmas;  // the calib file's stated 1-sigma
   std::string sensor_name = o.calib;
   if (o.calib.empty()) {
     sensor.camera = scenario.camera.model;
@@ -122,7 +153,9 @@ void runPose(const PoseCliOptions& o) {
     sensor.T_end_cam = scenario.T_end_cam;
     sensor_name = "the twin's true sensor model (no --calib)";
   } else {
-    sensor = calib::readSensorModel(o.calib).model;
+    const calib::LoadedSensorModel loaded = calib::readSensorModel(o.calib);
+    sensor = loaded.model;
+    calibration_sigmas = loaded.info.sigmas;
     if (sensor.camera.width != scenario.camera.model.width ||
         sensor.camera.height != scenario.camera.model.height) {
       throw InputError(o.calib, 0, "image_width",
@@ -136,6 +169,10 @@ void runPose(const PoseCliOptions& o) {
     runScenes(o, scenario, sensor, sensor_name);
     return;
   }
+  if (o.coverage) {
+    runCoverage(o, scenario, sensor, sensor_name, calibration_sigmas);
+    return;
+  }
   const registration::TriangleMesh mesh = registration::loadMesh(o.model);
   experiment::PoseExperimentOptions options;
   options.trials = o.trials;
@@ -144,6 +181,7 @@ void runPose(const PoseCliOptions& o) {
   options.seed = o.seed;
   options.sweep_speed_mm_s = o.speed_mm_s;
   options.model_file = o.model;
+  options.calibration_sigmas = calibration_sigmas;
   if (!o.out.empty()) {
     fs::create_directories(o.out);
     options.clouds_directory = o.out;
@@ -259,6 +297,17 @@ void registerExperimentCommand(CLI::App& app) {
               "scenes that must be refused, each at --poses platform angles and seeds (sweep at "
               "--speed, default 100 mm/s); registered share, errors against truth and wrong "
               "poses (> 1 mm or 0.5 deg off yet registered: exit 1 if any)");
+  p->add_flag("--coverage", pose->coverage,
+              "instead: the covariance bench: the prism, the box and the bracket alone on the "
+              "platform, each at --angles platform angles and --seeds seeds; every pose's stated "
+              "covariance (docs/conventions.md, \"Pose covariance\") against the truth: per axis "
+              "the share of scans with the true pose within 2 sigma (the bar: 90-98 %)");
+  p->add_option("--angles", pose->angles, "with --coverage: platform angles per part")
+      ->check(CLI::Range(1, 360))
+      ->capture_default_str();
+  p->add_option("--seeds", pose->seeds, "with --coverage: seeds per angle")
+      ->check(CLI::Range(1, 100))
+      ->capture_default_str();
   p->add_option("--poses", pose->poses, "with --scenes: poses (angles and seeds) per scene kind")
       ->check(CLI::Range(1, 1000))
       ->capture_default_str();

@@ -20,12 +20,14 @@
 #include "apps/config/registration_config.hpp"
 #include "apps/pose_file.hpp"
 #include "apps/pose_measurement.hpp"
+#include "apps/pose_uncertainty.hpp"
 #include "apps/scan_to_cloud.hpp"
 #include "calib/input_error.hpp"
 #include "calib/pose.hpp"
 #include "calib/robot_pose_format.hpp"
 #include "calib/scan_recording.hpp"
 #include "calib/sensor_model_io.hpp"
+#include "pipeline/pose_interpolation.hpp"
 #include "registration/mesh_io.hpp"
 #include "registration/relative_pose.hpp"
 
@@ -131,6 +133,7 @@ struct Measured {
   std::string truth_file;
   std::size_t points_in_file = 0;
   std::int64_t load_ns = 0;
+  std::optional<registration::PoseCovariance> covariance;  ///< when registered
 };
 
 /// The model, prepared on first use (pose.yaml inputs need none).
@@ -156,14 +159,18 @@ class ModelCache {
     m.global.icp = config_.icp;
     m.support = config_.support;
     if (options_.no_support_crop) m.support.enabled = false;
+    measurement_options_ = m;
     measurer_ = std::make_unique<PoseMeasurer>(mesh, options_.model, m);
     return *measurer_;
   }
+  const PoseMeasurementOptions& measurementOptions() const { return measurement_options_; }
+  const RegistrationConfig& config() const { return config_; }
   std::int64_t preparation_ns() const { return measurer_ ? measurer_->preparation_ns() : 0; }
 
  private:
   const PoseOptions& options_;
   RegistrationConfig config_;
+  PoseMeasurementOptions measurement_options_;
   std::unique_ptr<PoseMeasurer> measurer_;
 };
 
@@ -191,6 +198,12 @@ Measured measureInput(const std::string& input, const PoseOptions& o, ModelCache
   const auto load_start = std::chrono::steady_clock::now();
   std::vector<Eigen::Vector3d> points;
   std::optional<Eigen::Vector3d> viewpoint;
+  // For the covariance: each point's frame and line, each frame's flange pose and time.
+  std::vector<std::uint32_t> frames;
+  std::vector<std::uint16_t> lines;
+  std::vector<Eigen::Isometry3d> T_base_end;
+  std::vector<std::int64_t> frame_t_ns;
+  std::optional<calib::LoadedSensorModel> sensor_model;
   if (fs::is_directory(input)) {
     if (o.calib.empty()) {
       throw InputError(input, 0, "--calib",
@@ -212,7 +225,18 @@ Measured measureInput(const std::string& input, const PoseOptions& o, ModelCache
     ScanToCloudResult scanned = scanToCloud(sensor, o.calib, recording, scan);
     m.points_in_file = scanned.cloud.size();
     points = std::move(scanned.cloud.points_base_mm);
+    frames = std::move(scanned.cloud.frame);
+    lines = std::move(scanned.cloud.line);
     viewpoint = scanned.mean_camera_base_mm;
+    frame_t_ns = recording.frame_t_ns;
+    const pipeline::RobotTrajectory trajectory(recording.robot,
+                                               recording.info.robot_clock_offset_ns, scan.pipeline.pose);
+    T_base_end.assign(frame_t_ns.size(), Eigen::Isometry3d::Identity());
+    for (std::size_t f = 0; f < frame_t_ns.size(); ++f) {
+      const pipeline::InterpolatedPose pose = trajectory.at(frame_t_ns[f]);
+      if (pose.status == pipeline::PoseQueryStatus::kOk) T_base_end[f] = pose.T_base_end;
+    }
+    sensor_model = sensor;
     const fs::path truth = fs::path(input) / "truth.yaml";
     if (!with_explicit_truth && fs::is_regular_file(truth)) {
       m.truth = readTruthObjectPose(truth);
@@ -236,6 +260,26 @@ Measured measureInput(const std::string& input, const PoseOptions& o, ModelCache
   m.registered = m.measurement->registered;
   m.reason = m.measurement->reason;
   m.T_base_object = m.measurement->T_base_object;
+  if (m.registered) {
+    PoseUncertaintyInput u;
+    u.points_base_mm = points;
+    u.frame = frames;
+    u.line = lines;
+    u.T_base_end_by_frame = T_base_end;
+    u.frame_t_ns = frame_t_ns;
+    u.viewpoint_base_mm = viewpoint.value_or(defaultViewpointBaseMm(points));
+    if (sensor_model) {
+      u.sensor = &sensor_model->model;
+      u.sigmas = sensor_model->info.sigmas;
+    }
+    u.robot = models.config().robot_noise;
+    m.covariance = measurementCovariance(measurer, models.measurementOptions(), *m.measurement, u);
+    if (frames.empty() && m.covariance->valid) {
+      m.covariance->warnings.push_back(
+          "a cloud file carries no frame and line per point: its points are taken as independent "
+          "and the calibration's uncertainty is left out (measure the recording for both)");
+    }
+  }
   return m;
 }
 
@@ -252,6 +296,10 @@ void writeOut(const PoseOptions& o, const Measured& m) {
   record.iterations = pm.icp.iterations;
   record.condition_ratio = pm.icp.condition_ratio;
   record.information = pm.icp.information;
+  if (m.covariance && m.covariance->valid) {
+    record.covariance = m.covariance->covariance;
+    record.covariance_warnings = m.covariance->warnings;
+  }
   record.truth_T_base_object = m.truth;
   record.truth_file = m.truth_file;
   writePoseFile(o.out, record);
@@ -284,6 +332,8 @@ void runSingle(const PoseOptions& o) {
       << "\", \"registered\": " << (m.registered ? "true" : "false");
     if (!m.registered) j << ", \"reason\": \"" << jsonEscape(m.reason) << "\"";
     if (m.registered) j << ", \"T_base_object\": " << jsonPose(m.T_base_object);
+    if (m.registered && m.covariance && m.covariance->valid)
+      j << ", " << covarianceJsonMembers(*m.covariance);
     j << ", \"fitness\": " << formatSignificant(icp.fitness, 8)
       << ", \"inlier_rmse_mm\": " << formatSignificant(icp.inlier_rmse_mm, 8)
       << ", \"inlier_count\": " << icp.inlier_count
@@ -325,6 +375,18 @@ void runSingle(const PoseOptions& o) {
     os << "\n";
     if (m.registered) {
       printPoseText(os, "T_base_object", m.T_base_object);
+      if (m.covariance && m.covariance->valid) {
+        const Eigen::Matrix<double, 6, 1> s = edgeSigmas(*m.covariance);
+        os << "1-sigma (base frame; docs/conventions.md, \"Pose covariance\"): tx ty tz "
+           << formatSignificant(s(0), 3) << " " << formatSignificant(s(1), 3) << " "
+           << formatSignificant(s(2), 3) << " mm, rx ry rz " << formatSignificant(s(3), 3) << " "
+           << formatSignificant(s(4), 3) << " " << formatSignificant(s(5), 3) << " deg ("
+           << formatSignificant(m.covariance->effective_points, 4) << " effective of "
+           << m.covariance->points << " points"
+           << (m.covariance->calibration_included ? ", with the calibration's sigmas" : "")
+           << ")\n";
+        for (const std::string& w : m.covariance->warnings) os << "warning: " << w << "\n";
+      }
     } else {
       os << "registered: no (" << m.reason << ")\n";
     }

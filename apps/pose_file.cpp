@@ -2,6 +2,7 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <opencv2/core.hpp>
@@ -106,6 +107,22 @@ void writePoseFile(const fs::path& path, const PoseRecord& record) {
     for (int r = 0; r < 6; ++r)
       for (int c = 0; c < 6; ++c) info.at<double>(r, c) = record.information(r, c);
     out << "information" << info;
+    if (record.covariance) {
+      cv::Mat cov(6, 6, CV_64F);
+      for (int r = 0; r < 6; ++r)
+        for (int c = 0; c < 6; ++c) cov.at<double>(r, c) = (*record.covariance)(r, c);
+      out << "covariance" << cov;
+      static const char* kNames[6] = {"tx_mm", "ty_mm", "tz_mm", "rx_deg", "ry_deg", "rz_deg"};
+      out << "sigma" << "{";
+      for (int a = 0; a < 6; ++a) {
+        const double s = std::sqrt(std::max(0.0, (*record.covariance)(a, a)));
+        out << kNames[a] << (a < 3 ? s : radToDeg(s));
+      }
+      out << "}";
+      out << "covariance_warnings" << "[";
+      for (const std::string& w : record.covariance_warnings) out << w;
+      out << "]";
+    }
     if (record.truth_T_base_object) {
       out << "truth_file" << record.truth_file;
       out << "truth_T_base_object" << matFromIsometry(*record.truth_T_base_object);
@@ -142,6 +159,36 @@ PoseRecord readPoseFile(const fs::path& path) {
   }
   if (!root["iterations"].empty()) record.iterations = static_cast<int>(root["iterations"]);
   if (!root["condition_ratio"].empty()) record.condition_ratio = root["condition_ratio"].real();
+  if (!root["covariance"].empty()) {
+    const cv::FileNode node = root["covariance"];
+    calib::detail::checkOpenCvMatrixShape(node, file, "covariance");
+    cv::Mat m;
+    try {
+      node >> m;
+    } catch (const cv::Exception& e) {
+      throw InputError(file, 0, "covariance", "not a matrix: " + e.msg);
+    }
+    if (m.rows != 6 || m.cols != 6 || m.channels() != 1) {
+      throw InputError(file, 0, "covariance", "expected a 6x6 matrix");
+    }
+    m.convertTo(m, CV_64F);
+    Eigen::Matrix<double, 6, 6> C;
+    for (int r = 0; r < 6; ++r)
+      for (int c = 0; c < 6; ++c) C(r, c) = m.at<double>(r, c);
+    const double scale = std::max(1e-300, C.diagonal().cwiseAbs().maxCoeff());
+    if (!C.allFinite() || (C - C.transpose()).cwiseAbs().maxCoeff() > 1e-9 * scale ||
+        C.diagonal().minCoeff() < 0.0) {
+      throw InputError(file, 0, "covariance",
+                       "expected a symmetric 6x6 matrix with a non-negative diagonal");
+    }
+    record.covariance = C;
+    const cv::FileNode warnings = root["covariance_warnings"];
+    if (warnings.isSeq()) {
+      for (const cv::FileNode& w : warnings) {
+        if (w.isString()) record.covariance_warnings.push_back(w.string());
+      }
+    }
+  }
   if (!root["truth_T_base_object"].empty()) {
     record.truth_T_base_object =
         readIsometry(root["truth_T_base_object"], file, "truth_T_base_object");

@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <optional>
 #include <string>
+#include <vector>
 
 namespace lscan::apps {
 
@@ -22,6 +23,10 @@ struct PoseRecord {
   int iterations = 0;
   double condition_ratio = 0.0;
   Eigen::Matrix<double, 6, 6> information = Eigen::Matrix<double, 6, 6>::Zero();
+  /// The pose's 6x6 covariance [tx ty tz (mm), rx ry rz (rad)] (docs/conventions.md, "Pose
+  /// covariance"); written with its per-axis 1-sigma (`sigma`: mm and deg) when set.
+  std::optional<Eigen::Matrix<double, 6, 6>> covariance;
+  std::vector<std::string> covariance_warnings;  ///< weak directions
   std::optional<Eigen::Isometry3d> truth_T_base_object;  ///< from a twin truth.yaml
   std::string truth_file;                                ///< where the truth came from
 };

@@ -71,3 +71,11 @@ support:                      # apps/pose_measurement.hpp: the plane the part st
   min_above_share: 0.9        # [0, 1] with this share of the other points on the sensor's side
   max_planes: 3               # [1, 20] planes tried (the farthest support candidate wins)
   sample_points: 4000         # [100, 1e7] RANSAC on a subset of this size
+
+covariance:                   # registration/pose_covariance.hpp: the robot's reported-pose error
+                              # in every measured pose's covariance (docs/conventions.md)
+  robot_drift_mm: 0.05        # [0, 100] 1-sigma per base axis of the slowly varying error
+  robot_drift_deg: 0.005      # [0, 10] the same for the rotation about the flange
+  robot_drift_period_s: 0     # [0, 1e6] correlation cos(2 pi dt / period); 0: common to a sweep
+  robot_jitter_mm: 0          # [0, 100] 1-sigma per axis, independent between frames
+  robot_jitter_deg: 0         # [0, 10]

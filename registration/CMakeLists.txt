@@ -16,6 +16,7 @@ target_sources(lscan_registration PRIVATE
   registration_model.cpp
   icp.cpp
   global_alignment.cpp
+  pose_covariance.cpp
   view_coverage.cpp
   relative_pose.cpp
 )

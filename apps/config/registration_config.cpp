@@ -87,6 +87,14 @@ void visit(V& v, RegistrationConfig& c) {
   v.real("min_above_share", s.min_above_share, 0.0, 1.0);
   v.integer("max_planes", s.max_planes, 1, 20);
   v.integer("sample_points", s.sample_points, 100, 10'000'000);
+
+  v.section("covariance");
+  registration::RobotPoseNoise& n = c.robot_noise;
+  v.real("robot_drift_mm", n.drift_translation_sigma_mm, 0.0, 100.0);
+  v.degrees("robot_drift_deg", n.drift_rotation_sigma_rad, 0.0, 10.0);
+  v.real("robot_drift_period_s", n.drift_period_s, 0.0, 1e6);
+  v.real("robot_jitter_mm", n.jitter_translation_sigma_mm, 0.0, 100.0);
+  v.degrees("robot_jitter_deg", n.jitter_rotation_sigma_rad, 0.0, 10.0);
 }
 
 std::vector<ConfigEntry> entriesOf(RegistrationConfig c) {

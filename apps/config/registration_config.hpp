@@ -9,6 +9,8 @@
 ///   icp:               registration::IcpOptions; also used as global_alignment.icp
 ///   global_alignment:  registration::GlobalAlignmentOptions without its icp member
 ///   support:           apps::SupportPlaneOptions (the support plane removed before registering)
+///   covariance:        registration::RobotPoseNoise (the robot's pose noise in each measured
+///                      pose's covariance, registration/pose_covariance.hpp)
 
 #include <filesystem>
 #include <string>
@@ -19,6 +21,7 @@
 #include "registration/global_alignment.hpp"
 #include "registration/icp.hpp"
 #include "registration/model_sampling.hpp"
+#include "registration/pose_covariance.hpp"
 #include "registration/registration_model.hpp"
 
 namespace lscan::apps {
@@ -31,6 +34,9 @@ struct RegistrationConfig {
   registration::GlobalAlignmentOptions global_alignment;
   /// `plane: given` sets plane_given; normal_x/y/z and offset_mm are plane_base.
   SupportPlaneOptions support;
+  /// The robot's reported-pose error in the pose covariance; the default is the joint
+  /// refinement's stated robot accuracy (0.05 mm, 0.005 deg per axis) common to the sweep.
+  registration::RobotPoseNoise robot_noise{0.05, 8.726646259971648e-05, 0.0, 0.0, 0.0};
 };
 
 /// Reads a registration.yaml over the defaults. Throws InputError (file, line, key, reason).

@@ -9,10 +9,13 @@
 /// (registration/relative_pose.hpp). Positions run in parallel (TBB), one task each.
 
 #include <Eigen/Geometry>
+#include <array>
 #include <cstdint>
 #include <filesystem>
 #include <functional>
 #include <limits>
+#include <map>
+#include <optional>
 #include <span>
 #include <string>
 #include <vector>
@@ -20,7 +23,9 @@
 #include "apps/pose_measurement.hpp"
 #include "calib/sensor_model.hpp"
 #include "registration/mesh.hpp"
+#include "registration/pose_covariance.hpp"
 #include "registration/relative_pose.hpp"
+#include "sim/part_models.hpp"
 #include "sim/scenario.hpp"
 
 namespace lscan::experiment {
@@ -50,7 +55,37 @@ struct PoseExperimentOptions {
   std::filesystem::path clouds_directory;
   /// Keep each registered position's object points and their distances to the model (plots).
   bool keep_object_points = false;
+  /// The robot's reported-pose error common to one sweep, for each pose's covariance; unset: the
+  /// twin's own (twinRobotPoseNoise of the scenario's scan).
+  std::optional<registration::RobotPoseNoise> robot_noise;
+  /// The sensor model's stated 1-sigma (calib::CalibrationInfo::sigmas, e.g. a calib.yaml's),
+  /// propagated into each covariance; empty: the sensor model is taken as exact.
+  std::map<std::string, double> calibration_sigmas;
 };
+
+/// The twin's robot stream error (sim/robot_stream_error.hpp) as the covariance's robot noise: a
+/// sinusoidal drift of amplitude A and random phase has the standard deviation A / sqrt(2) per
+/// axis and the correlation cos(2 pi dt / period) (period: robot_drift_period_s, the middle of
+/// the twin's spread of periods); the jitter is the twin's sample-to-sample jitter.
+registration::RobotPoseNoise twinRobotPoseNoise(const sim::Scenario& scenario);
+
+/// How often the true pose lies within the stated 2-sigma, per axis (tx ty tz rx ry rz of
+/// registration/pose_covariance.hpp), over registered cases with a covariance.
+struct CoverageTable {
+  int cases = 0;
+  std::array<int, 6> inside{};        ///< |error| <= 2 sigma
+  std::array<double, 6> share{};      ///< inside / cases
+  std::array<double, 6> rms_z{};      ///< RMS of error / sigma (1 for a right sigma)
+  std::array<double, 6> median_sigma{};  ///< mm, rad
+  int inside_all = 0;                 ///< every axis within 2 sigma
+};
+
+/// Adds one case (error as registration::poseErrorVector, covariance's sigma).
+void addCoverageCase(CoverageTable& table, const registration::Vector6d& error,
+                     const registration::Vector6d& sigma);
+/// Fills share, rms_z and median_sigma from the cases added (their sigmas given again).
+void finishCoverage(CoverageTable& table, std::span<const registration::Vector6d> errors,
+                    std::span<const registration::Vector6d> sigmas);
 
 /// One platform position: truth, the cloud, the registration.
 struct PositionMeasurement {
@@ -72,7 +107,12 @@ struct PositionMeasurement {
   /// outside the model's search band).
   std::vector<Eigen::Vector3d> object_points_object_mm;
   std::vector<double> object_distances_mm;
+  /// The measured pose's covariance (registration/pose_covariance.hpp), when registered.
+  registration::PoseCovariance covariance;
 };
+
+/// The table over the registered positions with a valid covariance.
+CoverageTable coverageOf(std::span<const PositionMeasurement> positions);
 
 /// One relative transform between positions a and b (consecutive), both registered.
 struct RelativeTrial {
@@ -89,6 +129,8 @@ struct PoseExperimentResult {
   /// Absolute T_base_object error over the registered positions: mean / max (mm, rad).
   double mean_absolute_translation_mm = 0.0, max_absolute_translation_mm = 0.0;
   double mean_absolute_rotation_rad = 0.0, max_absolute_rotation_rad = 0.0;
+  /// The true pose within each position's stated 2-sigma, per axis.
+  CoverageTable coverage;
   int trials_requested = 0;
   /// Every position registered and every trial measured; otherwise `reason` names the first
   /// failure.
@@ -108,6 +150,42 @@ PoseExperimentResult runPoseExperiment(const sim::Scenario& scenario,
                                        const registration::TriangleMesh& object_model,
                                        const PoseExperimentOptions& options = {},
                                        const PositionProgress& progress = {});
+
+/// The coverage bench (`lscan experiment pose --coverage`): several parts (each alone on the
+/// platform), platform angles spread over the turn and seeds; each scan measured with no guess and
+/// its covariance compared with the truth.
+struct CoverageBenchOptions {
+  std::vector<sim::PartKind> parts = {sim::PartKind::kPrism, sim::PartKind::kBox,
+                                      sim::PartKind::kBracket};
+  int angles = 6;  ///< per part, 360 / angles apart
+  int seeds = 3;   ///< per angle
+  std::uint64_t seed = 1;
+  double sweep_speed_mm_s = 0.0;  ///< 0: the scenario's
+  apps::PoseMeasurementOptions measurement = defaultMeasurementOptions();
+  std::optional<registration::RobotPoseNoise> robot_noise;  ///< unset: twinRobotPoseNoise
+  std::map<std::string, double> calibration_sigmas;
+};
+
+struct CoverageCase {
+  sim::PartKind part = sim::PartKind::kPrism;
+  int seed_index = 0;
+  PositionMeasurement measurement;  ///< position = case index
+};
+
+struct CoverageBenchResult {
+  std::vector<CoverageCase> cases;
+  CoverageTable table;  ///< over every registered case
+  std::vector<std::pair<sim::PartKind, CoverageTable>> per_part;
+  registration::RobotPoseNoise robot_noise;  ///< as used
+  int not_registered = 0;
+  double seconds = 0.0;
+};
+
+/// Runs the bench with `sensor` (the scans' pipeline model). Never throws on a failed scan.
+CoverageBenchResult runCoverageBench(const sim::Scenario& scenario,
+                                     const calib::SensorModel& sensor,
+                                     const CoverageBenchOptions& options = {},
+                                     const PositionProgress& progress = {});
 
 /// The relative trials of consecutive positions (a, a + 1) that are both registered, and the
 /// summary of their errors (pure; used by runPoseExperiment).

@@ -6,6 +6,7 @@
 
 #include "apps/cli_common.hpp"
 #include "apps/experiment/paper_figures.hpp"
+#include "apps/pose_uncertainty.hpp"
 #include "apps/report/plot.hpp"
 #include "calib/pose.hpp"
 
@@ -38,7 +39,114 @@ std::string jsonMatrix(const Eigen::Isometry3d& T) {
   return s + "]";
 }
 
+constexpr const char* kAxisNames[6] = {"tx", "ty", "tz", "rx", "ry", "rz"};
+// The issue's bar: the true pose within the stated 2-sigma in 90-98 % of cases per axis.
+constexpr double kBarLow = 0.90, kBarHigh = 0.98;
+
+/// mm for translations, deg for rotations.
+double edgeValue(int axis, double v) { return axis < 3 ? v : radToDeg(v); }
+
 }  // namespace
+
+void printCoverageTable(const CoverageTable& t, std::ostream& out) {
+  out << "coverage of the stated 2-sigma over " << t.cases
+      << " registered scans (bar: 90-98 % per axis)\n";
+  out << "  axis   inside   share   rms(err/sigma)   median sigma\n";
+  for (int a = 0; a < 6; ++a) {
+    const auto k = static_cast<std::size_t>(a);
+    const bool ok = t.share[k] >= kBarLow && t.share[k] <= kBarHigh;
+    out << "  " << kAxisNames[a] << "   " << fmt("%6.0f", static_cast<double>(t.inside[k])) << "   "
+        << fmt("%5.1f %%", 100.0 * t.share[k]) << "   " << fmt("%10.2f", t.rms_z[k]) << "       "
+        << fmt(a < 3 ? "%9.4f mm" : "%9.5f deg", edgeValue(a, t.median_sigma[k]))
+        << (t.cases > 0 ? (ok ? "" : (t.share[k] < kBarLow ? "  (below the bar)" : "  (above the bar)")) : "")
+        << "\n";
+  }
+  out << "  all 6 axes within 2 sigma: " << t.inside_all << " of " << t.cases << "\n";
+}
+
+std::string coverageTableJson(const CoverageTable& t) {
+  std::ostringstream j;
+  j << "{\"cases\": " << t.cases << ", \"axes\": [";
+  for (int a = 0; a < 6; ++a) {
+    const auto k = static_cast<std::size_t>(a);
+    j << (a ? ", " : "") << "{\"axis\": \"" << kAxisNames[a] << "\", \"inside\": " << t.inside[k]
+      << ", \"share\": " << jsonNumber(t.share[k]) << ", \"rms_z\": " << jsonNumber(t.rms_z[k])
+      << ", \"median_sigma_" << (a < 3 ? "mm" : "deg")
+      << "\": " << jsonNumber(edgeValue(a, t.median_sigma[k])) << "}";
+  }
+  j << "], \"inside_all\": " << t.inside_all << ", \"bar\": [" << kBarLow << ", " << kBarHigh
+    << "]}";
+  return j.str();
+}
+
+void printCoverageBench(const CoverageBenchResult& r, std::ostream& out) {
+  out << "coverage bench: " << r.cases.size() << " scans, robot drift "
+      << fmt("%.4f", r.robot_noise.drift_translation_sigma_mm) << " mm / "
+      << fmt("%.5f", radToDeg(r.robot_noise.drift_rotation_sigma_rad)) << " deg per axis (period "
+      << fmt("%.2f", r.robot_noise.drift_period_s) << " s), jitter "
+      << fmt("%.4f", r.robot_noise.jitter_translation_sigma_mm) << " mm / "
+      << fmt("%.5f", radToDeg(r.robot_noise.jitter_rotation_sigma_rad)) << " deg\n";
+  for (const CoverageCase& c : r.cases) {
+    const PositionMeasurement& p = c.measurement;
+    out << "  " << fmt("%3.0f", static_cast<double>(p.position)) << " " << sim::partKindName(c.part)
+        << " " << fmt("%6.1f", radToDeg(p.platform_angle_rad)) << " deg";
+    if (!p.registered) {
+      out << ": NOT REGISTERED: " << p.reason << "\n";
+      continue;
+    }
+    const registration::Vector6d e = registration::poseErrorVector(p.T_base_object, p.T_base_object_true);
+    const registration::Vector6d& s = p.covariance.sigma;
+    out << ": error/sigma";
+    for (int a = 0; a < 6; ++a) out << " " << fmt("%+5.2f", s(a) > 0 ? e(a) / s(a) : 0.0);
+    out << "  sigma " << fmt("%.4f", s(0)) << " " << fmt("%.4f", s(1)) << " " << fmt("%.4f", s(2))
+        << " mm " << fmt("%.4f", radToDeg(s(3))) << " " << fmt("%.4f", radToDeg(s(4))) << " "
+        << fmt("%.4f", radToDeg(s(5))) << " deg, N_eff " << fmt("%.0f", p.covariance.effective_points)
+        << "\n";
+  }
+  printCoverageTable(r.table, out);
+  for (const auto& [part, table] : r.per_part) {
+    out << sim::partKindName(part) << ": ";
+    printCoverageTable(table, out);
+  }
+  if (r.not_registered > 0) out << "not registered: " << r.not_registered << " scans\n";
+  out << "time: " << fmt("%.1f", r.seconds) << " s\n";
+}
+
+std::string coverageBenchJson(const CoverageBenchResult& r) {
+  std::ostringstream j;
+  j << "{\"scans\": " << r.cases.size() << ", \"not_registered\": " << r.not_registered
+    << ", \"robot_noise\": {\"drift_translation_sigma_mm\": "
+    << jsonNumber(r.robot_noise.drift_translation_sigma_mm) << ", \"drift_rotation_sigma_deg\": "
+    << jsonNumber(radToDeg(r.robot_noise.drift_rotation_sigma_rad))
+    << ", \"drift_period_s\": " << jsonNumber(r.robot_noise.drift_period_s)
+    << ", \"jitter_translation_sigma_mm\": " << jsonNumber(r.robot_noise.jitter_translation_sigma_mm)
+    << ", \"jitter_rotation_sigma_deg\": "
+    << jsonNumber(radToDeg(r.robot_noise.jitter_rotation_sigma_rad)) << "}, \"coverage_2sigma\": " << coverageTableJson(r.table) << ", \"per_part\": {";
+  for (std::size_t i = 0; i < r.per_part.size(); ++i) {
+    j << (i ? ", " : "") << "\"" << sim::partKindName(r.per_part[i].first)
+      << "\": " << coverageTableJson(r.per_part[i].second);
+  }
+  j << "}, \"cases\": [";
+  for (std::size_t i = 0; i < r.cases.size(); ++i) {
+    const PositionMeasurement& p = r.cases[i].measurement;
+    j << (i ? ", " : "") << "{\"part\": \"" << sim::partKindName(r.cases[i].part)
+      << "\", \"platform_angle_deg\": " << jsonNumber(radToDeg(p.platform_angle_rad))
+      << ", \"registered\": " << (p.registered ? "true" : "false");
+    if (p.registered) {
+      const registration::Vector6d e =
+          registration::poseErrorVector(p.T_base_object, p.T_base_object_true);
+      j << ", \"error\": [" << jsonNumber(e(0)) << ", " << jsonNumber(e(1)) << ", "
+        << jsonNumber(e(2)) << ", " << jsonNumber(radToDeg(e(3))) << ", "
+        << jsonNumber(radToDeg(e(4))) << ", " << jsonNumber(radToDeg(e(5))) << "], "
+        << apps::covarianceJsonMembers(p.covariance);
+    } else {
+      j << ", \"reason\": \"" << apps::jsonEscape(p.reason) << "\"";
+    }
+    j << "}";
+  }
+  j << "], \"seconds\": " << jsonNumber(r.seconds) << "}";
+  return j.str();
+}
 
 void printPoseExperiment(const PoseExperimentResult& r, std::ostream& out) {
   out << "positions (platform turned " << r.positions.size() << " times):\n";
@@ -53,6 +161,13 @@ void printPoseExperiment(const PoseExperimentResult& r, std::ostream& out) {
           << fmt("%.3f", icp.inlier_rmse_mm) << " mm, absolute error "
           << fmt("%.3f", d.translation_mm) << " mm / " << fmt("%.4f", radToDeg(d.rotation_rad))
           << " deg";
+      if (p.covariance.valid) {
+        const registration::Vector6d& s = p.covariance.sigma;
+        out << ", 1-sigma " << fmt("%.4f", s(0)) << " " << fmt("%.4f", s(1)) << " "
+            << fmt("%.4f", s(2)) << " mm " << fmt("%.4f", radToDeg(s(3))) << " "
+            << fmt("%.4f", radToDeg(s(4))) << " " << fmt("%.4f", radToDeg(s(5))) << " deg";
+        for (const std::string& w : p.covariance.warnings) out << " [" << w << "]";
+      }
     } else {
       out << "; NOT REGISTERED: " << p.reason;
     }
@@ -95,6 +210,7 @@ void printPoseExperiment(const PoseExperimentResult& r, std::ostream& out) {
       << fmt("%.5f", radToDeg(r.mean_absolute_rotation_rad)) << " deg, max "
       << fmt("%.4f", r.max_absolute_translation_mm) << " mm / "
       << fmt("%.5f", radToDeg(r.max_absolute_rotation_rad)) << " deg\n";
+  printCoverageTable(r.coverage, out);
   if (!r.complete) out << "INCOMPLETE: " << r.reason << "\n";
   out << "time: " << fmt("%.2f", r.seconds) << " s\n";
 }
@@ -122,6 +238,7 @@ std::string poseExperimentJson(const PoseExperimentResult& r) {
       j << ", \"T_base_object\": " << jsonMatrix(p.T_base_object)
         << ", \"absolute_translation_error_mm\": " << jsonNumber(d.translation_mm)
         << ", \"absolute_rotation_error_deg\": " << jsonNumber(radToDeg(d.rotation_rad));
+      if (p.covariance.valid) j << ", " << apps::covarianceJsonMembers(p.covariance);
     }
     j << ", \"scan_seconds\": " << jsonNumber(p.scan_seconds)
       << ", \"registration_seconds\": " << jsonNumber(p.registration_seconds) << ", \"cloud\": \""
@@ -150,7 +267,8 @@ std::string poseExperimentJson(const PoseExperimentResult& r) {
     << ", \"absolute\": {\"mean_translation_mm\": " << jsonNumber(r.mean_absolute_translation_mm)
     << ", \"max_translation_mm\": " << jsonNumber(r.max_absolute_translation_mm)
     << ", \"mean_rotation_deg\": " << jsonNumber(radToDeg(r.mean_absolute_rotation_rad))
-    << ", \"max_rotation_deg\": " << jsonNumber(radToDeg(r.max_absolute_rotation_rad)) << "}}";
+    << ", \"max_rotation_deg\": " << jsonNumber(radToDeg(r.max_absolute_rotation_rad))
+    << "}, \"coverage_2sigma\": " << coverageTableJson(r.coverage) << "}";
   return j.str();
 }
 
