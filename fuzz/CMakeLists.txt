@@ -27,3 +27,7 @@ lscan_fuzz_target(fuzz_config_pipeline fuzz_config.cpp LIBS lscan::app_config DE
 lscan_fuzz_target(fuzz_config_registration fuzz_config.cpp LIBS lscan::app_config DEFINES LSCAN_FUZZ_CONFIG=2)
 lscan_fuzz_target(fuzz_config_line fuzz_config.cpp LIBS lscan::line DEFINES LSCAN_FUZZ_CONFIG=3)
 lscan_fuzz_target(fuzz_config_scenario fuzz_config.cpp LIBS lscan::sim DEFINES LSCAN_FUZZ_CONFIG=4)
+lscan_fuzz_target(fuzz_line_stream fuzz_line_stream.cpp LIBS lscan::line)
+lscan_fuzz_target(fuzz_rtde_packages fuzz_rtde_packages.cpp LIBS lscan::line)
+lscan_fuzz_target(fuzz_modbus_request fuzz_modbus_request.cpp LIBS lscan::line_outputs)
+lscan_fuzz_target(fuzz_verification_truth fuzz_verification_truth.cpp LIBS lscan::pipeline)

@@ -179,3 +179,68 @@ for target, name in [("fuzz_config_pipeline", "pipeline.yaml"),
                      ("fuzz_config_scenario", "scenario-paper.yaml")]:
     with open(os.path.join(ROOT, "config", name), "rb") as f:
         put(target, name, f.read())
+
+# ------------------------------------------------------------------------- robot line stream
+# First byte: pose format (bits 0-1: axis_angle, euler_zyx_deg, quaternion_wxyz, matrix), bit 2:
+# metres, bit 3: no scan id column (fuzz/fuzz_line_stream.cpp).
+put("fuzz_line_stream", "axis_angle_mm",
+    b"\x00t_ns,x,y,z,rx,ry,rz,scan_id\n# a comment\n\n1000,400,-100,600,0,3.1,0,1\n"
+    b"2000000, 401.5 ,-100,600,0,3.1,0.01,1\r\n3000000,402,-100,600,0,3.1,0.02,0\n")
+put("fuzz_line_stream", "euler_m_no_scan",
+    b"\x0d5000,0.4,-0.1,0.6,180,0,90\n6000,0.41,-0.1,0.6,179.5,0.5,90\n")
+put("fuzz_line_stream", "quaternion_mm",
+    b"\x0210,1,2,3,0.5,0.5,0.5,0.5,7\n20,1,2,3,1,0,0,0,7\n")
+put("fuzz_line_stream", "matrix_mm",
+    b"\x0342,1,0,0,400,0,1,0,0,0,0,1,600,0,0,0,1,3\n")
+
+# ------------------------------------------------------------------------------ RTDE packages
+# First byte: bit 7 clear: digital output bit (index bits 0-5), set: int register (index % 48);
+# second byte: the recipe id set up (fuzz/fuzz_rtde_packages.cpp).
+def rtde(kind, payload):
+    return struct.pack(">HB", 3 + len(payload), ord(kind)) + payload
+
+
+def rtde_data(recipe, t_s, pose, scan):
+    return rtde("U", struct.pack(">B7d", recipe, t_s, *pose) + scan)
+
+
+text = rtde("M", bytes([5]) + b"hello" + bytes([3]) + b"ctl" + bytes([1]))
+pose_m = (0.4, -0.1, 0.6, 0.0, 3.1, 0.0)
+put("fuzz_rtde_packages", "bits",
+    bytes([2, 1]) + text + rtde_data(1, 12.5, pose_m, struct.pack(">Q", 0))
+    + rtde_data(1, 12.508, pose_m, struct.pack(">Q", 4)) + rtde("P", b"\x01")
+    + rtde_data(1, 12.516, pose_m, struct.pack(">Q", 0)))
+put("fuzz_rtde_packages", "register",
+    bytes([0x80 | 3, 7]) + rtde_data(7, 100.0, pose_m, struct.pack(">i", 5))
+    + rtde_data(7, 100.002, pose_m, struct.pack(">i", 0)) + text)
+
+# ---------------------------------------------------------------------------- Modbus requests
+# MBAP header (transaction, protocol 0, length, unit) + PDU, one connection's bytes
+# (fuzz/fuzz_modbus_request.cpp; the server's unit id is 1).
+def mb(tid, unit, pdu):
+    return struct.pack(">HHHB", tid, 0, len(pdu) + 1, unit) + pdu
+
+
+put("fuzz_modbus_request", "read_registers", mb(1, 1, struct.pack(">BHH", 3, 0, 32)))
+put("fuzz_modbus_request", "coils",
+    mb(2, 1, struct.pack(">BHH", 5, 1, 0xFF00)) + mb(3, 1, struct.pack(">BHH", 1, 0, 8))
+    + mb(4, 1, struct.pack(">BHHBB", 15, 0, 3, 1, 0b101)))
+put("fuzz_modbus_request", "refused",
+    mb(5, 1, struct.pack(">BHH", 6, 2, 7)) + mb(6, 9, struct.pack(">BHH", 3, 0, 1))
+    + mb(7, 1, struct.pack(">BHH", 4, 0, 1)) + mb(8, 1, struct.pack(">BHHBH", 16, 0, 1, 2, 5))
+    + mb(9, 255, struct.pack(">BHH", 3, 40, 2)) + mb(10, 1, struct.pack(">B", 17)))
+
+# ------------------------------------------------------------------- verification truth file
+with open(os.path.join(OUT, "fuzz_sensor_model", "lscan.yaml"), "rb") as f:
+    model = f.read()
+
+
+def mat4(name, t):
+    return ("   %s: !!opencv-matrix\n      rows: 4\n      cols: 4\n      dt: d\n      data: [ 1., 0., 0., %g,"
+            " 0., 1., 0., %g, 0., 0., 1., %g, 0., 0., 0., 1. ]\n" % ((name,) + t))
+
+
+views = "views:\n" + "".join(
+    "  -\n     view: %d\n" % i + mat4("T_base_end", (400 + i, -100, 600))
+    + mat4("T_base_target", (500, 0, 0)) for i in range(2))
+put("fuzz_verification_truth", "truth.yaml", model + b"format: lscan-sim-truth\n" + views.encode())

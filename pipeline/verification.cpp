@@ -10,6 +10,7 @@
 #include <string>
 
 #include "calib/dense_solvers.hpp"
+#include "calib/detail/opencv_matrix.hpp"
 #include "calib/input_error.hpp"
 #include "calib/plane_fit.hpp"
 #include "calib/sensor_model_io.hpp"
@@ -223,8 +224,12 @@ std::optional<VerificationTruth> readVerificationTruth(const std::filesystem::pa
   if (!views.isSeq()) throw InputError(file, 0, "views", "missing or not a sequence");
   for (const cv::FileNode& v : views) {
     if (v["view"].empty()) throw InputError(file, 0, "views.view", "missing");
+    if (!v["view"].isInt()) throw InputError(file, 0, "views.view", "not an integer");
     const int id = static_cast<int>(v["view"]);
     const std::string prefix = "views[" + std::to_string(id) + "].";
+    // The shape is checked before OpenCV reads a matrix: it allocates rows x cols first.
+    calib::detail::checkOpenCvMatrixShape(v["T_base_end"], file, prefix + "T_base_end");
+    calib::detail::checkOpenCvMatrixShape(v["T_base_target"], file, prefix + "T_base_target");
     cv::Mat be, bt;
     v["T_base_end"] >> be;
     v["T_base_target"] >> bt;

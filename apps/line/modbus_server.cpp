@@ -36,6 +36,20 @@ const char* lineStateName(LineState state) {
   return "?";
 }
 
+namespace {
+
+/// The timeouts of a server-side context. A client that sends half a request is not waited for
+/// longer than a second. The response timeout is a client's setting, but libmodbus' server also
+/// sleeps for it before each exception it builds itself (a request for an address outside the
+/// map, a bad value): at its default of 0.5 s one such request stalled every client and the
+/// heartbeat. 1 us is the least it accepts.
+void setServerTimeouts(modbus_t* ctx) {
+  modbus_set_indication_timeout(ctx, 1, 0);
+  modbus_set_response_timeout(ctx, 0, 1);
+}
+
+}  // namespace
+
 struct ModbusServer::Impl {
   modbus_t* ctx = nullptr;
   modbus_mapping_t* map = nullptr;
@@ -56,6 +70,26 @@ struct ModbusServer::Impl {
     std::uint32_t bits = 0;
     std::memcpy(&bits, &v, sizeof bits);
     set32(address, bits);
+  }
+
+  /// Answers one request that libmodbus framed (`n` bytes in `query`, its MBAP header first) on
+  /// the socket of `c`.
+  void answer(modbus_t* c, const std::uint8_t* query, int n) {
+    const int unit = query[6];  // MBAP header: the unit identifier
+    const int function = query[7];
+    // The registers are the line's to write: the PLC writes coils only.
+    const bool writes_registers = function == MODBUS_FC_WRITE_SINGLE_REGISTER ||
+                                  function == MODBUS_FC_WRITE_MULTIPLE_REGISTERS ||
+                                  function == MODBUS_FC_WRITE_AND_READ_REGISTERS ||
+                                  function == MODBUS_FC_MASK_WRITE_REGISTER;
+    std::lock_guard lock(mutex);
+    if (unit != unit_id && unit != MODBUS_TCP_SLAVE) {
+      modbus_reply_exception(c, query, MODBUS_EXCEPTION_GATEWAY_TARGET);
+    } else if (writes_registers) {
+      modbus_reply_exception(c, query, MODBUS_EXCEPTION_ILLEGAL_FUNCTION);
+    } else {
+      modbus_reply(c, query, n, map);
+    }
   }
 
   void serve() {
@@ -94,21 +128,7 @@ struct ModbusServer::Impl {
         modbus_set_socket(ctx, *it);
         const int n = modbus_receive(ctx, query.data());
         if (n > 0) {
-          const int unit = query[6];  // MBAP header: the unit identifier
-          std::lock_guard lock(mutex);
-          const int function = query[7];
-          // The registers are the line's to write: the PLC writes coils only.
-          const bool writes_registers = function == MODBUS_FC_WRITE_SINGLE_REGISTER ||
-                                        function == MODBUS_FC_WRITE_MULTIPLE_REGISTERS ||
-                                        function == MODBUS_FC_WRITE_AND_READ_REGISTERS ||
-                                        function == MODBUS_FC_MASK_WRITE_REGISTER;
-          if (unit != unit_id && unit != MODBUS_TCP_SLAVE) {
-            modbus_reply_exception(ctx, query.data(), MODBUS_EXCEPTION_GATEWAY_TARGET);
-          } else if (writes_registers) {
-            modbus_reply_exception(ctx, query.data(), MODBUS_EXCEPTION_ILLEGAL_FUNCTION);
-          } else {
-            modbus_reply(ctx, query.data(), n, map);
-          }
+          answer(ctx, query.data(), n);
           ++it;
         } else if (n == 0) {
           ++it;  // a request for another device (ignored by libmodbus)
@@ -145,8 +165,7 @@ ModbusServer::ModbusServer(const std::string& host, int port, int unit_id)
     throw std::system_error(e, std::generic_category(),
                             "cannot listen on " + host + ":" + std::to_string(port));
   }
-  // A client that sends half a request is not waited for longer than a second.
-  modbus_set_indication_timeout(m.ctx, 1, 0);
+  setServerTimeouts(m.ctx);
   m.map->tab_registers[modbus_map::kMapVersion] = 1;
   m.thread = std::thread([&m] { m.serve(); });
 }
@@ -203,6 +222,20 @@ void ModbusServer::acknowledge(LineCommand command, bool done) {
   m.map->tab_registers[modbus_map::kCommandAck] = static_cast<std::uint16_t>(command);
   ++m.map->tab_registers[modbus_map::kCommandCount];
   m.map->tab_registers[modbus_map::kCommandResult] = done ? 0 : 1;
+}
+
+void ModbusServer::serveConnection(int fd) {
+  modbus_t* c = modbus_new_tcp("127.0.0.1", impl_->port);
+  if (c == nullptr) throw std::system_error(errno, std::generic_category(), "Modbus: a context");
+  setServerTimeouts(c);
+  modbus_set_socket(c, fd);
+  std::vector<std::uint8_t> query(MODBUS_TCP_MAX_ADU_LENGTH);
+  for (;;) {
+    const int n = modbus_receive(c, query.data());
+    if (n < 0) break;  // closed, or bytes libmodbus cannot frame
+    if (n > 0) impl_->answer(c, query.data(), n);
+  }
+  modbus_free(c);  // frees the context only: fd stays the caller's
 }
 
 int ModbusServer::port() const { return impl_->port; }

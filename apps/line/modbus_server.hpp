@@ -76,6 +76,11 @@ class ModbusServer {
   /// The line acted on `command`: its coil is cleared, the ack registers set.
   void acknowledge(LineCommand command, bool done);
   int port() const;
+  /// Serves one connected stream socket `fd` on the calling thread, with the request handling of
+  /// the server's own thread and on the same registers, until the peer closes it or sends bytes
+  /// libmodbus cannot frame; `fd` stays open (the caller's). For the fuzz target
+  /// (fuzz/fuzz_modbus_request.cpp) and tests that drive the server through a socket pair.
+  void serveConnection(int fd);
 
  private:
   struct Impl;

@@ -57,7 +57,7 @@ std::vector<std::string> rtdeOutputVariables(const RtdeOptions& options) {
 }
 
 RtdeClient::RtdeClient(const RtdeOptions& options)
-    : options_(options), T_tcp_end_(options.T_end_tcp.inverse()), buffer_(1 << 16) {
+    : options_(options), buffer_(1 << 16) {
   payload_.reserve(1 << 16);
 }
 
@@ -83,13 +83,35 @@ bool RtdeClient::fill(int timeout_ms) {
   return r.bytes > 0;
 }
 
-bool RtdeClient::takePackage(std::uint8_t& type, std::vector<std::uint8_t>& payload) {
-  if (buffered_ < kHeaderBytes) return false;
-  const std::size_t size = readU16(buffer_.data());
+std::size_t rtdePackageSize(std::span<const std::uint8_t> bytes) {
+  if (bytes.size() < kHeaderBytes) return 0;
+  const std::size_t size = readU16(bytes.data());
   if (size < kHeaderBytes) {
     throw ProtocolError("a package of size " + std::to_string(size) + " (below its header)");
   }
-  if (buffered_ < size) return false;
+  return bytes.size() < size ? 0 : size;
+}
+
+std::optional<std::string> rtdeTextMessage(std::span<const std::uint8_t> p) {
+  if (p.empty()) return std::nullopt;
+  const std::size_t n = p[0];
+  if (1 + n > p.size()) return std::nullopt;
+  std::string message(p.begin() + 1, p.begin() + 1 + static_cast<long>(n));
+  if (1 + n < p.size()) {
+    const std::size_t m = p[1 + n];
+    if (2 + n + m <= p.size()) {
+      const std::string source(p.begin() + 2 + static_cast<long>(n),
+                               p.begin() + 2 + static_cast<long>(n + m));
+      if (!source.empty()) return source + ": " + message;
+    }
+  }
+  return message;
+}
+
+bool RtdeClient::takePackage(std::uint8_t& type, std::vector<std::uint8_t>& payload) {
+  const std::size_t size =
+      rtdePackageSize(std::span<const std::uint8_t>(buffer_.data(), buffered_));
+  if (size == 0) return false;
   type = buffer_[2];
   payload.assign(buffer_.begin() + kHeaderBytes, buffer_.begin() + static_cast<long>(size));
   std::memmove(buffer_.data(), buffer_.data() + size, buffered_ - size);
@@ -98,19 +120,8 @@ bool RtdeClient::takePackage(std::uint8_t& type, std::vector<std::uint8_t>& payl
 }
 
 void RtdeClient::textMessage(const std::vector<std::uint8_t>& p) {
-  // v2: uint8 message length, message, uint8 source length, source, uint8 warning level.
-  if (p.empty()) return;
-  const std::size_t n = p[0];
-  if (1 + n > p.size()) return;
-  std::string message(p.begin() + 1, p.begin() + 1 + static_cast<long>(n));
-  std::string source;
-  if (1 + n < p.size()) {
-    const std::size_t m = p[1 + n];
-    if (2 + n + m <= p.size()) {
-      source.assign(p.begin() + 2 + static_cast<long>(n), p.begin() + 2 + static_cast<long>(n + m));
-    }
-  }
-  if (messages_.size() < 100) messages_.push_back(source.empty() ? message : source + ": " + message);
+  std::optional<std::string> message = rtdeTextMessage(p);
+  if (message && messages_.size() < 100) messages_.push_back(std::move(*message));
 }
 
 std::vector<std::uint8_t> RtdeClient::await(std::uint8_t type, int timeout_ms) {
@@ -193,17 +204,18 @@ void RtdeClient::open(int timeout_ms) {
   if (reply.size() != 1 || reply[0] != 1) throw ProtocolError("the controller refused to start");
 }
 
-ProtocolRead RtdeClient::decodeData(const std::vector<std::uint8_t>& p, DeviceRobotSample& out) {
+ProtocolRead rtdeDecodeData(std::span<const std::uint8_t> p, const RtdeOptions& options,
+                            std::uint8_t recipe_id, RtdeScanEdges& edges, DeviceRobotSample& out) {
   const std::size_t scan_bytes =
-      options_.scan_signal == RtdeScanSignal::kDigitalOutputBit ? 8 : 4;
+      options.scan_signal == RtdeScanSignal::kDigitalOutputBit ? 8 : 4;
   const std::size_t expected = 1 + 8 + 48 + scan_bytes;
   if (p.size() != expected) {
     return {ReadStatus::kMalformed, "a data package of " + std::to_string(p.size()) +
                                         " bytes (expected " + std::to_string(expected) + ")"};
   }
-  if (p[0] != recipe_id_) {
+  if (p[0] != recipe_id) {
     return {ReadStatus::kMalformed, "a data package of recipe " + std::to_string(p[0]) +
-                                        " (set up: " + std::to_string(recipe_id_) + ")"};
+                                        " (set up: " + std::to_string(recipe_id) + ")"};
   }
   const double t_s = readDouble(&p[1]);
   if (!std::isfinite(t_s) || t_s < 0.0 || t_s > 9.0e9) {
@@ -214,15 +226,15 @@ ProtocolRead RtdeClient::decodeData(const std::vector<std::uint8_t>& p, DeviceRo
   const PoseParseResult pose = poseFromFields(fields, PoseFormat::kAxisAngle, LengthUnit::kMetre);
   if (!pose.pose) return {ReadStatus::kMalformed, "actual_TCP_pose: " + pose.error.reason};
   out.t_robot_ns = std::llround(t_s * 1e9);
-  out.T_base_end = *pose.pose * T_tcp_end_;
-  if (options_.scan_signal == RtdeScanSignal::kDigitalOutputBit) {
-    const bool high = ((readU64(&p[57]) >> options_.scan_index) & 1U) != 0;
-    if (high && !bit_was_high_) ++edge_count_;
-    bit_was_high_ = high;
-    out.scan_id = high ? edge_count_ : calib::kNoScan;
+  out.T_base_end = *pose.pose * options.T_end_tcp.inverse();
+  if (options.scan_signal == RtdeScanSignal::kDigitalOutputBit) {
+    const bool high = ((readU64(&p[57]) >> options.scan_index) & 1U) != 0;
+    if (high && !edges.bit_was_high) ++edges.count;
+    edges.bit_was_high = high;
+    out.scan_id = high ? edges.count : calib::kNoScan;
   } else {
     const auto id = static_cast<std::int32_t>(readU32(&p[57]));
-    if (id < 0) return {ReadStatus::kMalformed, scanVariable(options_) + " = " + std::to_string(id)};
+    if (id < 0) return {ReadStatus::kMalformed, scanVariable(options) + " = " + std::to_string(id)};
     out.scan_id = id;
   }
   return {ReadStatus::kSample, {}};
@@ -232,7 +244,7 @@ ProtocolRead RtdeClient::read(DeviceRobotSample& out, int timeout_ms) {
   std::uint8_t type = 0;
   for (int attempt = 0; attempt < 2; ++attempt) {
     while (takePackage(type, payload_)) {
-      if (type == kDataPackage) return decodeData(payload_, out);
+      if (type == kDataPackage) return rtdeDecodeData(payload_, options_, recipe_id_, edges_, out);
       if (type == kTextMessage) textMessage(payload_);
     }
     if (attempt == 0 && !fill(timeout_ms)) return {ReadStatus::kTimeout, {}};

@@ -16,6 +16,8 @@
 #include <Eigen/Geometry>
 #include <array>
 #include <cstdint>
+#include <optional>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -42,6 +44,30 @@ struct RtdeOptions {
 /// The output variables set up for `options`, in order.
 std::vector<std::string> rtdeOutputVariables(const RtdeOptions& options);
 
+// RtdeClient::read's decoder, without the socket (tests and fuzz/fuzz_rtde_packages.cpp).
+
+/// The size of the whole package at the front of `bytes`: 0 while they hold no whole package yet.
+/// Throws ProtocolError for a size below the 3-byte header.
+std::size_t rtdePackageSize(std::span<const std::uint8_t> bytes);
+
+/// A text message's payload (v2: uint8 length, message, uint8 length, source, uint8 level) as
+/// "source: message" (the message alone when the source does not fit); nullopt when the message
+/// does not fit.
+std::optional<std::string> rtdeTextMessage(std::span<const std::uint8_t> payload);
+
+/// The scan signal's state from data package to data package (digital output bit: its rising
+/// edges number the scans).
+struct RtdeScanEdges {
+  bool bit_was_high = false;
+  std::int32_t count = 0;  ///< rising edges so far
+};
+
+/// One data package's payload for the outputs of rtdeOutputVariables(options) set up as
+/// `recipe_id`: a sample in `out`, or kMalformed with the reason (wrong size or recipe, a
+/// timestamp outside [0, 9e9] s, a pose that is not rigid or not finite, a negative scan id).
+ProtocolRead rtdeDecodeData(std::span<const std::uint8_t> payload, const RtdeOptions& options,
+                            std::uint8_t recipe_id, RtdeScanEdges& edges, DeviceRobotSample& out);
+
 class RtdeClient : public RobotProtocol {
  public:
   explicit RtdeClient(const RtdeOptions& options);
@@ -65,10 +91,8 @@ class RtdeClient : public RobotProtocol {
   bool takePackage(std::uint8_t& type, std::vector<std::uint8_t>& payload);
   bool fill(int timeout_ms);  ///< reads more bytes; false on timeout; throws when closed
   void textMessage(const std::vector<std::uint8_t>& payload);
-  ProtocolRead decodeData(const std::vector<std::uint8_t>& payload, DeviceRobotSample& out);
 
   RtdeOptions options_;
-  Eigen::Isometry3d T_tcp_end_;
   TcpConnection connection_;
   std::vector<std::uint8_t> buffer_;
   std::size_t buffered_ = 0;
@@ -76,8 +100,7 @@ class RtdeClient : public RobotProtocol {
   std::uint8_t recipe_id_ = 0;
   std::string controller_version_;
   std::vector<std::string> messages_;
-  bool bit_was_high_ = false;
-  std::int32_t edge_count_ = 0;  ///< rising edges so far (kept across reconnections)
+  RtdeScanEdges edges_;  ///< kept across reconnections
 };
 
 }  // namespace lscan::apps

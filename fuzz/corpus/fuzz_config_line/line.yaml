@@ -49,3 +49,46 @@ line:
                                    # whole part with the platform around it (the sweep back on
                                    # the plane it started on, and the platform crop's own test
                                    # passing); false: global alignment at that sweep's end
+
+results:                           # where every part goes (docs/formats.md, "Where the parts go")
+  database: ../build/line/results.db  # the part log (SQLite, always written, before any network
+                                   # output); its directory is created. Absent: build/line/
+                                   # results.db in the working directory
+  database_max_mb: 0               # [0, 1e9] a size cap; a full cap (or disk) stops the line; 0: none
+  database_sync: full              # full: every part on disk before any output sees it (an
+                                   # fsync per part); normal: no fsync per part, consistent after
+                                   # a crash, the last parts may go with a power loss
+  cell_id: cell1                   # letters, digits, _ - . (up to 64): part keys, MQTT topics
+  mqtt:                            # lscan/<cell_id>/part (QoS 1), /status (retained), /stats
+    enabled: false                 # true: publish (the broker may be down: parts wait in the log)
+    host: 127.0.0.1                # a host name or an IP address
+    port: 1883                     # [1, 65535]
+    qos: 1                         # [0, 2] 1: the broker acknowledges every part
+    keepalive_s: 10                # [5, 65535]
+    client_id: ""                  # "": lscan-<cell_id>
+    username: ""                   # "": no authentication
+    password_file: ""              # with username: the password is the file's first line
+    tls:                           # ca_file set: TLS, the broker's certificate checked against it
+      ca_file: ""
+      cert_file: ""                # a client certificate and its key (both or neither)
+      key_file: ""
+    tls_insecure: false            # true: no check of the broker's host name
+    reconnect_min_s: 1             # [1, 3600] back-off after a lost connection, doubled up to
+    reconnect_max_s: 30            # [1, 3600]
+    max_inflight: 20               # [1, 65535] parts sent and not yet acknowledged, at most
+  modbus:                          # a Modbus TCP server for the PLC (docs/formats.md register map)
+    enabled: false
+    host: 127.0.0.1                # the IPv4 address to listen on; 0.0.0.0: every interface
+    port: 1502                     # [1, 65535] (502, Modbus' own, needs root)
+    unit_id: 1                     # [0, 255] (255 is answered too)
+
+http:                              # the line's web page and JSON API (docs/formats.md, "The
+                                   # line's web page"); also `lscan run --http-port N`
+  enabled: false                   # true: serve it
+  bind: 127.0.0.1                  # this machine only; another address is an explicit choice,
+                                   # and write actions then need the token
+  port: 8080                       # [0, 65535]; 0: any free port (printed at start)
+  token: ""                        # X-Lscan-Token for write actions when bound beyond loopback
+  live_rate_hz: 5                  # [0, 60] live views per second at most (0: none)
+  events_hz: 4                     # (0, 60] status events per second per client at most
+  max_clients: 8                   # [1, 256] event streams at once

@@ -28,7 +28,9 @@ icp:                          # registration/icp.hpp; also the refinement of glo
   translation_tolerance_mm: 0.0001       # (0, 10] converged when a step moves less than both
   rotation_tolerance_deg: 5.729577951308232e-05  # (0, 10] (1e-6 rad)
   inlier_distance_mm: 2       # (0, 1000] a scan point within this of the model is an inlier
-  min_fitness: 0.75           # [0, 1] acceptance: inliers / scan points
+  region_margin_mm: 0         # [0, 1000] the model's bounding region: its box grown by this
+                              # (0: 5 % of its diagonal); the scan points in it count
+  min_fitness: 0.75           # [0, 1] acceptance: inliers / scan points in the region
   min_condition_ratio: 0.001  # [0, 1] acceptance: conditioning of the geometry
   min_weak_share: 0.002       # [0, 1] acceptance: the weakest direction must be held as strongly
                               # as this share of the points lying square to it would hold it
@@ -43,5 +45,29 @@ global_alignment:             # registration/global_alignment.hpp
   hypotheses_refined: 8       # [1, 10000] strongest pose clusters screened by ICP
   min_fitness_margin: 0.02    # [0, 1] a distinct pose this close to the best: ambiguous
   min_fitness: 0.9            # [0, 1] a pose found with no guess must put this share of the
-                              # scan on the model (stricter than icp.min_fitness: another object
-                              # of similar size reaches 0.8)
+                              # scan points in the model's bounding region on the model
+                              # (stricter than icp.min_fitness: another object of similar size
+                              # reaches 0.8)
+  min_coverage: 0.9           # [0, 1] ... and cover this share of the model's surface the sensor
+                              # should have seen at the pose (registration/view_coverage.hpp)
+  min_seen_share: 0.3         # [0, 1] ... and have had this share of its visible side in view:
+                              # less is "too little of the part seen"
+  coverage_cell_mm: 0         # [0, 1000] cell of the coverage test; 0: icp.inlier_distance_mm
+
+support:                      # apps/pose_measurement.hpp: the plane the part stands on, removed
+  enabled: true               # false: the cloud holds the part (and clutter) only
+  plane: auto                 # auto: found in every cloud (the plane below the part, seen on any
+                              # side); given: normal_x/y/z and offset_mm (n . p = offset, base
+                              # frame, mm; any scale, either sign), the cell's set-up
+  normal_x: 0                 # [-1e6, 1e6]
+  normal_y: 0                 # [-1e6, 1e6]
+  normal_z: 1                 # [-1e6, 1e6]
+  offset_mm: 0                # [-1e9, 1e9]
+  inlier_mm: 0.5              # (0, 1000] RANSAC inlier distance
+  keep_above_mm: 1.5          # [0, 1000] points closer to the plane than this (or below) go
+  min_share: 0.05             # (0, 1] a support holds this share of the points at least
+  min_margin_mm: 5            # [0, 1e6] and reaches this far past the other points' footprint
+  min_sides: 1                # [0, 4] on this many of its 4 sides
+  min_above_share: 0.9        # [0, 1] with this share of the other points on the sensor's side
+  max_planes: 3               # [1, 20] planes tried (the farthest support candidate wins)
+  sample_points: 4000         # [100, 1e7] RANSAC on a subset of this size
