@@ -349,6 +349,8 @@ void runLineCommand(const RunOptions& o) {
                                   config.results.cell_id + ", config " + o.config +
                                   (recording ? ", recording " + o.source : ", live twin"));
   if (!o.quiet) std::cerr << "lscan run: outputs: " << outputs.describe() << "\n";
+  if (const std::string note = outputs.previousRunNote(); !note.empty() && !o.quiet)
+    std::cerr << "lscan run: warning: " << note << "\n";
   if (board) {
     // The page's history starts with the part log's last hour (earlier runs of this line too).
     PartLog history(outputs.databasePath(), PartLog::Access::kReadOnly);
@@ -477,7 +479,12 @@ void runLineCommand(const RunOptions& o) {
     };
   }
   PlcCommands plc(outputs, config, scenario, o.quiet, board.get(), page_calibration);
-  run.before_part = [&](std::int32_t part) { return plc.beforePart(part); };
+  run.before_part = [&](std::int32_t part) {
+    PartDecision decision = plc.beforePart(part);
+    // Scanned: its sweep_start (found interrupted at the next start if the line is killed).
+    if (decision.scan && !decision.model) outputs.sweepStarted(part);
+    return decision;
+  };
   std::unique_ptr<CellSource> source;
   // The page's counters: refreshed at most twice a second from the line's thread.
   LineCounters counters;

@@ -13,6 +13,7 @@ packages=(
   aravis-tools   # arv-fake-gv-camera-0.8, the fake GigE Vision camera tests/cell_io starts
   libsqlite3-dev sqlite3  # lscan run's part log (apps/line/part_log.cpp); the shell: its tests
   libmosquitto-dev mosquitto  # MQTT output (apps/line/mqtt_publisher.cpp); the broker: its tests
+  openssl  # tests/line_outputs makes the CA and broker certificates of the MQTT-over-TLS test
   libmodbus-dev  # the Modbus TCP server for the PLC (apps/line/modbus_server.cpp) and its tests
   clang-14 libfuzzer-14-dev libclang-rt-14-dev  # the sanitizer tree: make test-asan, make fuzz
   util-linux  # setpriv: tests/hardening reads a model as an unprivileged user

@@ -107,6 +107,21 @@ void LineOutputs::event(const std::string& kind, const std::string& detail) {
   log_.addEvent(e);
 }
 
+void LineOutputs::sweepStarted(std::int32_t part) {
+  std::lock_guard lock(mutex_);
+  log_.sweepStarted(context_.run, part, unixNowNs());
+}
+
+std::string LineOutputs::previousRunNote() const {
+  const PartLog::PreviousRun& p = log_.previousRun();
+  if (!p.killed) return "";
+  return "run " + std::to_string(p.run) + " ended without stopping (killed or crashed)" +
+         (p.interrupted_part >= 0 ? "; its part " + std::to_string(p.interrupted_part) +
+                                        " was interrupted during its sweep and is not in the log"
+                                  : "; every part it began is in the log") +
+         " (events: lscan results " + log_.path().string() + " --events)";
+}
+
 void LineOutputs::setState(LineState state, const std::string& last_error) {
   {
     std::lock_guard lock(mutex_);

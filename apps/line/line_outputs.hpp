@@ -43,6 +43,13 @@ class LineOutputs {
   void setCalibration(const std::string& id, const std::string& checksum);
   /// Logs an event (see LineEvent); a failing write is thrown (PartLogError).
   void event(const std::string& kind, const std::string& detail);
+  /// A sweep begins that the line will measure: its sweep_start event (the part found
+  /// interrupted at the next start if the line is killed before logging it). Throws
+  /// PartLogError.
+  void sweepStarted(std::int32_t part);
+  /// One line for stderr when the run before this one ended without stopping (killed, crashed):
+  /// which run, and the part it was scanning. "" when it stopped normally.
+  std::string previousRunNote() const;
   /// The line's state: Modbus register, retained MQTT status (with the last error).
   void setState(LineState state, const std::string& last_error = "");
   /// Logs the part, then updates the registers and tells the MQTT forwarder. Throws PartLogError

@@ -1,10 +1,12 @@
-// libmosquitto behind MqttPublisher: one client, its own network thread (mosquitto_loop_start),
-// automatic reconnects with the configured back-off.
+// libmosquitto behind MqttPublisher: one client and a network thread that connects, runs
+// mosquitto_loop() and reconnects with the configured back-off.
 #include "apps/line/mqtt_publisher.hpp"
 
 #include <mosquitto.h>
 
+#include <algorithm>
 #include <cerrno>
+#include <chrono>
 #include <cstring>
 #include <mutex>
 #include <stdexcept>
@@ -35,7 +37,9 @@ const char* mqttStateName(MqttState state) {
 
 MqttPublisher::MqttPublisher(const MqttOptions& o, ConnectionCallback on_connection,
                              AcknowledgedCallback on_acknowledged)
-    : on_connection_(std::move(on_connection)), on_acknowledged_(std::move(on_acknowledged)) {
+    : on_connection_(std::move(on_connection)),
+      on_acknowledged_(std::move(on_acknowledged)),
+      tls_ca_file_(o.tls_ca_file.string()) {
   std::call_once(g_library_init, [] { mosquitto_lib_init(); });
   // A clean session: what was not acknowledged is sent again from the part log's mark.
   client_ = mosquitto_new(o.client_id.c_str(), true, this);
@@ -52,9 +56,8 @@ MqttPublisher::MqttPublisher(const MqttOptions& o, ConnectionCallback on_connect
   check(mosquitto_int_option(client_, MOSQ_OPT_TCP_NODELAY, 1), "TCP_NODELAY");
   check(mosquitto_max_inflight_messages_set(client_, static_cast<unsigned>(o.max_inflight)),
         "in-flight limit");
-  check(mosquitto_reconnect_delay_set(client_, static_cast<unsigned>(o.reconnect_min_s),
-                                      static_cast<unsigned>(o.reconnect_max_s), true),
-        "reconnect delay");
+  // publish() comes from other threads than the network thread.
+  check(mosquitto_threaded_set(client_, true), "threaded use");
   if (!o.username.empty()) {
     check(mosquitto_username_pw_set(client_, o.username.c_str(),
                                     o.password.empty() ? nullptr : o.password.c_str()),
@@ -77,21 +80,91 @@ MqttPublisher::MqttPublisher(const MqttOptions& o, ConnectionCallback on_connect
   mosquitto_connect_callback_set(client_, &MqttPublisher::onConnect);
   mosquitto_disconnect_callback_set(client_, &MqttPublisher::onDisconnect);
   mosquitto_publish_callback_set(client_, &MqttPublisher::onPublish);
-  check(mosquitto_loop_start(client_), "network thread");
+  mosquitto_log_callback_set(client_, &MqttPublisher::onLog);
   // A broker that is down now is retried by the network thread with the back-off.
-  const int rc = mosquitto_connect_async(client_, o.host.c_str(), o.port, o.keepalive_s);
-  if (rc != MOSQ_ERR_SUCCESS) {
-    std::lock_guard lock(error_mutex_);
-    last_error_ = "connecting to " + o.host + ":" + std::to_string(o.port) + ": " + errorText(rc);
-    state_.store(MqttState::kLost);
-  }
+  thread_ = std::thread([this, o] { run(o); });
 }
 
 MqttPublisher::~MqttPublisher() {
   if (client_ == nullptr) return;
-  mosquitto_disconnect(client_);
-  mosquitto_loop_stop(client_, false);
+  stop_.store(true);
+  if (thread_.joinable()) thread_.join();
   mosquitto_destroy(client_);
+}
+
+void MqttPublisher::run(const MqttOptions& o) {
+  using Clock = std::chrono::steady_clock;
+  const int min_s = std::max(1, o.reconnect_min_s);
+  const int max_s = std::max(min_s, o.reconnect_max_s);
+  backoff_s_ = min_s;
+  bool first = true, need_connect = true;
+  auto next_attempt = Clock::now();
+  const auto retry_later = [&] {
+    next_attempt = Clock::now() + std::chrono::seconds(backoff_s_);
+    backoff_s_ = std::min(2 * backoff_s_, max_s);
+    need_connect = true;
+  };
+  while (!stop_.load()) {
+    if (need_connect) {
+      if (Clock::now() < next_attempt) {
+        std::this_thread::sleep_for(std::chrono::milliseconds(50));
+        continue;
+      }
+      {
+        std::lock_guard lock(error_mutex_);
+        tls_error_.clear();
+      }
+      const int rc = first ? mosquitto_connect_async(client_, o.host.c_str(), o.port,
+                                                     o.keepalive_s)
+                           : mosquitto_reconnect_async(client_);
+      first = false;
+      if (rc != MOSQ_ERR_SUCCESS) {
+        std::string tls;
+        {
+          std::lock_guard lock(error_mutex_);
+          tls = tls_error_;
+        }
+        reportFailure(rc == MOSQ_ERR_TLS && !tls.empty()
+                          ? "TLS handshake failed: " + tls +
+                                " (the broker's certificate checked against " + tls_ca_file_ + ")"
+                          : "cannot connect to " + o.host + ":" + std::to_string(o.port) + ": " +
+                                errorText(rc));
+        retry_later();
+        continue;
+      }
+      need_connect = false;
+    }
+    if (state_.load() == MqttState::kConnected) backoff_s_ = min_s;
+    // Wakes up at once for a publish() (libmosquitto's socket pair) or after 100 ms.
+    const int rc = mosquitto_loop(client_, 100, 1);
+    if (rc != MOSQ_ERR_SUCCESS) retry_later();  // the disconnect callback has told why
+  }
+  // A clean disconnect (the broker keeps the retained status and does not send the will): the
+  // DISCONNECT packet goes out within the loop, then the socket closes.
+  if (mosquitto_disconnect(client_) == MOSQ_ERR_SUCCESS) {
+    const auto deadline = Clock::now() + std::chrono::seconds(1);
+    while (Clock::now() < deadline && mosquitto_loop(client_, 50, 1) == MOSQ_ERR_SUCCESS) {
+    }
+  }
+}
+
+void MqttPublisher::reportFailure(const std::string& reason) {
+  {
+    std::lock_guard lock(error_mutex_);
+    last_error_ = reason;
+  }
+  state_.store(MqttState::kLost);
+  if (on_connection_) on_connection_(false, reason);
+}
+
+void MqttPublisher::onLog(struct mosquitto*, void* self, int level, const char* text) {
+  // OpenSSL's reason for a failed handshake reaches only the log (libmosquitto writes it twice).
+  if (level != MOSQ_LOG_ERR || text == nullptr || std::strncmp(text, "OpenSSL Error", 13) != 0) {
+    return;
+  }
+  auto* p = static_cast<MqttPublisher*>(self);
+  std::lock_guard lock(p->error_mutex_);
+  p->tls_error_ = text;
 }
 
 int MqttPublisher::publish(const std::string& topic, const std::string& payload, int qos,
@@ -134,7 +207,16 @@ void MqttPublisher::onDisconnect(struct mosquitto*, void* self, int rc) {
   auto* p = static_cast<MqttPublisher*>(self);
   const bool was_connected = p->state_.exchange(MqttState::kLost) == MqttState::kConnected;
   if (rc == 0) return;  // our own disconnect
-  const std::string reason = "connection lost: " + errorText(rc);
+  std::string tls;
+  {
+    std::lock_guard lock(p->error_mutex_);
+    tls = p->tls_error_;
+  }
+  const std::string reason =
+      (rc == MOSQ_ERR_TLS || rc == MOSQ_ERR_TLS_HANDSHAKE) && !tls.empty()
+          ? "TLS handshake failed: " + tls + " (the broker's certificate checked against " +
+                p->tls_ca_file_ + ")"
+          : "connection lost: " + errorText(rc);
   {
     std::lock_guard lock(p->error_mutex_);
     p->last_error_ = reason;

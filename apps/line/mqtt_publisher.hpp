@@ -1,8 +1,12 @@
 #pragma once
-/// An MQTT client that publishes (libmosquitto's threaded loop): connects in the background,
-/// reconnects after a lost connection with exponential back-off, and reports each acknowledged
-/// message (QoS 1: the broker's PUBACK; QoS 2: PUBCOMP; QoS 0: once sent). The broker's last will
-/// is set before connecting. This is the only file that includes mosquitto.h; what to publish
+/// An MQTT client that publishes (libmosquitto, driven by a network thread of its own): connects
+/// in the background, reconnects after a lost or refused connection with exponential back-off,
+/// and reports each acknowledged message (QoS 1: the broker's PUBACK; QoS 2: PUBCOMP; QoS 0: once
+/// sent). The broker's last will is set before connecting. Every failed attempt is reported with
+/// its reason: a TLS handshake that fails (e.g. the broker's certificate does not verify against
+/// the CA file) with OpenSSL's, which libmosquitto gives only to its log callback. The thread is
+/// lscan's own (not mosquitto_loop_start's) because libmosquitto's own loop gives up for good
+/// after some errors (a failed TLS handshake among them). This is the only file that includes mosquitto.h; what to publish
 /// and when (the part backlog from the part log) is apps/line/mqtt_forwarder.hpp's.
 
 #include <atomic>
@@ -11,6 +15,7 @@
 #include <functional>
 #include <mutex>
 #include <string>
+#include <thread>
 
 struct mosquitto;  // libmosquitto's client, in mqtt_publisher.cpp only
 
@@ -65,6 +70,10 @@ class MqttPublisher {
   static void onConnect(::mosquitto*, void* self, int rc);
   static void onDisconnect(::mosquitto*, void* self, int rc);
   static void onPublish(::mosquitto*, void* self, int mid);
+  static void onLog(::mosquitto*, void* self, int level, const char* text);
+  /// The network thread: (re)connect with back-off, run libmosquitto's loop, disconnect at the end.
+  void run(const MqttOptions& options);
+  void reportFailure(const std::string& reason);
 
   ::mosquitto* client_ = nullptr;
   ConnectionCallback on_connection_;
@@ -73,6 +82,11 @@ class MqttPublisher {
   std::atomic<long> connects_{0}, lost_{0};
   mutable std::mutex error_mutex_;
   std::string last_error_;
+  std::string tls_error_;  ///< OpenSSL's reason from the log callback, for this attempt
+  std::string tls_ca_file_;
+  int backoff_s_ = 1;  ///< the network thread's: the delay before the next attempt
+  std::atomic<bool> stop_{false};
+  std::thread thread_;
 };
 
 }  // namespace lscan::apps

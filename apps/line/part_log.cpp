@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cstdlib>
 #include <system_error>
 
 #include "calib/input_error.hpp"
@@ -296,19 +297,66 @@ PartLog::~PartLog() = default;
 
 std::int64_t PartLog::beginRun(const std::string& detail, std::int64_t unix_ns) {
   std::int64_t run = 0;
+  previous_run_ = PreviousRun{};
   impl_->transaction("logging the line's start", [&] {
+    PreviousRun previous;
     {
-      Statement s(impl_->db, "SELECT COALESCE(MAX(run), 0) + 1 FROM events");
-      if (s.step()) run = s.integer(0);
+      Statement s(impl_->db, "SELECT COALESCE(MAX(run), 0) FROM events");
+      if (s.step()) previous.run = s.integer(0);
+    }
+    run = previous.run + 1;
+    if (previous.run > 0) {
+      Statement s(impl_->db,
+                  "SELECT COUNT(*) FROM events WHERE run = ? AND kind = 'line_stop'");
+      s.bind(1, previous.run);
+      previous.killed = s.step() && s.integer(0) == 0;
+    }
+    if (previous.killed) {
+      // The last sweep it began, if its part was not logged.
+      std::string sweep;
+      {
+        Statement s(impl_->db,
+                    "SELECT detail FROM events WHERE run = ? AND kind = 'sweep_start' "
+                    "ORDER BY seq DESC LIMIT 1");
+        s.bind(1, previous.run);
+        if (s.step()) sweep = s.text(0);
+      }
+      if (sweep.rfind("part ", 0) == 0) {
+        const auto part = static_cast<std::int32_t>(std::strtol(sweep.c_str() + 5, nullptr, 10));
+        Statement s(impl_->db, "SELECT COUNT(*) FROM parts WHERE run = ? AND part = ?");
+        s.bind(1, previous.run);
+        s.bind(2, static_cast<std::int64_t>(part));
+        if (s.step() && s.integer(0) == 0) previous.interrupted_part = part;
+      }
+      if (previous.interrupted_part >= 0) {
+        Statement s(impl_->db,
+                    "INSERT INTO events(unix_ns, run, kind, detail) VALUES (?, ?, "
+                    "'part_interrupted', ?)");
+        s.bind(1, unix_ns);
+        s.bind(2, previous.run);
+        s.bind(3, "part " + std::to_string(previous.interrupted_part) +
+                      ": the line ended during its sweep without stopping (killed); not logged");
+        s.step();
+      }
     }
     Statement s(impl_->db,
                 "INSERT INTO events(unix_ns, run, kind, detail) VALUES (?, ?, 'line_start', ?)");
     s.bind(1, unix_ns);
     s.bind(2, run);
-    s.bind(3, detail);
+    s.bind(3, previous.killed ? detail + ", previous_run_ended: killed" : detail);
     s.step();
+    previous_run_ = previous;
   });
   return run;
+}
+
+void PartLog::sweepStarted(std::int64_t run, std::int32_t part, std::int64_t unix_ns) {
+  LineEvent e;
+  e.unix_ns = unix_ns;
+  e.run = run;
+  e.kind = "sweep_start";
+  e.detail = "part " + std::to_string(part);
+  addEvent(e);
 }
 
 std::int64_t PartLog::addPart(PartRecord& r) {

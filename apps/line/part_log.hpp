@@ -41,7 +41,8 @@ struct PartRecord {
   std::string cloud_path;  ///< the part's cloud file (--keep-clouds), "" when not kept
 };
 
-/// A line event: line_start, line_stop, calibration, calibration_failed, fault, paused, resumed.
+/// A line event: line_start, line_stop, sweep_start, part_interrupted, calibration,
+/// calibration_failed, fault, paused, resumed, broker_connected, broker_lost (docs/formats.md).
 struct LineEvent {
   std::int64_t seq = 0;
   std::int64_t unix_ns = 0;
@@ -95,8 +96,22 @@ class PartLog {
   /// The schema version found when opened (before migration).
   int openedSchemaVersion() const { return opened_version_; }
 
-  /// Logs a line_start event and returns the new run number (1 + the largest so far).
+  /// How the run before this one ended, found by beginRun().
+  struct PreviousRun {
+    std::int64_t run = 0;         ///< 0: none
+    bool killed = false;          ///< it has no line_stop: killed, crashed or the power went
+    std::int32_t interrupted_part = -1;  ///< >= 0: the part whose sweep it was in (not logged)
+  };
+  /// Logs a line_start event and returns the new run number (1 + the largest so far). A
+  /// previous run without a line_stop ended without stopping (SIGKILL, a crash, a power loss):
+  /// the new line_start's detail then ends in ", previous_run_ended: killed", and when that run
+  /// had begun a sweep it did not log (a sweep_start without its part), a part_interrupted
+  /// event of that run names the part. All in one transaction.
   std::int64_t beginRun(const std::string& detail, std::int64_t unix_ns);
+  const PreviousRun& previousRun() const { return previous_run_; }
+  /// Logs the sweep_start event of `part` in run `run` (before any of its frames is used), so
+  /// that a part in progress when the line is killed is found at the next start.
+  void sweepStarted(std::int64_t run, std::int32_t part, std::int64_t unix_ns);
   /// Logs one part in one transaction; sets and returns record.seq. Throws PartLogError.
   std::int64_t addPart(PartRecord& record);
   /// Logs an event in its own transaction. Throws PartLogError.
@@ -116,6 +131,7 @@ class PartLog {
   std::unique_ptr<Impl> impl_;
   std::filesystem::path path_;
   int opened_version_ = 0;
+  PreviousRun previous_run_;
 };
 
 /// The current UTC time in nanoseconds since 1970.

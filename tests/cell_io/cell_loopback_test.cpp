@@ -21,6 +21,7 @@
 #include "calib/pose.hpp"
 #include "calib/sensor_model_io.hpp"
 #include "sim/scenario.hpp"
+#include "support/child_process.hpp"
 #include "support/temp_dir.hpp"
 
 namespace lscan {
@@ -28,52 +29,11 @@ namespace {
 
 namespace fs = std::filesystem;
 
-std::string readText(const fs::path& p) {
-  std::ifstream in(p);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
-
-std::vector<std::string> lines(const fs::path& p) {
-  std::vector<std::string> out;
-  std::ifstream in(p);
-  for (std::string l; std::getline(in, l);) {
-    if (!l.empty()) out.push_back(l);
-  }
-  return out;
-}
+using test::readText;
 
 /// lscan with `args`, stdout and stderr to `name`.stdout / .stderr in `dir`.
 pid_t start(const std::vector<std::string>& args, const fs::path& dir, const std::string& name) {
-  const pid_t pid = ::fork();
-  if (pid == 0) {
-    std::freopen((dir / (name + ".stdout")).c_str(), "w", stdout);
-    std::freopen((dir / (name + ".stderr")).c_str(), "w", stderr);
-    std::vector<char*> argv;
-    static std::string bin = LSCAN_BIN;
-    argv.push_back(bin.data());
-    for (const std::string& a : args) argv.push_back(const_cast<char*>(a.c_str()));
-    argv.push_back(nullptr);
-    ::execv(bin.c_str(), argv.data());
-    std::_Exit(127);
-  }
-  return pid;
-}
-
-int finish(pid_t pid, double timeout_s) {
-  const auto deadline = std::chrono::steady_clock::now() +
-                        std::chrono::milliseconds(static_cast<int>(timeout_s * 1e3));
-  int status = 0;
-  while (::waitpid(pid, &status, WNOHANG) == 0) {
-    if (std::chrono::steady_clock::now() > deadline) {
-      ::kill(pid, SIGKILL);
-      ::waitpid(pid, &status, 0);
-      return -1;
-    }
-    std::this_thread::sleep_for(std::chrono::milliseconds(20));
-  }
-  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return test::startProcess(LSCAN_BIN, args, dir / (name + ".stdout"), dir / (name + ".stderr"));
 }
 
 /// The number after `"key": ` in a JSON line, from position `from`.
@@ -138,12 +98,12 @@ TEST(CellLoopback, AWholeLineThroughGigEVisionAndRtdeMeasuresEveryPartAsInProces
       "robot:\n  type: rtde\n  port: " + std::to_string(port) +
       "\n  scan_signal: digital_output\n  scan_index: 0\n";
   const int run_code =
-      finish(start({"run", "--config", (dir / "loop.yaml").string(), "--duration-s", "11",
+      test::finishProcess(start({"run", "--config", (dir / "loop.yaml").string(), "--duration-s", "11",
                     "--out", (dir / "parts.jsonl").string()},
                    dir, "run"),
              90);
   ::kill(serve, SIGTERM);
-  EXPECT_EQ(finish(serve, 20), 0) << readText(dir / "serve.stderr");
+  EXPECT_EQ(test::finishProcess(serve, 20), 0) << readText(dir / "serve.stderr");
   ASSERT_EQ(run_code, 0) << readText(dir / "run.stderr");
   const std::string run_log = readText(dir / "run.stderr");
   EXPECT_NE(run_log.find("robot rtde 127.0.0.1:" + std::to_string(port) + ": connected"),
@@ -151,8 +111,8 @@ TEST(CellLoopback, AWholeLineThroughGigEVisionAndRtdeMeasuresEveryPartAsInProces
       << run_log;
   EXPECT_NE(run_log.find("camera: streaming"), std::string::npos) << run_log;
 
-  const std::vector<std::string> truth = lines(dir / "truth.jsonl");
-  const std::vector<std::string> parts = lines(dir / "parts.jsonl");
+  const std::vector<std::string> truth = test::nonEmptyLines(dir / "truth.jsonl");
+  const std::vector<std::string> parts = test::nonEmptyLines(dir / "parts.jsonl");
   ASSERT_EQ(truth.size(), 2u);
   ASSERT_EQ(parts.size(), 2u) << run_log;
   for (std::size_t k = 0; k < 2; ++k) {

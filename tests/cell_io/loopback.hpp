@@ -1,6 +1,6 @@
 #pragma once
-// Loopback helpers for the device tests: a free port, and a tiny TCP server that sends the lines
-// a test gives it (the generic robot line stream's peer).
+// Loopback helpers for the device tests (free ports: tests/support/child_process.hpp): a tiny TCP
+// server that sends the lines a test gives it (the generic robot line stream's peer).
 
 #include <arpa/inet.h>
 #include <netinet/in.h>
@@ -16,20 +16,9 @@
 #include <thread>
 #include <vector>
 
-namespace lscan::test {
+#include "support/child_process.hpp"
 
-/// A port nothing listens on right now (bound to 0 by the kernel, then released).
-inline int freeLoopbackPort(int type = SOCK_STREAM) {
-  const int fd = ::socket(AF_INET, type, 0);
-  sockaddr_in a{};
-  a.sin_family = AF_INET;
-  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  if (::bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) != 0) throw std::runtime_error("bind");
-  socklen_t n = sizeof a;
-  ::getsockname(fd, reinterpret_cast<sockaddr*>(&a), &n);
-  ::close(fd);
-  return ntohs(a.sin_port);
-}
+namespace lscan::test {
 
 /// Accepts clients on 127.0.0.1 and writes to the newest one what send() is given.
 class LineServer {

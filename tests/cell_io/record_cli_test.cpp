@@ -22,6 +22,7 @@
 #include "calib/sensor_model_io.hpp"
 #include "sim/live_cell.hpp"
 #include "sim/scenario.hpp"
+#include "support/child_process.hpp"
 #include "support/temp_dir.hpp"
 
 namespace lscan {
@@ -29,38 +30,13 @@ namespace {
 
 namespace fs = std::filesystem;
 
-std::string readText(const fs::path& p) {
-  std::ifstream in(p);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
+using test::readText;
 
 /// Runs lscan with `args` (stdout, stderr to `name`.stdout / .stderr in dir); its exit code.
 int run(const std::vector<std::string>& args, const fs::path& dir, const std::string& name) {
-  const pid_t pid = ::fork();
-  if (pid == 0) {
-    std::freopen((dir / (name + ".stdout")).c_str(), "w", stdout);
-    std::freopen((dir / (name + ".stderr")).c_str(), "w", stderr);
-    std::vector<char*> argv;
-    static std::string bin = LSCAN_BIN;
-    argv.push_back(bin.data());
-    for (const std::string& a : args) argv.push_back(const_cast<char*>(a.c_str()));
-    argv.push_back(nullptr);
-    ::execv(bin.c_str(), argv.data());
-    std::_Exit(127);
-  }
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(180);
-  int status = 0;
-  while (::waitpid(pid, &status, WNOHANG) == 0) {
-    if (std::chrono::steady_clock::now() > deadline) {
-      ::kill(pid, SIGKILL);
-      ::waitpid(pid, &status, 0);
-      return -1;
-    }
-    std::this_thread::sleep_for(std::chrono::milliseconds(20));
-  }
-  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return test::finishProcess(test::startProcess(LSCAN_BIN, args, dir / (name + ".stdout"),
+                                                dir / (name + ".stderr")),
+                             180);
 }
 
 Eigen::Isometry3d poseOf(const std::string& line) {

@@ -3,8 +3,15 @@
 // libmodbus and by hand from the documented word order); the heartbeat counts; the pause coil
 // stops the line between parts until the resume coil, the calibrate coil runs an on-site
 // calibration between parts; each command acknowledged in registers and logged as an event.
+// Clients that leave mid-request (half a request written, then the socket closed) or stall in one
+// do not stop the server serving the others, nor the line.
 #include <gtest/gtest.h>
 #include <modbus.h>
+
+#include <arpa/inet.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
+#include <unistd.h>
 
 #include <cerrno>
 #include <cstring>
@@ -206,11 +213,84 @@ TEST(Modbus, RegistersFollowThePartLogAndTheCoilsPauseResumeAndCalibrate) {
   ASSERT_EQ(lscan.finish(60), 0) << test::readText(dir / "stderr.txt");
   const PartLog log(db, PartLog::Access::kReadOnly);
   std::vector<std::string> kinds;
-  for (const apps::LineEvent& e : log.events()) kinds.push_back(e.kind);
+  for (const apps::LineEvent& e : log.events()) {
+    if (e.kind != "sweep_start") kinds.push_back(e.kind);  // one per part scanned
+  }
   const std::vector<std::string> expected{"line_start", "calibration",           "paused",
                                           "resumed",    "calibration_requested", "calibration",
                                           "line_stop"};
   EXPECT_EQ(kinds, expected);
+  fs::remove_all(dir);
+}
+
+/// A raw TCP connection to 127.0.0.1:port that writes `bytes` (part of a Modbus request); -1
+/// when it cannot connect.
+int sendRaw(int port, const std::vector<std::uint8_t>& bytes) {
+  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
+  sockaddr_in a{};
+  a.sin_family = AF_INET;
+  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  a.sin_port = htons(static_cast<std::uint16_t>(port));
+  if (::connect(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) != 0) {
+    ::close(fd);
+    return -1;
+  }
+  EXPECT_EQ(::send(fd, bytes.data(), bytes.size(), MSG_NOSIGNAL),
+            static_cast<ssize_t>(bytes.size()));
+  return fd;
+}
+
+TEST(Modbus, ClientsLeavingOrStallingMidRequestDoNotStopTheServerOrTheLine) {
+  const fs::path dir = test::freshTempDir("modbus");
+  const int port = test::freeLoopbackPort();
+  const fs::path line = test::writeLine(
+      dir, "  seed: 15\n  exchange_s: 0.05\n",  // endless
+      "  database: results.db\n  modbus:\n    enabled: true\n    port: " + std::to_string(port) +
+          "\n");
+  test::ChildProcess lscan(test::startProcess(LSCAN_BIN, {"run", "--config", line.string()},
+                                              dir / "stdout.txt", dir / "stderr.txt"));
+  Plc plc(port);
+  ASSERT_TRUE(plc.connect(60)) << test::readText(dir / "stderr.txt");
+  std::vector<std::uint16_t> r =
+      waitRegisters(plc, [](const auto& x) { return u32At(x, map::kPartSeq) >= 1; }, 120);
+  ASSERT_GE(u32At(r, map::kPartSeq), 1u) << test::readText(dir / "stderr.txt");
+  const std::uint32_t seq_before = u32At(r, map::kPartSeq);
+  // "Read 32 holding registers from 0", transaction 7, unit 1: 12 bytes (MBAP header of 7, then
+  // the function code and its 4 bytes).
+  const std::vector<std::uint8_t> request{0, 7, 0, 0, 0, 6, 1, 3, 0, 0, 0, map::kRegisterCount};
+  // 1. Half a request, then the socket closed.
+  for (std::size_t cut : {std::size_t{3}, std::size_t{6}, std::size_t{9}}) {
+    const int fd = sendRaw(port, std::vector<std::uint8_t>(request.begin(),
+                                                           request.begin() + static_cast<long>(cut)));
+    ASSERT_GE(fd, 0);
+    ::close(fd);
+    Plc next(port);  // the next client is served
+    ASSERT_TRUE(next.connect(5));
+    EXPECT_EQ(next.registers()[map::kMapVersion], 1) << "after a request cut at byte " << cut;
+  }
+  // 2. Half a request, and the client stays (stalls): the others are still served (libmodbus
+  // waits for the rest of a request at most its byte timeout, then the server drops that client).
+  const int stalled = sendRaw(port, std::vector<std::uint8_t>(request.begin(), request.begin() + 9));
+  ASSERT_GE(stalled, 0);
+  for (int k = 0; k < 3; ++k) {
+    Plc next(port);
+    ASSERT_TRUE(next.connect(5));
+    EXPECT_EQ(next.registers()[map::kMapVersion], 1) << "beside a stalled client, read " << k;
+    std::this_thread::sleep_for(std::chrono::milliseconds(400));
+  }
+  // The stalled client was dropped: its socket reads the server's close (0 bytes).
+  std::uint8_t byte = 0;
+  timeval wait{5, 0};
+  ::setsockopt(stalled, SOL_SOCKET, SO_RCVTIMEO, &wait, sizeof wait);
+  EXPECT_EQ(::recv(stalled, &byte, 1, 0), 0);
+  ::close(stalled);
+  // The client connected all along still reads, and the line went on with further parts.
+  r = waitRegisters(plc, [&](const auto& x) { return u32At(x, map::kPartSeq) > seq_before; }, 60);
+  EXPECT_GT(u32At(r, map::kPartSeq), seq_before);
+  const PartRecord p = loggedPart(dir / "results.db", u32At(r, map::kPartSeq));
+  expectRegistersShow(r, p);
+  lscan.signal(SIGTERM);
+  ASSERT_EQ(lscan.finish(60), 0) << test::readText(dir / "stderr.txt");
   fs::remove_all(dir);
 }
 

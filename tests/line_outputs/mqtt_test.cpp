@@ -1,8 +1,10 @@
 // MQTT against a real mosquitto broker the tests start on a free loopback port: the parts,
 // status and stats of a run as the part log holds them; the password path (refused, then the
-// backlog delivered at the next start); a broker outage during a run with nothing lost; two
-// cells into one broker; a cell broker bridged to a plant broker as docs/formats.md shows; the
-// last will when lscan dies.
+// backlog delivered at the next start); TLS with certificates the test makes with the openssl
+// command (a broker whose certificate does not verify against the CA file is a clear error, the
+// line goes on, and once the broker has a right one the backlog arrives); a broker outage during a
+// run with nothing lost; two cells into one broker; a cell broker bridged to a plant broker as
+// docs/formats.md shows; the last will when lscan dies.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -154,6 +156,124 @@ TEST(Mqtt, AWrongPasswordIsRefusedAndTheBacklogGoesAtTheNextStart) {
   EXPECT_EQ(test::payloadsOn(sub.messages(), "/part"), logged);
   EXPECT_EQ(keyOf(logged[0]), "cell-p/1/1");
   EXPECT_EQ(keyOf(logged[3]), "cell-p/2/2");
+  fs::remove_all(dir);
+}
+
+/// Runs the openssl command in `dir`; true when it exits 0.
+bool openssl(const std::vector<std::string>& args, const fs::path& dir) {
+  const int code = test::finishProcess(
+      test::startProcess("openssl", args, dir / "openssl.out", dir / "openssl.err"), 60);
+  EXPECT_EQ(code, 0) << test::readText(dir / "openssl.err");
+  return code == 0;
+}
+
+/// A self-signed CA: `name`.key and `name`.crt in `dir`.
+bool makeCa(const fs::path& dir, const std::string& name) {
+  return openssl({"req", "-x509", "-newkey", "ec", "-pkeyopt", "ec_paramgen_curve:prime256v1",
+                  "-nodes", "-keyout", (dir / (name + ".key")).string(), "-out",
+                  (dir / (name + ".crt")).string(), "-days", "2", "-subj", "/CN=" + name},
+                 dir);
+}
+
+/// A server certificate for 127.0.0.1 (its subjectAltName, which the client checks) signed by
+/// the CA `ca`: `name`.key and `name`.crt in `dir`.
+bool makeServerCertificate(const fs::path& dir, const std::string& ca, const std::string& name,
+                           const std::string& serial) {
+  test::writeText(dir / (name + ".ext"), "subjectAltName = IP:127.0.0.1\n");
+  return openssl({"req", "-new", "-newkey", "ec", "-pkeyopt", "ec_paramgen_curve:prime256v1",
+                  "-nodes", "-keyout", (dir / (name + ".key")).string(), "-out",
+                  (dir / (name + ".csr")).string(), "-subj", "/CN=127.0.0.1"},
+                 dir) &&
+         openssl({"x509", "-req", "-in", (dir / (name + ".csr")).string(), "-CA",
+                  (dir / (ca + ".crt")).string(), "-CAkey", (dir / (ca + ".key")).string(),
+                  "-set_serial", serial, "-days", "2", "-extfile",
+                  (dir / (name + ".ext")).string(), "-out", (dir / (name + ".crt")).string()},
+                 dir);
+}
+
+/// The broker's certificate and key (server.crt, server.key) from `name`.crt and `name`.key,
+/// readable by the broker's own user (mosquitto drops root).
+void installServerCertificate(const fs::path& dir, const std::string& name) {
+  for (const std::string ext : {".crt", ".key"}) {
+    fs::copy_file(dir / (name + ext), dir / ("server" + ext),
+                  fs::copy_options::overwrite_existing);
+    fs::permissions(dir / ("server" + ext), fs::perms::owner_read | fs::perms::owner_write |
+                                                fs::perms::group_read | fs::perms::others_read);
+  }
+}
+
+TEST(Mqtt, OverTlsAWrongCertificateIsAClearErrorAndTheBacklogGoesOnceItIsRight) {
+  const fs::path dir = test::freshTempDir("mqtt");
+  ASSERT_TRUE(makeCa(dir, "plant-ca"));
+  ASSERT_TRUE(makeCa(dir, "other-ca"));
+  ASSERT_TRUE(makeServerCertificate(dir, "plant-ca", "good", "1"));
+  ASSERT_TRUE(makeServerCertificate(dir, "other-ca", "bad", "2"));
+  // First the broker shows a certificate of another CA than the one lscan trusts.
+  installServerCertificate(dir, "bad");
+  // lscan on the TLS listener; the test's subscriber on a plain one of the same broker, with a
+  // persistent session (it gets what was published while it reconnected after a restart).
+  const int plain_port = test::freeLoopbackPort();
+  test::Broker broker(dir, "cafile " + (dir / "plant-ca.crt").string() + "\ncertfile " +
+                               (dir / "server.crt").string() + "\nkeyfile " +
+                               (dir / "server.key").string() + "\nlistener " +
+                               std::to_string(plain_port) + " 127.0.0.1\nallow_anonymous true\n");
+  ASSERT_TRUE(test::waitForListener(plain_port, 10)) << test::readText(dir / "mosquitto.err");
+  auto sub = std::make_unique<Subscriber>(plain_port, "lscan/cell-t/part", "plant-tls", false);
+  ASSERT_TRUE(sub->waitSubscribed(1, 10));
+  const fs::path line = test::writeLine(
+      dir, "  seed: 14\n  exchange_s: 0.05\n",  // endless
+      mqttResults(broker.port(), "cell-t", "    tls:\n      ca_file: plant-ca.crt\n"));
+  test::ChildProcess lscan(test::startProcess(LSCAN_BIN, {"run", "--config", line.string()},
+                                              dir / "stdout.txt", dir / "stderr.txt"));
+  // The line goes on: parts are logged, none delivered, the refusal is an event saying why.
+  const auto tls_refused = [&] {
+    int n = 0;
+    const PartLog log(dir / "results.db", PartLog::Access::kReadOnly);
+    for (const apps::LineEvent& e : log.events()) {
+      n += e.kind == "broker_lost" && e.detail.find("TLS handshake failed") != std::string::npos &&
+           e.detail.find("certificate verify failed") != std::string::npos &&
+           e.detail.find("plant-ca.crt") != std::string::npos;
+    }
+    return n;
+  };
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(90);
+  while ((test::textLines(dir / "stdout.txt").size() < 2 || tls_refused() < 2) &&
+         std::chrono::steady_clock::now() < deadline) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  // Refused at least twice: the client is retried after the failed handshake.
+  ASSERT_GE(tls_refused(), 2) << test::lscanOutput(
+      {"results", (dir / "results.db").string(), "--events"}, dir);
+  ASSERT_GE(test::textLines(dir / "stdout.txt").size(), 2u);
+  {
+    const PartLog log(dir / "results.db", PartLog::Access::kReadOnly);
+    EXPECT_EQ(log.deliveredUpTo("mqtt"), 0);
+  }
+  EXPECT_TRUE(sub->messages().empty());
+  // The broker gets a certificate of the trusted CA: without a restart, lscan delivers the
+  // backlog, in order, then the parts that follow.
+  broker.stop();
+  installServerCertificate(dir, "good");
+  ASSERT_TRUE(broker.start());
+  const std::size_t parts_then = test::textLines(dir / "stdout.txt").size();
+  ASSERT_TRUE(sub->waitFor([&](const auto& m) { return m.size() >= parts_then + 1; }, 60))
+      << test::readText(dir / "stderr.txt");
+  lscan.signal(SIGTERM);
+  ASSERT_EQ(lscan.finish(60), 0) << test::readText(dir / "stderr.txt");
+  const std::vector<std::string> logged = loggedMessages(dir / "results.db");
+  ASSERT_TRUE(sub->waitFor(
+      [&](const auto& m) {
+        std::set<std::string> keys;
+        for (const auto& x : m) keys.insert(keyOf(x.payload));
+        return keys.size() >= logged.size();
+      },
+      20));
+  expectEveryPartInOrder(test::payloadsOn(sub->messages(), "/part"), logged);
+  const PartLog log(dir / "results.db", PartLog::Access::kReadOnly);
+  EXPECT_EQ(log.deliveredUpTo("mqtt"), static_cast<std::int64_t>(logged.size()));
+  std::printf("[ mqtt ] TLS: %d refusals logged, then %zu parts delivered\n", tls_refused(),
+              logged.size());
+  sub.reset();
   fs::remove_all(dir);
 }
 

@@ -1,6 +1,7 @@
 #pragma once
-// What the output tests share: running lscan, a free loopback port, a real mosquitto broker
-// started and stopped by the test, an MQTT subscriber (libmosquitto), and the twin line's files.
+// What the output tests share (beside tests/support/child_process.hpp): running lscan, a real
+// mosquitto broker started and stopped by the test, an MQTT subscriber (libmosquitto), and the
+// twin line's files.
 
 #include <mosquitto.h>
 #include <netinet/in.h>
@@ -25,87 +26,12 @@
 
 #include "calib/sensor_model_io.hpp"
 #include "sim/scenario.hpp"
+#include "support/child_process.hpp"
 #include "support/temp_dir.hpp"
 
 namespace lscan::test {
 
 namespace fs = std::filesystem;
-
-inline std::string readText(const fs::path& p) {
-  std::ifstream in(p);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
-
-inline std::vector<std::string> textLines(const fs::path& p) {
-  std::vector<std::string> out;
-  std::ifstream in(p);
-  for (std::string l; std::getline(in, l);) out.push_back(l);
-  return out;
-}
-
-inline void writeText(const fs::path& p, const std::string& text) { std::ofstream(p) << text; }
-
-/// Starts `program` with `args`, stdout and stderr to `out` and `err`.
-inline pid_t startProcess(const std::string& program, const std::vector<std::string>& args,
-                          const fs::path& out, const fs::path& err) {
-  const pid_t pid = ::fork();
-  if (pid == 0) {
-    if (std::freopen(out.c_str(), "w", stdout) == nullptr) std::_Exit(126);
-    if (std::freopen(err.c_str(), "w", stderr) == nullptr) std::_Exit(126);
-    std::vector<char*> argv;
-    std::string bin = program;
-    argv.push_back(bin.data());
-    for (const std::string& a : args) argv.push_back(const_cast<char*>(a.c_str()));
-    argv.push_back(nullptr);
-    ::execvp(bin.c_str(), argv.data());
-    std::_Exit(127);
-  }
-  return pid;
-}
-
-/// Waits for the process (at most timeout_s, then kills it); its exit code, -1 if killed.
-inline int finishProcess(pid_t pid, double timeout_s) {
-  const auto deadline = std::chrono::steady_clock::now() +
-                        std::chrono::milliseconds(static_cast<int>(timeout_s * 1e3));
-  int status = 0;
-  while (::waitpid(pid, &status, WNOHANG) == 0) {
-    if (std::chrono::steady_clock::now() > deadline) {
-      ::kill(pid, SIGKILL);
-      ::waitpid(pid, &status, 0);
-      return -1;
-    }
-    std::this_thread::sleep_for(std::chrono::milliseconds(20));
-  }
-  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-}
-
-/// A process the test started, killed (SIGKILL) and reaped if the test ends before finish():
-/// a failed assertion never leaves it running.
-class ChildProcess {
- public:
-  explicit ChildProcess(pid_t pid) : pid_(pid) {}
-  ~ChildProcess() {
-    if (pid_ > 0) {
-      ::kill(pid_, SIGKILL);
-      int status = 0;
-      ::waitpid(pid_, &status, 0);
-    }
-  }
-  ChildProcess(const ChildProcess&) = delete;
-  ChildProcess& operator=(const ChildProcess&) = delete;
-  void signal(int sig) const { ::kill(pid_, sig); }
-  /// finishProcess(); the process is then gone.
-  int finish(double timeout_s) {
-    const int code = finishProcess(pid_, timeout_s);
-    pid_ = -1;
-    return code;
-  }
-
- private:
-  pid_t pid_;
-};
 
 /// Runs lscan with `args` in `dir` (stdout.txt, stderr.txt there); its exit code.
 inline int runLscan(const std::vector<std::string>& args, const fs::path& dir,
@@ -120,38 +46,6 @@ inline std::string lscanOutput(const std::vector<std::string>& args, const fs::p
   const int code = finishProcess(startProcess(LSCAN_BIN, args, out, dir / "query_stderr.txt"), 60);
   return code == 0 ? readText(out)
                    : "exit " + std::to_string(code) + ": " + readText(dir / "query_stderr.txt");
-}
-
-/// A TCP port on 127.0.0.1 that nothing listens on now (the kernel's pick).
-inline int freeLoopbackPort() {
-  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
-  sockaddr_in a{};
-  a.sin_family = AF_INET;
-  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  a.sin_port = 0;
-  ::bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a);
-  socklen_t n = sizeof a;
-  ::getsockname(fd, reinterpret_cast<sockaddr*>(&a), &n);
-  ::close(fd);
-  return ntohs(a.sin_port);
-}
-
-/// True once something accepts TCP connections on 127.0.0.1:port (waits up to timeout_s).
-inline bool waitForListener(int port, double timeout_s) {
-  const auto deadline = std::chrono::steady_clock::now() +
-                        std::chrono::milliseconds(static_cast<int>(timeout_s * 1e3));
-  while (std::chrono::steady_clock::now() < deadline) {
-    const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
-    sockaddr_in a{};
-    a.sin_family = AF_INET;
-    a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-    a.sin_port = htons(static_cast<std::uint16_t>(port));
-    const bool up = ::connect(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) == 0;
-    ::close(fd);
-    if (up) return true;
-    std::this_thread::sleep_for(std::chrono::milliseconds(20));
-  }
-  return false;
 }
 
 /// Debian's mosquitto broker on 127.0.0.1:<free port>, with a config file the test writes;

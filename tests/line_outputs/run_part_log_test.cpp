@@ -59,9 +59,20 @@ TEST(RunPartLog, EveryPartIsLoggedWithItsContextAndKeptCloud) {
               (dir / "clouds" / ("run1_part" + std::to_string(k + 1) + ".ply")).string());
     EXPECT_GT(fs::file_size(r.cloud_path), static_cast<std::uintmax_t>(r.points) * 12);
   }
-  std::vector<std::string> kinds;
-  for (const apps::LineEvent& e : log.events()) kinds.push_back(e.kind);
+  // One sweep_start per part scanned.
+  std::vector<std::string> kinds, sweeps;
+  for (const apps::LineEvent& e : log.events()) {
+    if (e.kind == "sweep_start") {
+      sweeps.push_back(e.detail);
+    } else {
+      kinds.push_back(e.kind);
+    }
+  }
   EXPECT_EQ(kinds, (std::vector<std::string>{"line_start", "calibration", "line_stop"}));
+  ASSERT_EQ(sweeps.size(), parts.size());
+  for (std::size_t k = 0; k < parts.size(); ++k) {
+    EXPECT_EQ(sweeps[k], "part " + std::to_string(parts[k].part));
+  }
   EXPECT_EQ(log.events().back().detail, "stopped by end of stream");
 
   // lscan results: JSON lines are the part messages; CSV has a header and a row per part; the
