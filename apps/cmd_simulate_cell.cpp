@@ -3,19 +3,22 @@
 // twin at each buffer's time stamp, sim/fake_camera.hpp) and its UR5 speaks RTDE on a TCP port
 // (sim/rtde_server.hpp), both on one time line that starts --start-s after start-up. `lscan run`
 // with camera: genicam and robot: rtde (config/cell-loopback.yaml) connects to them exactly as to
-// a real cell.
+// a real cell. --fault schedules the devices' faults on that time line (the camera gone and back,
+// the robot stream stalled, its clock jumping, its connection dropped).
 #include <CLI/CLI.hpp>
-
 #include <atomic>
 #include <chrono>
+#include <cmath>
 #include <csignal>
 #include <cstdio>
+#include <cstdlib>
 #include <fstream>
 #include <iostream>
 #include <memory>
 #include <stdexcept>
 #include <string>
 #include <thread>
+#include <vector>
 
 #include "apps/cli_common.hpp"
 #include "apps/line/line_config.hpp"
@@ -32,6 +35,60 @@ namespace {
 std::atomic<bool> g_serve_stop{false};
 extern "C" void onServeStopSignal(int) { g_serve_stop.store(true); }
 
+/// A fault on the cell's time line (--fault KIND@AT_S[:ARG]).
+struct CellFault {
+  enum class Kind : std::uint8_t { kCameraGone, kRobotStall, kRobotClockJump, kRobotDrop };
+  Kind kind = Kind::kRobotStall;
+  double at_s = 0.0;  ///< after the cell's start
+  double arg = 0.0;   ///< camera-gone: seconds away; robot-stall: ms; robot-clock-jump: ms
+  std::string text;   ///< as given
+  bool done = false;
+  std::int64_t camera_back_ns = 0;  ///< camera-gone: when it comes back (steady clock)
+};
+
+CellFault parseFault(const std::string& text) {
+  const auto bad = [&](const std::string& why) {
+    return std::runtime_error("--fault " + text + ": " + why +
+                              " (KIND@AT_S[:ARG]: camera-gone@T:SECONDS, robot-stall@T:MS, "
+                              "robot-clock-jump@T:MS, robot-drop@T)");
+  };
+  CellFault f;
+  f.text = text;
+  const std::size_t at = text.find('@');
+  if (at == std::string::npos) throw bad("no @");
+  const std::string kind = text.substr(0, at);
+  const std::string rest = text.substr(at + 1);
+  const std::size_t colon = rest.find(':');
+  const auto number = [&](const std::string& v, const char* what) {
+    char* end = nullptr;
+    const double x = std::strtod(v.c_str(), &end);
+    if (v.empty() || end != v.c_str() + v.size() || !std::isfinite(x)) {
+      throw bad(std::string("the ") + what + " is not a number");
+    }
+    return x;
+  };
+  f.at_s = number(rest.substr(0, colon), "time");
+  if (f.at_s < 0) throw bad("the time is negative");
+  const bool has_arg = colon != std::string::npos;
+  if (kind == "camera-gone") {
+    f.kind = CellFault::Kind::kCameraGone;
+  } else if (kind == "robot-stall") {
+    f.kind = CellFault::Kind::kRobotStall;
+  } else if (kind == "robot-clock-jump") {
+    f.kind = CellFault::Kind::kRobotClockJump;
+  } else if (kind == "robot-drop") {
+    f.kind = CellFault::Kind::kRobotDrop;
+    if (has_arg) throw bad("robot-drop takes no argument");
+    return f;
+  } else {
+    throw bad("unknown kind '" + kind + "'");
+  }
+  if (!has_arg) throw bad("needs its argument");
+  f.arg = number(rest.substr(colon + 1), "argument");
+  if (f.kind != CellFault::Kind::kRobotClockJump && f.arg <= 0) throw bad("must be > 0");
+  return f;
+}
+
 struct CellServeOptions {
   std::string config;
   int rtde_port = 30004;
@@ -42,6 +99,7 @@ struct CellServeOptions {
   int scan_bit = 0;
   int scan_register = 0;
   bool quiet = false;
+  std::vector<std::string> faults;
 };
 
 std::int64_t steadyNs() {
@@ -51,13 +109,14 @@ std::int64_t steadyNs() {
 }
 
 void serveCell(const CellServeOptions& o) {
+  std::vector<CellFault> faults;
+  for (const std::string& f : o.faults) faults.push_back(parseFault(f));
   const LineConfig config = readLineConfig(o.config);
   sim::Scenario scenario = config.twin.scenario.empty() ? sim::defaultScenario()
                                                         : sim::readScenario(config.twin.scenario);
   if (config.twin.noise_free) scenario.imaging.noise_free = true;
   if (!o.truth_out.empty() && config.twin.cell.part_count <= 0) {
-    throw InputError(o.config, 0, "twin.parts",
-                     "--truth-out needs a finite cell (twin.parts > 0)");
+    throw InputError(o.config, 0, "twin.parts", "--truth-out needs a finite cell (twin.parts > 0)");
   }
   sim::LiveCell cell(scenario, config.twin.cell, config.twin.seed);
   if (!cell.valid()) throw std::runtime_error("the twin cell cannot run: " + cell.reason());
@@ -81,9 +140,9 @@ void serveCell(const CellServeOptions& o) {
   rtde_options.port = o.rtde_port;
   rtde_options.pace_epoch_steady_ns = epoch_ns;
   rtde_options.pace_t0_robot_ns = cell.startNs() - cell.robotClockOffsetNs();
-  sim::RtdeServer rtde(sim::twinRtdeSource(cell, Eigen::Isometry3d::Identity(), o.scan_bit,
-                                           o.scan_register),
-                       rtde_options);
+  sim::RtdeServer rtde(
+      sim::twinRtdeSource(cell, Eigen::Isometry3d::Identity(), o.scan_bit, o.scan_register),
+      rtde_options);
   if (!o.quiet) {
     std::fprintf(stderr,
                  "lscan simulate cell: serving camera %s (GigE Vision on 127.0.0.1) and the UR5's "
@@ -103,9 +162,40 @@ void serveCell(const CellServeOptions& o) {
   sigaction(SIGTERM, &action, nullptr);
   const std::int64_t start_ns = steadyNs();
   std::int64_t next_status_ns = start_ns + 10'000'000'000;
+  const auto note = [&](const std::string& line) {
+    if (!o.quiet) std::fprintf(stderr, "lscan simulate cell: %s\n", line.c_str());
+  };
   while (!g_serve_stop.load()) {
-    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
     const std::int64_t now = steadyNs();
+    for (CellFault& f : faults) {
+      if (f.camera_back_ns != 0 && now >= f.camera_back_ns) {
+        f.camera_back_ns = 0;
+        camera.powerOn();
+        note("fault " + f.text + ": the camera is back");
+      }
+      if (f.done || now < epoch_ns + static_cast<std::int64_t>(f.at_s * 1e9)) continue;
+      f.done = true;
+      switch (f.kind) {
+        case CellFault::Kind::kCameraGone:
+          camera.powerOff();
+          f.camera_back_ns = now + static_cast<std::int64_t>(f.arg * 1e9);
+          note("fault " + f.text + ": the camera is gone");
+          break;
+        case CellFault::Kind::kRobotStall:
+          rtde.stallFor(static_cast<int>(f.arg));
+          note("fault " + f.text + ": the robot stream stalls");
+          break;
+        case CellFault::Kind::kRobotClockJump:
+          rtde.jumpClockBy(static_cast<std::int64_t>(f.arg));
+          note("fault " + f.text + ": the robot's clock jumps");
+          break;
+        case CellFault::Kind::kRobotDrop:
+          rtde.dropClient();
+          note("fault " + f.text + ": the robot drops its client");
+          break;
+      }
+    }
     if (o.duration_s > 0 && static_cast<double>(now - start_ns) * 1e-9 >= o.duration_s) break;
     if (!o.quiet && now >= next_status_ns) {
       std::fprintf(stderr,
@@ -159,6 +249,12 @@ void addSimulateCellCommand(CLI::App* simulate) {
                   "output_int_register_N carrying the scan id")
       ->capture_default_str()
       ->check(CLI::Range(0, 47));
+  cmd->add_option("--fault", opts->faults,
+                  "a device fault at AT_S seconds of the cell's time line (repeatable): "
+                  "camera-gone@AT_S:SECONDS (the camera leaves the network and comes back as a "
+                  "camera just started), robot-stall@AT_S:MS (no RTDE package for that long), "
+                  "robot-clock-jump@AT_S:MS (the controller's clock steps, < 0: back), "
+                  "robot-drop@AT_S (the RTDE connection is closed)");
   cmd->add_flag("-q,--quiet", opts->quiet, "no status lines on stderr");
   cmd->callback([opts]() { serveCell(*opts); });
 }

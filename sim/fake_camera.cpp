@@ -3,9 +3,9 @@
 
 #include <arv.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
-#include <algorithm>
 #include <cstring>
 #include <stdexcept>
 
@@ -28,7 +28,7 @@ std::int64_t realtimeNs() {
 struct TwinFakeCamera::Impl {
   LiveCell* cell = nullptr;
   std::int64_t epoch_steady_ns = 0;
-  std::string serial;
+  std::string serial, interface_address;
   ArvGvFakeCamera* gv = nullptr;
   ArvFakeCamera* fake = nullptr;
   GrayImage image;
@@ -64,7 +64,8 @@ struct TwinFakeCamera::Impl {
     const std::size_t bytes_per_pixel = mono16 ? 2 : 1;
     if (static_cast<std::size_t>(w) * static_cast<std::size_t>(h) * bytes_per_pixel > size) return;
     for (int v = 0; v < ch; ++v) {
-      std::uint8_t* row = out + static_cast<std::size_t>(v) * static_cast<std::size_t>(w) * bytes_per_pixel;
+      std::uint8_t* row =
+          out + static_cast<std::size_t>(v) * static_cast<std::size_t>(w) * bytes_per_pixel;
       const std::uint8_t* src = image.row(v);
       if (!mono16) {
         std::memcpy(row, src, static_cast<std::size_t>(cw));
@@ -84,20 +85,34 @@ TwinFakeCamera::TwinFakeCamera(LiveCell& cell, std::int64_t epoch_steady_ns,
   impl_->cell = &cell;
   impl_->epoch_steady_ns = epoch_steady_ns;
   impl_->serial = options.serial;
+  impl_->interface_address = options.interface_address;
   const calib::CameraModel& camera = cell.scenario().camera.model;
   impl_->image = GrayImage(camera.width, camera.height);
-  impl_->gv = arv_gv_fake_camera_new(options.interface_address.c_str(), options.serial.c_str());
+  powerOn();
+}
+
+TwinFakeCamera::~TwinFakeCamera() { powerOff(); }
+
+void TwinFakeCamera::powerOn() {
+  if (impl_->gv != nullptr) return;
+  impl_->gv = arv_gv_fake_camera_new(impl_->interface_address.c_str(), impl_->serial.c_str());
   if (impl_->gv == nullptr || !arv_gv_fake_camera_is_running(impl_->gv)) {
     if (impl_->gv != nullptr) g_object_unref(impl_->gv);
+    impl_->gv = nullptr;
     throw std::runtime_error("the fake GigE Vision camera cannot start on " +
-                             options.interface_address +
+                             impl_->interface_address +
                              " (is another one running there? GVCP port 3956)");
   }
   impl_->fake = arv_gv_fake_camera_get_fake_camera(impl_->gv);
   arv_fake_camera_set_fill_pattern(impl_->fake, &Impl::fill, impl_.get());
 }
 
-TwinFakeCamera::~TwinFakeCamera() { g_object_unref(impl_->gv); }
+void TwinFakeCamera::powerOff() {
+  if (impl_->gv == nullptr) return;
+  g_object_unref(impl_->gv);  // joins its GVCP and GVSP threads
+  impl_->gv = nullptr;
+  impl_->fake = nullptr;
+}
 
 std::string TwinFakeCamera::deviceId() const { return "Aravis-Fake-" + impl_->serial; }
 

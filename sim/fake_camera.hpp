@@ -35,6 +35,12 @@ class TwinFakeCamera {
   std::string deviceId() const;
   /// Buffers rendered so far (each one the twin at its own time).
   long framesRendered() const;
+  /// The camera goes off the network (its GigE Vision device is destroyed: control and stream
+  /// stop) and, with powerOn(), comes back as a camera that has just started (its settings at
+  /// their defaults) under the same id. A fault for tests. Throws std::runtime_error when it
+  /// cannot start again.
+  void powerOff();
+  void powerOn();
 
  private:
   struct Impl;

@@ -110,6 +110,7 @@ struct RtdeServer::Impl {
   std::atomic<bool> ended{false};
   std::atomic<bool> drop{false}, backwards{false}, malformed{false};
   std::atomic<std::int64_t> stall_until_ns{0};
+  std::atomic<std::int64_t> clock_jump_ns{0};  // added to every timestamp from now on
 
   // The client (one at a time).
   int client_fd = -1;
@@ -258,7 +259,8 @@ struct RtdeServer::Impl {
     // Subsampled to the requested frequency (the controller's loop runs at the source's rate).
     const auto period_ns = static_cast<std::int64_t>(1e9 / frequency_hz);
     if (sent_any && s.t_robot_ns - last_sent_t_ns < period_ns - 1'000'000) return;
-    double timestamp_s = options.uptime0_s + static_cast<double>(s.t_robot_ns) * 1e-9;
+    double timestamp_s =
+        options.uptime0_s + static_cast<double>(s.t_robot_ns + clock_jump_ns.load()) * 1e-9;
     if (backwards.exchange(false)) timestamp_s = last_timestamp_s - 1.0;
     Package p('U');
     p.u8(recipe_id);
@@ -353,6 +355,7 @@ void RtdeServer::stallFor(int ms) {
   impl_->stall_until_ns = steadyNs() + std::int64_t{ms} * 1'000'000;
 }
 void RtdeServer::sendBackwardsOnce() { impl_->backwards = true; }
+void RtdeServer::jumpClockBy(std::int64_t ms) { impl_->clock_jump_ns += ms * 1'000'000; }
 void RtdeServer::sendMalformedOnce() { impl_->malformed = true; }
 
 RtdeStateSource twinRtdeSource(const LiveCell& cell, const Eigen::Isometry3d& T_end_tcp,

@@ -8,7 +8,7 @@
 /// output_int_register_0..47 (INT32); any other name is NOT_FOUND. This is an implementation of
 /// the protocol of its own, independent of lscan's client (apps/line/rtde_client), so that the
 /// client is tested against the guide, not against itself. Faults for tests: drop the client,
-/// stall, one package with time going backwards, one malformed package.
+/// stall, one package with time going backwards, one malformed package, a clock that jumps.
 
 #include <Eigen/Geometry>
 #include <array>
@@ -65,6 +65,9 @@ class RtdeServer {
   void stallFor(int ms);
   void sendBackwardsOnce();
   void sendMalformedOnce();
+  /// The controller's clock steps by `ms` (forward > 0, back < 0) from the next package on, for
+  /// good (a clock set by hand or by NTP while streaming).
+  void jumpClockBy(std::int64_t ms);
 
  private:
   struct Impl;

@@ -82,13 +82,20 @@ class DeviceCellSource : public CellSource {
   long framesDropped() const override { return camera_->stats().dropped; }
 
   void stop() override {
+    bool first = false;
     {
       std::lock_guard lock(mutex_);
+      first = !stopped_;
       stopped_ = true;
     }
     cv_.notify_all();
     camera_->stop();
     robot_->stop();
+    // What each device counted over the whole run (faults included), once.
+    if (first && log_) {
+      log_("at the end: " + genicamStatsLine(camera_->stats()));
+      log_("at the end: " + robotLinkStatsLine(robot_->describe(), robot_->stats()));
+    }
   }
 
   void rethrowProducerError() override {}

@@ -24,10 +24,14 @@ std::int64_t steadyNs() {
 
 const char* toString(LinkState state) {
   switch (state) {
-    case LinkState::kConnecting: return "connecting";
-    case LinkState::kConnected: return "connected";
-    case LinkState::kRetrying: return "retrying";
-    case LinkState::kStopped: return "stopped";
+    case LinkState::kConnecting:
+      return "connecting";
+    case LinkState::kConnected:
+      return "connected";
+    case LinkState::kRetrying:
+      return "retrying";
+    case LinkState::kStopped:
+      return "stopped";
   }
   return "?";
 }
@@ -48,7 +52,10 @@ struct RobotLink::Impl {
   std::thread thread;
 
   Impl(std::unique_ptr<RobotProtocol> p, const RobotLinkOptions& o, Log l)
-      : protocol(std::move(p)), options(o), log(std::move(l)), what(protocol->describe()),
+      : protocol(std::move(p)),
+        options(o),
+        log(std::move(l)),
+        what(protocol->describe()),
         fit(o.fit_window) {}
 
   void say(const std::string& line) const {
@@ -76,6 +83,10 @@ struct RobotLink::Impl {
     int backoff_ms = options.backoff_initial_ms;
     bool have_last = false;
     std::int64_t last_robot_ns = 0, last_host_ns = 0;
+    std::int64_t last_arrival_ns = 0;  // of the last sample taken
+    std::int64_t last_step_ns = 0;     // robot time between the last two samples taken
+    bool have_behind = false;          // the last sample was dropped as behind the one before
+    std::int64_t behind_robot_ns = 0;
     while (!stopping()) {
       setState(LinkState::kConnecting);
       try {
@@ -142,7 +153,16 @@ struct RobotLink::Impl {
         last_sample_ns = now;
         if (in_stall) say("stream resumed");
         in_stall = false;
-        if (have_last && d.t_robot_ns <= last_robot_ns) {
+        // A robot clock stepped back while connected (set by hand, by NTP): a sample behind the
+        // last one is dropped as out of order, but when the next one goes on from it (a step of
+        // at most a few sample periods) the clock has jumped: the fit starts again from these.
+        bool jumped_back = false;
+        if (have_last && d.t_robot_ns <= last_robot_ns && !first_of_connection && have_behind &&
+            d.t_robot_ns > behind_robot_ns &&
+            d.t_robot_ns - behind_robot_ns <= 4 * std::max<std::int64_t>(last_step_ns, 1'000'000)) {
+          jumped_back = true;
+        }
+        if (have_last && d.t_robot_ns <= last_robot_ns && !jumped_back) {
           if (first_of_connection) {
             // A reconnected robot whose clock started again (a restarted controller).
             fit.reset();
@@ -159,9 +179,38 @@ struct RobotLink::Impl {
               say("time going backwards: " + std::to_string(d.t_robot_ns) + " ns after " +
                   std::to_string(last_robot_ns) + " ns (sample dropped)");
             }
+            have_behind = true;
+            behind_robot_ns = d.t_robot_ns;
             continue;
           }
         }
+        // A robot clock stepped forward: its time advanced by more than the host's clock did
+        // since the last sample, beyond what a delay explains (samples that queued in transit
+        // arrive closer together, never further apart than their own times; a stall of the
+        // stream advances both). Four sample periods, and the fit's jitter, are allowed.
+        const bool jumped_forward =
+            have_last && !first_of_connection && d.t_robot_ns > last_robot_ns &&
+            (d.t_robot_ns - last_robot_ns) - (now - last_arrival_ns) >
+                std::max<std::int64_t>(4 * std::max<std::int64_t>(last_step_ns, 1'000'000),
+                                       static_cast<std::int64_t>(8.0 * fit.residualRmsNs()));
+        if (jumped_back || jumped_forward) {
+          // The robot time it shows minus the one it would show without the jump.
+          const std::int64_t jump_ns = d.t_robot_ns - last_robot_ns - (now - last_arrival_ns);
+          fit.reset();
+          long n;
+          {
+            std::lock_guard lock(mutex);
+            n = ++stats.clock_jumps;
+          }
+          char by[32];
+          std::snprintf(by, sizeof by, "%+.1f s", static_cast<double>(jump_ns) * 1e-9);
+          say(std::string("the robot's clock jumped by ") + by + " (jump " + std::to_string(n) +
+              "): its clock fit starts again");
+        } else if (have_last && d.t_robot_ns > last_robot_ns) {
+          last_step_ns = d.t_robot_ns - last_robot_ns;
+        }
+        have_behind = false;
+        last_arrival_ns = now;
         first_of_connection = false;
         backoff_ms = options.backoff_initial_ms;
         LinkedRobotSample s;
@@ -266,11 +315,11 @@ std::string robotLinkStatsLine(const std::string& what, const RobotLinkStats& s)
   char buf[512];
   std::snprintf(buf, sizeof buf,
                 "robot %s: %s, %ld samples, %ld connects (%ld failed, %ld lost), %ld stalls, "
-                "%ld backwards, %ld malformed, %ld dropped, clock fit residual %.1f us, drift "
-                "%.2f ppm",
+                "%ld backwards, %ld clock jumps, %ld malformed, %ld dropped, clock fit residual "
+                "%.1f us, drift %.2f ppm",
                 what.c_str(), toString(s.state), s.samples, s.connects, s.connect_failures, s.lost,
-                s.stalls, s.backwards, s.malformed, s.queue_dropped, s.fit_residual_us,
-                s.drift_ppm);
+                s.stalls, s.backwards, s.clock_jumps, s.malformed, s.queue_dropped,
+                s.fit_residual_us, s.drift_ppm);
   return buf;
 }
 

@@ -4,7 +4,8 @@
 /// a CSV line stream: apps/line/line_stream); a RobotLink owns one on a thread of its own and
 /// keeps the connection: connect, and on refusal or loss reconnect with exponential back-off; a
 /// stall (no sample for stall_ms) is warned about and counted; a sample whose time is not after
-/// the previous one is counted and dropped; a malformed sample is counted and the first few are
+/// the previous one is counted and dropped; a robot clock that jumps while connected (forward, or
+/// back with the stream going on from there) is counted and its clock fit starts again; a malformed sample is counted and the first few are
 /// logged with their reason. Each sample's robot time is mapped onto the host's steady clock (an
 /// online fit of offset and drift, apps/line/clock_fit.hpp, or a configured offset), which is the
 /// clock the device cell's frames are on too. The link never invents a sample: while it is
@@ -96,6 +97,9 @@ struct RobotLinkStats {
   long malformed = 0;
   long queue_dropped = 0;
   long clock_restarts = 0;  ///< a reconnected robot whose clock started again (fit reset)
+  /// The robot's clock stepped while connected (fit reset): forward, or back with the stream
+  /// going on from the earlier time (one sample behind is only out of order: `backwards`).
+  long clock_jumps = 0;
   double fit_residual_us = 0.0;
   double drift_ppm = 0.0;
   std::int64_t clock_offset_ns = 0;  ///< host - robot, newest sample

@@ -1,16 +1,20 @@
 // A whole line through GigE Vision and RTDE on loopback: `lscan simulate cell --serve` serves the
 // twin as a fake GigE Vision camera and an RTDE controller, `lscan run` connects to them as to a
 // real cell (camera: genicam, robot: rtde), and every part's pose is checked against the twin's
-// truth with the in-process run's tolerances (tests/line/run_cli_test.cpp: 1 mm, 0.5 deg).
+// truth with the in-process run's tolerances (tests/line/run_cli_test.cpp: 1 mm, 0.5 deg). Then
+// the devices' faults through the whole line (`lscan simulate cell --fault`): the robot stream
+// stalled and resumed, the robot's clock jumping, the camera gone for 5 s and back; each is
+// counted and reported, no part gets a wrong pose, and the line goes on with the next parts.
 #include <gtest/gtest.h>
 #include <signal.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <cstring>
 #include <cstdlib>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -59,49 +63,59 @@ Eigen::Isometry3d poseOf(const std::string& line) {
   return T;
 }
 
-TEST(CellLoopback, AWholeLineThroughGigEVisionAndRtdeMeasuresEveryPartAsInProcess) {
-  const fs::path dir = test::freshTempDir("cell_loopback");
+/// scenario.yaml, calib.yaml (the twin's true model) and the line's common part in `dir`.
+std::string writeCellFiles(const fs::path& dir, const std::string& twin) {
   std::ofstream(dir / "scenario.yaml") << "scan:\n  sweep_speed_mm_s: 100\n";
-  {
-    const sim::Scenario s = sim::defaultScenario();
-    calib::SensorModel model;
-    model.camera = s.camera.model;
-    model.laser_plane = s.laser.plane;
-    model.T_end_cam = s.T_end_cam;
-    calib::writeSensorModel(dir / "calib.yaml", model);
-  }
-  const std::string common = "format_version: 1\nmodel: " + std::string(LSCAN_SOURCE_DIR) +
-                             "/models/prism.stl\ncalibration:\n  file: calib.yaml\n"
-                             "twin:\n  scenario: scenario.yaml\n  seed: 4\n  parts: 2\n"
-                             "  exchange_s: 0.6\nline:\n  stats_interval_s: 1\n"
-                             "results:\n  database: results.db\n";
-  std::ofstream(dir / "cell.yaml") << common;
-  const std::string serial = "LSCAN-T" + std::to_string(::getpid() % 100000);
-  const pid_t serve = start({"simulate", "cell", "--serve", (dir / "cell.yaml").string(),
-                             "--rtde-port", "0", "--camera-serial", serial, "--start-s", "4",
-                             "--truth-out", (dir / "truth.jsonl").string()},
-                            dir, "serve");
-  // The ready line names the RTDE port.
-  int port = 0;
-  for (int i = 0; i < 200 && port == 0; ++i) {
+  const sim::Scenario s = sim::defaultScenario();
+  calib::SensorModel model;
+  model.camera = s.camera.model;
+  model.laser_plane = s.laser.plane;
+  model.T_end_cam = s.T_end_cam;
+  calib::writeSensorModel(dir / "calib.yaml", model);
+  return "format_version: 1\nmodel: " + std::string(LSCAN_SOURCE_DIR) +
+         "/models/prism.stl\ncalibration:\n  file: calib.yaml\n"
+         "twin:\n  scenario: scenario.yaml\n" +
+         twin + "line:\n  stats_interval_s: 1\nresults:\n  database: results.db\n";
+}
+
+/// The RTDE port from `lscan simulate cell --serve`'s ready line (0 if it did not come).
+int servedRtdePort(const fs::path& dir) {
+  for (int i = 0; i < 300; ++i) {
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
     const std::string out = readText(dir / "serve.stdout");
     if (out.find("rtde_port") != std::string::npos) {
-      port = static_cast<int>(numberAfter(out, "rtde_port"));
+      return static_cast<int>(numberAfter(out, "rtde_port"));
     }
   }
+  return 0;
+}
+
+/// The device cell's line.yaml: the fake camera `serial` and RTDE on `port`.
+std::string deviceSections(const std::string& serial, int port) {
+  return "camera:\n  type: genicam\n  id: Aravis-Fake-" + serial +
+         "\n  width: 1280\n  height: 1024\n  exposure_us: 500\n  frame_rate_hz: 93\n"
+         "  clock: realtime\n  stamp: exposure_start\n  packet_socket: false\n"
+         "robot:\n  type: rtde\n  port: " +
+         std::to_string(port) + "\n  scan_signal: digital_output\n  scan_index: 0\n";
+}
+
+TEST(CellLoopback, AWholeLineThroughGigEVisionAndRtdeMeasuresEveryPartAsInProcess) {
+  const fs::path dir = test::freshTempDir("cell_loopback");
+  const std::string common = writeCellFiles(dir, "  seed: 4\n  parts: 2\n  exchange_s: 0.6\n");
+  std::ofstream(dir / "cell.yaml") << common;
+  const std::string serial = "LSCAN-T" + std::to_string(::getpid() % 100000);
+  const pid_t serve = start(
+      {"simulate", "cell", "--serve", (dir / "cell.yaml").string(), "--rtde-port", "0",
+       "--camera-serial", serial, "--start-s", "4", "--truth-out", (dir / "truth.jsonl").string()},
+      dir, "serve");
+  const int port = servedRtdePort(dir);
   ASSERT_GT(port, 0) << readText(dir / "serve.stderr");
-  std::ofstream(dir / "loop.yaml") << common +
-      "camera:\n  type: genicam\n  id: Aravis-Fake-" + serial +
-      "\n  width: 1280\n  height: 1024\n  exposure_us: 500\n  frame_rate_hz: 93\n"
-      "  clock: realtime\n  stamp: exposure_start\n  packet_socket: false\n"
-      "robot:\n  type: rtde\n  port: " + std::to_string(port) +
-      "\n  scan_signal: digital_output\n  scan_index: 0\n";
+  std::ofstream(dir / "loop.yaml") << common + deviceSections(serial, port);
   const int run_code =
-      test::finishProcess(start({"run", "--config", (dir / "loop.yaml").string(), "--duration-s", "11",
-                    "--out", (dir / "parts.jsonl").string()},
-                   dir, "run"),
-             90);
+      test::finishProcess(start({"run", "--config", (dir / "loop.yaml").string(), "--duration-s",
+                                 "11", "--out", (dir / "parts.jsonl").string()},
+                                dir, "run"),
+                          90);
   ::kill(serve, SIGTERM);
   EXPECT_EQ(test::finishProcess(serve, 20), 0) << readText(dir / "serve.stderr");
   ASSERT_EQ(run_code, 0) << readText(dir / "run.stderr");
@@ -128,6 +142,87 @@ TEST(CellLoopback, AWholeLineThroughGigEVisionAndRtdeMeasuresEveryPartAsInProces
     EXPECT_LT(d.translation_mm, 1.0);
     EXPECT_LT(radToDeg(d.rotation_rad), 0.5);
   }
+  fs::remove_all(dir);
+}
+
+TEST(CellLoopback, DeviceFaultsThroughTheWholeLineAreCountedAndTheLineGoesOn) {
+  const fs::path dir = test::freshTempDir("cell_faults");
+  const std::string common = writeCellFiles(dir, "  seed: 6\n  parts: 12\n  exchange_s: 0.6\n");
+  std::ofstream(dir / "cell.yaml") << common;
+  const std::string serial = "LSCAN-F" + std::to_string(::getpid() % 100000);
+  // On the cell's time line (it starts 4 s after start-up): the robot stream stalls for 400 ms
+  // at 3 s, the controller's clock jumps 1.5 s ahead at 6.5 s, the camera is gone from 9 s to
+  // 14 s. Twelve parts take about 24 s.
+  const pid_t serve =
+      start({"simulate", "cell", "--serve", (dir / "cell.yaml").string(), "--rtde-port", "0",
+             "--camera-serial", serial, "--start-s", "4", "--truth-out",
+             (dir / "truth.jsonl").string(), "--fault", "robot-stall@3:400", "--fault",
+             "robot-clock-jump@6.5:1500", "--fault", "camera-gone@9:5"},
+            dir, "serve");
+  const int port = servedRtdePort(dir);
+  ASSERT_GT(port, 0) << readText(dir / "serve.stderr");
+  std::ofstream(dir / "loop.yaml") << common + deviceSections(serial, port);
+  const int run_code =
+      test::finishProcess(start({"run", "--config", (dir / "loop.yaml").string(), "--duration-s",
+                                 "32", "--out", (dir / "parts.jsonl").string()},
+                                dir, "run"),
+                          120);
+  ::kill(serve, SIGTERM);
+  EXPECT_EQ(test::finishProcess(serve, 20), 0) << readText(dir / "serve.stderr");
+  ASSERT_EQ(run_code, 0) << readText(dir / "run.stderr");
+  const std::string served = readText(dir / "serve.stderr");
+  for (const std::string fault :
+       {"robot-stall@3:400: the robot stream stalls",
+        "robot-clock-jump@6.5:1500: the robot's clock jumps", "camera-gone@9:5: the camera is gone",
+        "camera-gone@9:5: the camera is back"}) {
+    EXPECT_NE(served.find("fault " + fault), std::string::npos) << served;
+  }
+  // Each fault seen, said and counted by the line.
+  const std::string run_log = readText(dir / "run.stderr");
+  EXPECT_NE(run_log.find("stalled: no sample for"), std::string::npos) << run_log;
+  EXPECT_NE(run_log.find("stream resumed"), std::string::npos) << run_log;
+  EXPECT_NE(run_log.find("the robot's clock jumped by +1.5 s (jump 1)"), std::string::npos)
+      << run_log;
+  EXPECT_NE(run_log.find(": lost ("), std::string::npos) << run_log;
+  EXPECT_NE(run_log.find(": reopened"), std::string::npos) << run_log;
+  const std::size_t camera_end = run_log.find("at the end: camera: ");
+  const std::size_t robot_end = run_log.find("at the end: robot rtde ");
+  ASSERT_NE(camera_end, std::string::npos) << run_log;
+  ASSERT_NE(robot_end, std::string::npos) << run_log;
+  const std::string camera_line =
+      run_log.substr(camera_end, run_log.find('\n', camera_end) - camera_end);
+  const std::string robot_line =
+      run_log.substr(robot_end, run_log.find('\n', robot_end) - robot_end);
+  EXPECT_EQ(camera_line.find(", 0 reopened"), std::string::npos) << camera_line;
+  EXPECT_EQ(robot_line.find(", 0 stalls"), std::string::npos) << robot_line;
+  EXPECT_NE(robot_line.find(", 1 clock jumps"), std::string::npos) << robot_line;
+  std::printf("[ cell faults ] %s\n[ cell faults ] %s\n", camera_line.c_str(), robot_line.c_str());
+
+  // No part has a wrong pose: every registered one is within the in-process tolerances of its
+  // truth, and the parts after the last fault (their sweeps begin after 16 s) are all there and
+  // registered.
+  const std::vector<std::string> truth = test::nonEmptyLines(dir / "truth.jsonl");
+  const std::vector<std::string> parts = test::nonEmptyLines(dir / "parts.jsonl");
+  ASSERT_EQ(truth.size(), 12u);
+  std::vector<int> ok_parts;
+  for (const std::string& p : parts) {
+    const int id = static_cast<int>(numberAfter(p, "part"));
+    ASSERT_GE(id, 1);
+    ASSERT_LE(id, 12);
+    if (p.find("\"status\": \"ok\"") == std::string::npos) continue;
+    ok_parts.push_back(id);
+    const PoseDifference d =
+        poseDifference(poseOf(p), poseOf(truth[static_cast<std::size_t>(id - 1)]));
+    EXPECT_LT(d.translation_mm, 1.0) << p;
+    EXPECT_LT(radToDeg(d.rotation_rad), 0.5) << p;
+  }
+  for (int id : {10, 11}) {
+    EXPECT_NE(std::find(ok_parts.begin(), ok_parts.end(), id), ok_parts.end())
+        << "part " << id << " after the faults\n"
+        << run_log;
+  }
+  std::printf("[ cell faults ] %zu parts reported, %zu registered, of 12\n", parts.size(),
+              ok_parts.size());
   fs::remove_all(dir);
 }
 

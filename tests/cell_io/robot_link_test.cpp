@@ -4,7 +4,10 @@
 // crashes, and delivers only real samples, in strictly increasing time.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <chrono>
+#include <cmath>
+#include <cstdio>
 #include <functional>
 #include <mutex>
 #include <thread>
@@ -157,6 +160,46 @@ TEST(RobotLink, TimeGoingBackwardsIsDroppedAndCounted) {
   readIncreasing(link, 20, last_robot, last_host);
   EXPECT_EQ(link.stats().backwards, 1);
   EXPECT_TRUE(log.has("time going backwards"));
+}
+
+/// Reads `n` samples; each one's host time must be the moment it was sent, i.e. its arrival less
+/// the loopback's delay (at most `tolerance_ms`: a loaded machine schedules late), whatever the robot's clock says. The largest
+/// difference seen (ms).
+double readOnHostTime(RobotLink& link, int n, double tolerance_ms, std::int64_t& last_host) {
+  double worst_ms = 0.0;
+  for (int i = 0; i < n; ++i) {
+    LinkedRobotSample s;
+    EXPECT_TRUE(link.next(s, 5000)) << robotLinkStatsLine(link.describe(), link.stats());
+    const double ms = static_cast<double>(s.arrival_ns - s.sample.t_ns) * 1e-6;
+    EXPECT_LT(std::abs(ms), tolerance_ms) << "sample " << i;
+    EXPECT_GT(s.sample.t_ns, last_host);
+    last_host = s.sample.t_ns;
+    worst_ms = std::max(worst_ms, std::abs(ms));
+  }
+  return worst_ms;
+}
+
+TEST(RobotLink, AClockJumpingForwardOrBackIsCountedAndTheHostTimesStayRight) {
+  sim::RtdeServer server(rampSource());
+  LogLines log;
+  RobotLink link(std::make_unique<RtdeClient>(rampClient(server.port())), fastRetry(),
+                 log.sink());
+  // 11 s of samples: the fit has passed its offset-only start and fits drift (10 s and more).
+  std::int64_t last_host = 0;
+  readOnHostTime(link, 11 * 125, 250.0, last_host);
+  server.jumpClockBy(1500);
+  const double forward_ms = readOnHostTime(link, 250, 250.0, last_host);
+  server.jumpClockBy(-3000);  // back behind where it was before the first jump
+  const double back_ms = readOnHostTime(link, 250, 250.0, last_host);
+  const RobotLinkStats s = link.stats();
+  EXPECT_EQ(s.clock_jumps, 2);
+  EXPECT_EQ(s.backwards, 1);  // the first sample after the step back, out of order on its own
+  EXPECT_EQ(s.lost, 0);
+  EXPECT_TRUE(log.has("the robot's clock jumped by +1.5 s (jump 1)"));
+  EXPECT_TRUE(log.has("the robot's clock jumped by -3.0 s (jump 2)"));
+  std::printf("[ robot ] after a clock jump of +1.5 s: host times within %.2f ms of arrival; "
+              "after -3 s: %.2f ms\n",
+              forward_ms, back_ms);
 }
 
 TEST(RobotLink, MalformedPackageIsCountedAndTheStreamGoesOn) {
