@@ -25,6 +25,7 @@
 #include "calib/input_error.hpp"
 #include "calib/pose.hpp"
 #include "sim/fake_camera.hpp"
+#include "sim/line_stream_server.hpp"
 #include "sim/live_cell.hpp"
 #include "sim/rtde_server.hpp"
 #include "sim/scenario.hpp"
@@ -92,6 +93,7 @@ CellFault parseFault(const std::string& text) {
 struct CellServeOptions {
   std::string config;
   int rtde_port = 30004;
+  int line_port = -1;  ///< line_tcp: -1 is CELL.yaml's robot.port
   std::string serial = "LSCAN-TWIN";
   double start_s = 2.0;
   double duration_s = 0.0;
@@ -143,15 +145,36 @@ void serveCell(const CellServeOptions& o) {
   sim::RtdeServer rtde(
       sim::twinRtdeSource(cell, Eigen::Isometry3d::Identity(), o.scan_bit, o.scan_register),
       rtde_options);
+  // CELL.yaml's robot: line_tcp / line_udp: the same stream as text lines too.
+  std::unique_ptr<sim::LineStreamServer> line_stream;
+  const bool line_robot =
+      config.robot.type == RobotType::kLineTcp || config.robot.type == RobotType::kLineUdp;
+  if (line_robot) {
+    sim::LineStreamServerOptions lo;
+    lo.udp = config.robot.type == RobotType::kLineUdp;
+    lo.port = lo.udp || o.line_port < 0 ? config.robot.line.port : o.line_port;
+    lo.pose_format = config.robot.line.format.pose_format;
+    lo.unit = config.robot.line.format.unit;
+    lo.pace_epoch_steady_ns = epoch_ns;
+    lo.pace_t0_robot_ns = rtde_options.pace_t0_robot_ns;
+    line_stream = std::make_unique<sim::LineStreamServer>(sim::twinLineSource(cell), lo);
+  }
   if (!o.quiet) {
     std::fprintf(stderr,
                  "lscan simulate cell: serving camera %s (GigE Vision on 127.0.0.1) and the UR5's "
-                 "RTDE on 127.0.0.1:%d (scan signal: digital output %d, output_int_register_%d); "
-                 "the cell starts in %.1f s; SIGINT / SIGTERM stop\n",
-                 camera.deviceId().c_str(), rtde.port(), o.scan_bit, o.scan_register, o.start_s);
+                 "RTDE on 127.0.0.1:%d (scan signal: digital output %d, output_int_register_%d)",
+                 camera.deviceId().c_str(), rtde.port(), o.scan_bit, o.scan_register);
+    if (line_stream) {
+      std::fprintf(stderr, ", its line stream %s 127.0.0.1:%d",
+                   config.robot.type == RobotType::kLineUdp ? "in UDP datagrams to" : "on TCP",
+                   line_stream->port());
+    }
+    std::fprintf(stderr, "; the cell starts in %.1f s; SIGINT / SIGTERM stop\n", o.start_s);
   }
   // The ready line on stdout, for scripts and tests.
-  std::printf("{\"camera\": \"%s\", \"rtde_port\": %d}\n", camera.deviceId().c_str(), rtde.port());
+  std::printf("{\"camera\": \"%s\", \"rtde_port\": %d", camera.deviceId().c_str(), rtde.port());
+  if (line_stream) std::printf(", \"line_port\": %d", line_stream->port());
+  std::printf("}\n");
   std::fflush(stdout);
 
   g_serve_stop.store(false);
@@ -224,13 +247,20 @@ void addSimulateCellCommand(CLI::App* simulate) {
       "the twin at each buffer's time stamp) and its UR5 as an RTDE controller (protocol 2: "
       "timestamp, actual_TCP_pose, actual_digital_output_bits, output_int_register_N) streaming "
       "the reported poses and the scan signal. The cell's parts, seed and scenario come from the "
-      "twin: section of CELL.yaml (a line.yaml). Prints one JSON line {camera, rtde_port} on "
-      "stdout once serving. `lscan run --config config/cell-loopback.yaml` connects to it.\n"
+      "twin: section of CELL.yaml (a line.yaml). With robot: {type: line_tcp | line_udp} there, "
+      "the robot stream is also served as text lines in that section's pose format (TCP: on "
+      "--line-port or robot.port; UDP: datagrams to robot.port). Prints one JSON line {camera, "
+      "rtde_port[, line_port]} on stdout once serving. `lscan run --config "
+      "config/cell-loopback.yaml` connects to it.\n"
       "Example: lscan simulate cell --serve config/cell.yaml");
   cmd->add_option("--serve", opts->config, "the cell: a line.yaml whose twin: section is served")
       ->required();
   cmd->add_option("--rtde-port", opts->rtde_port, "RTDE's TCP port on 127.0.0.1 (0: a free one)")
       ->capture_default_str()
+      ->check(CLI::Range(0, 65535));
+  cmd->add_option("--line-port", opts->line_port,
+                  "with robot: {type: line_tcp} in CELL.yaml: the line stream's TCP port on "
+                  "127.0.0.1 (0: a free one; default: robot.port)")
       ->check(CLI::Range(0, 65535));
   cmd->add_option("--camera-serial", opts->serial, "the fake camera's serial number")
       ->capture_default_str();

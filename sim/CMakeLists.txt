@@ -24,6 +24,7 @@ target_include_directories(lscan_sim SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
 lscan_set_warnings(lscan_sim)
 target_sources(lscan_sim PRIVATE live_cell.cpp)  # the twin as a production cell (lscan run)
 target_sources(lscan_sim PRIVATE rtde_server.cpp)  # a UR controller's RTDE on loopback (sim/rtde_server.hpp)
+target_sources(lscan_sim PRIVATE line_stream_server.cpp)  # the robot line stream on loopback
 # lscan::sim_camera — the twin's camera as a GigE Vision device (Aravis' in-process fake camera,
 # sim/fake_camera.hpp): `lscan simulate cell --serve`. Aravis and GLib stay private to it.
 find_package(PkgConfig REQUIRED)

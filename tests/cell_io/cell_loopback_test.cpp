@@ -99,37 +99,14 @@ std::string deviceSections(const std::string& serial, int port) {
          std::to_string(port) + "\n  scan_signal: digital_output\n  scan_index: 0\n";
 }
 
-TEST(CellLoopback, AWholeLineThroughGigEVisionAndRtdeMeasuresEveryPartAsInProcess) {
-  const fs::path dir = test::freshTempDir("cell_loopback");
-  const std::string common = writeCellFiles(dir, "  seed: 4\n  parts: 2\n  exchange_s: 0.6\n");
-  std::ofstream(dir / "cell.yaml") << common;
-  const std::string serial = "LSCAN-T" + std::to_string(::getpid() % 100000);
-  const pid_t serve = start(
-      {"simulate", "cell", "--serve", (dir / "cell.yaml").string(), "--rtde-port", "0",
-       "--camera-serial", serial, "--start-s", "4", "--truth-out", (dir / "truth.jsonl").string()},
-      dir, "serve");
-  const int port = servedRtdePort(dir);
-  ASSERT_GT(port, 0) << readText(dir / "serve.stderr");
-  std::ofstream(dir / "loop.yaml") << common + deviceSections(serial, port);
-  const int run_code =
-      test::finishProcess(start({"run", "--config", (dir / "loop.yaml").string(), "--duration-s",
-                                 "11", "--out", (dir / "parts.jsonl").string()},
-                                dir, "run"),
-                          90);
-  ::kill(serve, SIGTERM);
-  EXPECT_EQ(test::finishProcess(serve, 20), 0) << readText(dir / "serve.stderr");
-  ASSERT_EQ(run_code, 0) << readText(dir / "run.stderr");
-  const std::string run_log = readText(dir / "run.stderr");
-  EXPECT_NE(run_log.find("robot rtde 127.0.0.1:" + std::to_string(port) + ": connected"),
-            std::string::npos)
-      << run_log;
-  EXPECT_NE(run_log.find("camera: streaming"), std::string::npos) << run_log;
-
+/// parts.jsonl holds `n` parts, each registered within the in-process run's tolerances of its
+/// truth (truth.jsonl).
+void expectEveryPartAsTruth(const fs::path& dir, std::size_t n, const std::string& run_log) {
   const std::vector<std::string> truth = test::nonEmptyLines(dir / "truth.jsonl");
   const std::vector<std::string> parts = test::nonEmptyLines(dir / "parts.jsonl");
-  ASSERT_EQ(truth.size(), 2u);
-  ASSERT_EQ(parts.size(), 2u) << run_log;
-  for (std::size_t k = 0; k < 2; ++k) {
+  ASSERT_EQ(truth.size(), n);
+  ASSERT_EQ(parts.size(), n) << run_log;
+  for (std::size_t k = 0; k < n; ++k) {
     SCOPED_TRACE(parts[k]);
     EXPECT_EQ(numberAfter(parts[k], "part"), static_cast<double>(k + 1));
     ASSERT_NE(parts[k].find("\"status\": \"ok\""), std::string::npos);
@@ -142,6 +119,72 @@ TEST(CellLoopback, AWholeLineThroughGigEVisionAndRtdeMeasuresEveryPartAsInProces
     EXPECT_LT(d.translation_mm, 1.0);
     EXPECT_LT(radToDeg(d.rotation_rad), 0.5);
   }
+}
+
+TEST(CellLoopback, AWholeLineThroughGigEVisionAndRtdeMeasuresEveryPartAsInProcess) {
+  const fs::path dir = test::freshTempDir("cell_loopback");
+  const std::string common = writeCellFiles(dir, "  seed: 4\n  parts: 2\n  exchange_s: 0.6\n");
+  std::ofstream(dir / "cell.yaml") << common;
+  const std::string serial = "LSCAN-T" + std::to_string(::getpid() % 100000);
+  test::ChildProcess serve(start(
+      {"simulate", "cell", "--serve", (dir / "cell.yaml").string(), "--rtde-port", "0",
+       "--camera-serial", serial, "--start-s", "4", "--truth-out", (dir / "truth.jsonl").string()},
+      dir, "serve"));
+  const int port = servedRtdePort(dir);
+  ASSERT_GT(port, 0) << readText(dir / "serve.stderr");
+  std::ofstream(dir / "loop.yaml") << common + deviceSections(serial, port);
+  const int run_code =
+      test::finishProcess(start({"run", "--config", (dir / "loop.yaml").string(), "--duration-s",
+                                 "11", "--out", (dir / "parts.jsonl").string()},
+                                dir, "run"),
+                          90);
+  serve.signal(SIGTERM);
+  EXPECT_EQ(serve.finish(20), 0) << readText(dir / "serve.stderr");
+  ASSERT_EQ(run_code, 0) << readText(dir / "run.stderr");
+  const std::string run_log = readText(dir / "run.stderr");
+  EXPECT_NE(run_log.find("robot rtde 127.0.0.1:" + std::to_string(port) + ": connected"),
+            std::string::npos)
+      << run_log;
+  EXPECT_NE(run_log.find("camera: streaming"), std::string::npos) << run_log;
+
+  expectEveryPartAsTruth(dir, 2, run_log);
+  fs::remove_all(dir);
+}
+
+TEST(CellLoopback, AWholeLineWithTheRobotLineStreamOverUdp) {
+  // The served cell's robot: {type: line_udp}: sim/line_stream_server sends the twin's poses as
+  // text lines (quaternions in metres) to the port `lscan run` binds.
+  const fs::path dir = test::freshTempDir("cell_line_udp");
+  const int udp_port = test::freeLoopbackPort(SOCK_DGRAM);
+  const std::string robot =
+      "robot:\n  type: line_udp\n  host: 127.0.0.1\n  port: " + std::to_string(udp_port) +
+      "\n  pose_format: quaternion_wxyz\n  pose_unit: m\n";
+  const std::string common = writeCellFiles(dir, "  seed: 8\n  parts: 2\n  exchange_s: 0.6\n");
+  const std::string serial = "LSCAN-U" + std::to_string(::getpid() % 100000);
+  // One line.yaml for both sides (the server reads its twin: and robot: sections).
+  std::string devices = deviceSections(serial, 0);
+  devices = devices.substr(0, devices.find("robot:")) + robot;
+  std::ofstream(dir / "cell.yaml") << common + devices;
+  test::ChildProcess serve(start(
+      {"simulate", "cell", "--serve", (dir / "cell.yaml").string(), "--rtde-port", "0",
+       "--camera-serial", serial, "--start-s", "4", "--truth-out", (dir / "truth.jsonl").string()},
+      dir, "serve"));
+  ASSERT_GT(servedRtdePort(dir), 0) << readText(dir / "serve.stderr");
+  EXPECT_EQ(numberAfter(readText(dir / "serve.stdout"), "line_port"), udp_port);
+  std::ofstream(dir / "loop.yaml") << common + devices;
+  const int run_code =
+      test::finishProcess(start({"run", "--config", (dir / "loop.yaml").string(), "--duration-s",
+                                 "11", "--out", (dir / "parts.jsonl").string()},
+                                dir, "run"),
+                          90);
+  serve.signal(SIGTERM);
+  EXPECT_EQ(serve.finish(20), 0) << readText(dir / "serve.stderr");
+  ASSERT_EQ(run_code, 0) << readText(dir / "run.stderr");
+  const std::string run_log = readText(dir / "run.stderr");
+  EXPECT_NE(run_log.find("robot line_udp 127.0.0.1:" + std::to_string(udp_port) + ": connected"),
+            std::string::npos)
+      << run_log;
+  expectEveryPartAsTruth(dir, 2, run_log);
   fs::remove_all(dir);
 }
 
@@ -153,12 +196,12 @@ TEST(CellLoopback, DeviceFaultsThroughTheWholeLineAreCountedAndTheLineGoesOn) {
   // On the cell's time line (it starts 4 s after start-up): the robot stream stalls for 400 ms
   // at 3 s, the controller's clock jumps 1.5 s ahead at 6.5 s, the camera is gone from 9 s to
   // 14 s. Twelve parts take about 24 s.
-  const pid_t serve =
+  test::ChildProcess serve(
       start({"simulate", "cell", "--serve", (dir / "cell.yaml").string(), "--rtde-port", "0",
              "--camera-serial", serial, "--start-s", "4", "--truth-out",
              (dir / "truth.jsonl").string(), "--fault", "robot-stall@3:400", "--fault",
              "robot-clock-jump@6.5:1500", "--fault", "camera-gone@9:5"},
-            dir, "serve");
+            dir, "serve"));
   const int port = servedRtdePort(dir);
   ASSERT_GT(port, 0) << readText(dir / "serve.stderr");
   std::ofstream(dir / "loop.yaml") << common + deviceSections(serial, port);
@@ -167,8 +210,8 @@ TEST(CellLoopback, DeviceFaultsThroughTheWholeLineAreCountedAndTheLineGoesOn) {
                                  "32", "--out", (dir / "parts.jsonl").string()},
                                 dir, "run"),
                           120);
-  ::kill(serve, SIGTERM);
-  EXPECT_EQ(test::finishProcess(serve, 20), 0) << readText(dir / "serve.stderr");
+  serve.signal(SIGTERM);
+  EXPECT_EQ(serve.finish(20), 0) << readText(dir / "serve.stderr");
   ASSERT_EQ(run_code, 0) << readText(dir / "run.stderr");
   const std::string served = readText(dir / "serve.stderr");
   for (const std::string fault :

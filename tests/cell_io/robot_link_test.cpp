@@ -2,6 +2,8 @@
 // controller comes up), lost (then back), a stall, time going backwards, malformed packages and
 // lines, a refused protocol version and an unknown output. The link counts each one, never
 // crashes, and delivers only real samples, in strictly increasing time.
+#include "apps/line/robot_link.hpp"
+
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -14,9 +16,9 @@
 #include <vector>
 
 #include "apps/line/line_stream.hpp"
-#include "apps/line/robot_link.hpp"
 #include "apps/line/rtde_client.hpp"
 #include "loopback.hpp"
+#include "sim/line_stream_server.hpp"
 #include "sim/rtde_server.hpp"
 
 namespace lscan::apps {
@@ -116,8 +118,7 @@ TEST(RobotLink, ConnectionRefusedIsRetriedUntilTheControllerComesUp) {
 TEST(RobotLink, LostConnectionReconnectsAndGoesOnInOrder) {
   sim::RtdeServer server(rampSource());
   LogLines log;
-  RobotLink link(std::make_unique<RtdeClient>(rampClient(server.port())), fastRetry(),
-                 log.sink());
+  RobotLink link(std::make_unique<RtdeClient>(rampClient(server.port())), fastRetry(), log.sink());
   std::int64_t last_robot = 0, last_host = 0;
   readIncreasing(link, 20, last_robot, last_host);
   server.dropClient();
@@ -151,8 +152,7 @@ TEST(RobotLink, StallIsWarnedAndCountedOnce) {
 TEST(RobotLink, TimeGoingBackwardsIsDroppedAndCounted) {
   sim::RtdeServer server(rampSource());
   LogLines log;
-  RobotLink link(std::make_unique<RtdeClient>(rampClient(server.port())), fastRetry(),
-                 log.sink());
+  RobotLink link(std::make_unique<RtdeClient>(rampClient(server.port())), fastRetry(), log.sink());
   std::int64_t last_robot = 0, last_host = 0;
   readIncreasing(link, 10, last_robot, last_host);
   server.sendBackwardsOnce();
@@ -163,8 +163,8 @@ TEST(RobotLink, TimeGoingBackwardsIsDroppedAndCounted) {
 }
 
 /// Reads `n` samples; each one's host time must be the moment it was sent, i.e. its arrival less
-/// the loopback's delay (at most `tolerance_ms`: a loaded machine schedules late), whatever the robot's clock says. The largest
-/// difference seen (ms).
+/// the loopback's delay (at most `tolerance_ms`: a loaded machine schedules late), whatever the
+/// robot's clock says. The largest difference seen (ms).
 double readOnHostTime(RobotLink& link, int n, double tolerance_ms, std::int64_t& last_host) {
   double worst_ms = 0.0;
   for (int i = 0; i < n; ++i) {
@@ -182,8 +182,7 @@ double readOnHostTime(RobotLink& link, int n, double tolerance_ms, std::int64_t&
 TEST(RobotLink, AClockJumpingForwardOrBackIsCountedAndTheHostTimesStayRight) {
   sim::RtdeServer server(rampSource());
   LogLines log;
-  RobotLink link(std::make_unique<RtdeClient>(rampClient(server.port())), fastRetry(),
-                 log.sink());
+  RobotLink link(std::make_unique<RtdeClient>(rampClient(server.port())), fastRetry(), log.sink());
   // 11 s of samples: the fit has passed its offset-only start and fits drift (10 s and more).
   std::int64_t last_host = 0;
   readOnHostTime(link, 11 * 125, 250.0, last_host);
@@ -197,16 +196,87 @@ TEST(RobotLink, AClockJumpingForwardOrBackIsCountedAndTheHostTimesStayRight) {
   EXPECT_EQ(s.lost, 0);
   EXPECT_TRUE(log.has("the robot's clock jumped by +1.5 s (jump 1)"));
   EXPECT_TRUE(log.has("the robot's clock jumped by -3.0 s (jump 2)"));
-  std::printf("[ robot ] after a clock jump of +1.5 s: host times within %.2f ms of arrival; "
-              "after -3 s: %.2f ms\n",
-              forward_ms, back_ms);
+  std::printf(
+      "[ robot ] after a clock jump of +1.5 s: host times within %.2f ms of arrival; "
+      "after -3 s: %.2f ms\n",
+      forward_ms, back_ms);
+}
+
+TEST(RobotLink, TheLineStreamEmulatorOverTcpAndUdpInEveryPoseFormatAndUnit) {
+  // sim/line_stream_server writes the documented lines from calib's pose fields; lscan's reader
+  // (apps/line/line_stream) must give back every sample: its time, its pose and its scan id.
+  struct Case {
+    bool udp;
+    PoseFormat format;
+    LengthUnit unit;
+  };
+  for (const Case c : {Case{false, PoseFormat::kAxisAngle, LengthUnit::kMillimetre},
+                       Case{true, PoseFormat::kQuaternionWxyz, LengthUnit::kMetre},
+                       Case{false, PoseFormat::kEulerZyxDeg, LengthUnit::kMetre},
+                       Case{true, PoseFormat::kMatrix, LengthUnit::kMillimetre}}) {
+    SCOPED_TRACE(std::string(c.udp ? "udp " : "tcp ") + std::string(toString(c.format)));
+    const auto sample = [](std::int64_t j, sim::LineRobotSample& s) {
+      s.t_robot_ns = 5'000'000'000 + j * 8'000'000;
+      s.T_base_end = Eigen::Translation3d(400.0 + 0.5 * static_cast<double>(j), -20.0, 600.0) *
+                     Eigen::AngleAxisd(0.3 + 0.001 * static_cast<double>(j),
+                                       Eigen::Vector3d(1, 2, 3).normalized());
+      s.scan_id = static_cast<std::int32_t>(j / 50);
+      return true;
+    };
+    sim::LineStreamServerOptions so;
+    so.udp = c.udp;
+    so.port = c.udp ? test::freeLoopbackPort(SOCK_DGRAM) : 0;
+    so.pose_format = c.format;
+    so.unit = c.unit;
+    LineStreamOptions lo;
+    lo.transport = c.udp ? LineTransport::kUdp : LineTransport::kTcp;
+    lo.format.pose_format = c.format;
+    lo.format.unit = c.unit;
+    // UDP: lscan binds first (a datagram before that is lost, as on a real network).
+    std::unique_ptr<RobotLink> link;
+    if (c.udp) {
+      lo.port = so.port;
+      link = std::make_unique<RobotLink>(std::make_unique<LineStreamClient>(lo), fastRetry());
+      ASSERT_TRUE(waitFor([&] { return link->stats().state == LinkState::kConnected; }));
+    }
+    sim::LineStreamServer server(sample, so);
+    if (!c.udp) {
+      lo.port = server.port();
+      link = std::make_unique<RobotLink>(std::make_unique<LineStreamClient>(lo), fastRetry());
+    }
+    std::int64_t last_robot = 0;
+    for (int i = 0; i < 120; ++i) {
+      LinkedRobotSample got;
+      ASSERT_TRUE(link->next(got, 5000)) << robotLinkStatsLine(link->describe(), link->stats());
+      ASSERT_GT(got.t_robot_ns, last_robot);
+      last_robot = got.t_robot_ns;
+      const std::int64_t j = (got.t_robot_ns - 5'000'000'000) / 8'000'000;
+      sim::LineRobotSample want;
+      sample(j, want);
+      EXPECT_EQ(got.t_robot_ns, want.t_robot_ns);
+      EXPECT_EQ(got.sample.scan_id, want.scan_id);
+      // 12 significant digits in the line: ~1e-9 mm at 600 mm; metres lose 3 of them.
+      EXPECT_LT((got.sample.T_base_end.translation() - want.T_base_end.translation()).norm(), 1e-6);
+      EXPECT_LT(
+          Eigen::AngleAxisd(got.sample.T_base_end.linear().transpose() * want.T_base_end.linear())
+              .angle(),
+          1e-9);
+    }
+    const RobotLinkStats st = link->stats();
+    EXPECT_EQ(st.malformed, 0);
+    EXPECT_EQ(st.backwards, 0);
+    EXPECT_EQ(st.clock_jumps, 0);
+    if (!c.udp) {
+      EXPECT_EQ(server.clients(), 1);
+    }
+    EXPECT_GE(server.linesSent(), 120);
+  }
 }
 
 TEST(RobotLink, MalformedPackageIsCountedAndTheStreamGoesOn) {
   sim::RtdeServer server(rampSource());
   LogLines log;
-  RobotLink link(std::make_unique<RtdeClient>(rampClient(server.port())), fastRetry(),
-                 log.sink());
+  RobotLink link(std::make_unique<RtdeClient>(rampClient(server.port())), fastRetry(), log.sink());
   std::int64_t last_robot = 0, last_host = 0;
   readIncreasing(link, 10, last_robot, last_host);
   server.sendMalformedOnce();
@@ -232,8 +302,7 @@ TEST(RobotLink, RefusedProtocolVersionAndUnknownOutputAreClearErrors) {
     o.scan_index = 60;  // the controller has 48 int output registers
     RobotLink link(std::make_unique<RtdeClient>(o), fastRetry());
     ASSERT_TRUE(waitFor([&] { return link.stats().connect_failures >= 2; }));
-    EXPECT_NE(link.stats().last_error.find("no output 'output_int_register_60'"),
-              std::string::npos)
+    EXPECT_NE(link.stats().last_error.find("no output 'output_int_register_60'"), std::string::npos)
         << link.stats().last_error;
   }
 }
@@ -255,9 +324,9 @@ TEST(RobotLink, LineStreamOverTcpCountsMalformedAndBackwardsLinesAndReconnects) 
   ASSERT_TRUE(server.waitForClient());
   server.send("t_ns,x,y,z,rx,ry,rz,scan_id\n# from the controller\n");
   for (int j = 0; j < 10; ++j) server.send(rampLine(j, o.format));
-  server.send("1000000000000,1,2,3\n");           // too few fields
+  server.send("1000000000000,1,2,3\n");             // too few fields
   server.send("1000080000000,1,2,3,0,0,oops,0\n");  // not a number
-  server.send(rampLine(5, o.format));              // back in time
+  server.send(rampLine(5, o.format));               // back in time
   // A line split over two writes.
   const std::string split = rampLine(10, o.format);
   server.send(split.substr(0, 7));
@@ -294,7 +363,7 @@ TEST(RobotLink, LineStreamOverUdpTakesDatagramsOfOneOrMoreLines) {
     test::sendUdp(port, rampLine(j, o.format));  // one line with its newline
     std::string line = rampLine(j + 1, o.format);
     line.pop_back();
-    test::sendUdp(port, line);  // one without
+    test::sendUdp(port, line);                                               // one without
     test::sendUdp(port, rampLine(j + 2, o.format).substr(0) + "garbage\n");  // two lines, one bad
   }
   std::int64_t last_robot = 0;
