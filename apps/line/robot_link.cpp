@@ -187,9 +187,10 @@ struct RobotLink::Impl {
         // A robot clock stepped forward: its time advanced by more than the host's clock did
         // since the last sample, beyond what a delay explains (samples that queued in transit
         // arrive closer together, never further apart than their own times; a stall of the
-        // stream advances both). Four sample periods, and the fit's jitter, are allowed.
+        // stream advances both). Four sample periods, and the fit's jitter, are allowed; the
+        // period is the last step between two samples (none yet: no jump is told).
         const bool jumped_forward =
-            have_last && !first_of_connection && d.t_robot_ns > last_robot_ns &&
+            have_last && !first_of_connection && last_step_ns > 0 && d.t_robot_ns > last_robot_ns &&
             (d.t_robot_ns - last_robot_ns) - (now - last_arrival_ns) >
                 std::max<std::int64_t>(4 * std::max<std::int64_t>(last_step_ns, 1'000'000),
                                        static_cast<std::int64_t>(8.0 * fit.residualRmsNs()));

@@ -376,7 +376,9 @@ TEST(RobotLink, LineStreamOverUdpTakesDatagramsOfOneOrMoreLines) {
                 static_cast<double>(s.t_robot_ns / 8'000'000 - 125'000), 1e-9);
     last_robot = s.t_robot_ns;
   }
-  EXPECT_EQ(link.stats().malformed, 10);
+  // The bad line after the last sample is read just after it.
+  EXPECT_TRUE(waitFor([&] { return link.stats().malformed == 10; }))
+      << link.stats().malformed;
 }
 
 }  // namespace
