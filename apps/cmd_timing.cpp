@@ -39,6 +39,7 @@ struct TimingOptions {
   bool json = false;
   bool write = false;
   bool quiet = false;
+  double robot_drift_mm = 0.0;
 };
 
 /// sequence.yaml's text with robot_clock_offset_ns set to `offset_ns` and the line it replaces
@@ -111,8 +112,11 @@ void runTiming(const TimingOptions& o) {
       recording.robot, recording.info.robot_clock_offset_ns, scan.pipeline.pose);
   const pipeline::TimedCameraPoints points = pipeline::cloudToCameraFrame(
       scanned.cloud, recording.frame_t_ns, trajectory, sensor.model.T_end_cam);
+  pipeline::ClockOffsetOptions estimator;
+  estimator.robot_drift_mm = o.robot_drift_mm;
   const pipeline::ClockOffsetEstimate e = pipeline::estimateClockOffsetBackAndForth(
-      points, recording.robot, sensor.model.T_end_cam, recording.info.robot_clock_offset_ns);
+      points, recording.robot, sensor.model.T_end_cam, recording.info.robot_clock_offset_ns,
+      estimator);
   if (!e.valid) throw InputError(dir.string(), 0, "", "no clock offset: " + e.reason);
 
   const fs::path sequence_yaml = dir / "sequence.yaml";
@@ -132,6 +136,9 @@ void runTiming(const TimingOptions& o) {
   s.add("offset_ns", static_cast<long long>(e.offset_ns));
   s.add("offset_ms", static_cast<double>(e.offset_ns) * 1e-6);
   s.add("sigma_ms", e.sigma_ns * 1e-6);
+  s.add("sigma_noise_ms", e.sigma_noise_ns * 1e-6);
+  s.add("sigma_drift_ms", e.sigma_drift_ns * 1e-6);
+  s.add("robot_drift_mm", o.robot_drift_mm);
   s.add("sigma_independent_ms", e.sigma_independent_ns * 1e-6);
   s.add("recorded_offset_ms", static_cast<double>(e.initial_offset_ns) * 1e-6);
   s.add("residual_before_mm", e.rms_before_mm);
@@ -177,6 +184,12 @@ void registerTimingCommand(CLI::App& app) {
                   "back-and-forth sweep");
   cmd->add_option("--pipeline-config", o->pipeline_config,
                   "pipeline configuration YAML (as `lscan scan --config`)");
+  cmd->add_option("--robot-drift-mm", o->robot_drift_mm,
+                  "1-sigma per axis of the robot's slowly varying error of the scanned points "
+                  "(translation and rotation together), as known for the robot: added to the "
+                  "1-sigma (the residuals cannot show it); 0: not counted")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
   cmd->add_flag("--json", o->json, "print one JSON object on stdout");
   cmd->add_flag("--write", o->write,
                 "store the estimate in SEQ/sequence.yaml (robot_clock_offset_ns), keeping the old "

@@ -8,9 +8,13 @@
 #   the mean pose error (translation, mm) with the true and with the estimated offset (bar: the
 #   estimate's within 10 % of the truth's), with PASS / FAIL. Exit code 0 only when all three hold.
 #   bench/timing_accuracy.sh [BUILD_DIR] [--seeds N] [--offsets "A B ..."] [--speed MM_S]
-#                            [--jobs J] [--json FILE]
+#                            [--robot-drift-mm D] [--jobs J] [--json FILE]
 # Each recording (~100 MB at 100 mm/s) is deleted once measured. The sensor model is the twin's
 # truth (truth.yaml), so that the offset is the only error source the bar compares.
+# --robot-drift-mm (lscan timing's, the robot's slow error the residuals cannot show) defaults to
+# the twin's own robot error: per axis 0.03 mm / sqrt(2) (the RMS of its sinusoid) in translation
+# and 0.003 deg / sqrt(2) in rotation, which at the points' ~414 mm from the flange moves them by
+# about 0.0125 mm per axis: sqrt(0.0212^2 + 0.0125^2) = 0.025 mm.
 set -euo pipefail
 here="$(cd "$(dirname "$0")" && pwd)"
 build="$here/../build"
@@ -18,6 +22,7 @@ if [[ $# -gt 0 && "$1" != --* ]]; then build=$1; shift; fi
 seeds=10
 offsets="-8 -2 0 2 8"
 speed=100
+drift=0.025
 jobs=1
 json=""
 while [[ $# -gt 0 ]]; do
@@ -25,6 +30,7 @@ while [[ $# -gt 0 ]]; do
     --seeds) seeds=$2; shift 2 ;;
     --offsets) offsets=$2; shift 2 ;;
     --speed) speed=$2; shift 2 ;;
+    --robot-drift-mm) drift=$2; shift 2 ;;
     --jobs) jobs=$2; shift 2 ;;
     --json) json=$2; shift 2 ;;
     *) echo "timing_accuracy.sh: unknown option $1" >&2; exit 2 ;;
@@ -42,7 +48,8 @@ one() {
   t0=$(date +%s.%N)
   "$lscan" simulate scan --out "$seq" --sweep back_and_forth --clock-offset-ms "$offset_ms" \
     --speed "$speed" --seed "$seed" -q >/dev/null
-  "$lscan" timing "$seq" --calib "$seq/truth.yaml" --json -q --write >"$seq.timing.json"
+  "$lscan" timing "$seq" --calib "$seq/truth.yaml" --json -q --write --robot-drift-mm "$drift" \
+    >"$seq.timing.json"
   "$lscan" pose "$seq" --calib "$seq/truth.yaml" --model "$work/prism.stl" --json -q \
     >"$seq.pose_est.json" || true
   local true_ns
@@ -65,6 +72,7 @@ est_mm, est_deg = pose(".pose_est.json")
 true_mm, true_deg = pose(".pose_true.json")
 print(json.dumps({"offset_ms": offset_ms, "seed": seed, "estimate_ms": t["offset_ms"],
                   "error_ms": t["offset_ms"] - offset_ms, "sigma_ms": t["sigma_ms"],
+                  "sigma_noise_ms": t["sigma_noise_ms"], "sigma_drift_ms": t["sigma_drift_ms"],
                   "sigma_independent_ms": t["sigma_independent_ms"],
                   "residual_before_mm": t["residual_before_mm"],
                   "residual_after_mm": t["residual_after_mm"], "conditioning": t["conditioning"],
@@ -76,12 +84,12 @@ PY
   rm -rf "$seq"
 }
 export -f one
-export lscan work speed
+export lscan work speed drift
 
 cases=()
 for o in $offsets; do for s in $(seq 1 "$seeds"); do cases+=("$o $s"); done; done
 total=${#cases[@]}
-echo "timing_accuracy: $total recordings (offsets $offsets ms x $seeds seeds, back and forth at $speed mm/s), $jobs at a time" >&2
+echo "timing_accuracy: $total recordings (offsets $offsets ms x $seeds seeds, back and forth at $speed mm/s, robot drift $drift mm), $jobs at a time" >&2
 printf '%s\n' "${cases[@]}" |
   xargs -P "$jobs" -I{} bash -c 'one {} >"$work/r_$(echo {} | tr " " _).json" 2>"$work/r_$(echo {} | tr " " _).err" || echo "{\"failed\": \"{}\"}" >"$work/r_$(echo {} | tr " " _).json"; echo "  done: {}" >&2'
 cat "$work"/r_*.json >"$work/all.jsonl"
@@ -115,7 +123,9 @@ bars = {
 print(f"recordings: {len(ok)} measured, {len(failed)} failed")
 print(f"median |offset error|: {med:.4f} ms (bar <= 0.1 ms): {'PASS' if bars['median_abs_error_ms'][1] else 'FAIL'}")
 print(f"  mean |error| {statistics.mean(abs_err):.4f} ms, max {max(abs_err):.4f} ms, median 1-sigma "
-      f"{statistics.median(r['sigma_ms'] for r in ok):.4f} ms (independent points: "
+      f"{statistics.median(r['sigma_ms'] for r in ok):.4f} ms (noise "
+      f"{statistics.median(r.get('sigma_noise_ms', r['sigma_ms']) for r in ok):.4f} ms, drift "
+      f"{statistics.median(r.get('sigma_drift_ms', 0.0) for r in ok):.4f} ms; independent points: "
       f"{statistics.median(r['sigma_independent_ms'] for r in ok):.4f} ms)" if ok else "")
 print(f"2-sigma coverage: {100 * cov:.1f} % (bar >= 90 %): {'PASS' if bars['coverage_2sigma'][1] else 'FAIL'}")
 print(f"pose error (translation, mean of {len(both)}): {pe:.4f} mm at the estimate, {pt:.4f} mm at the "

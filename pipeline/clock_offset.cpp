@@ -134,6 +134,7 @@ struct Matches {
   std::vector<double> J_mm_s;      ///< dr / d(delta)
   std::vector<double> slope;       ///< |n . d|
   std::vector<std::uint32_t> frame;  ///< the back point's frame
+  std::vector<Eigen::Vector3d> normal;  ///< n, base frame
   int forward_frames = 0, back_frames = 0;
 };
 
@@ -219,6 +220,7 @@ Matches match(const Problem& p, std::int64_t delta_ns) {
     m.J_mm_s.push_back(n.dot(v_a - velocity[back_frame[i]]));
     m.slope.push_back(std::abs(n.dot(d)));
     m.frame.push_back(back_frame[i]);
+    m.normal.push_back(n);
   }
   return m;
 }
@@ -474,8 +476,10 @@ ClockOffsetEstimate estimateClockOffsetBackAndForth(const TimedCameraPoints& poi
   std::vector<double> score(frames, 0.0);
   std::vector<char> has(frames, 0);
   double sum_w = 0.0, sum_we2 = 0.0;
+  Eigen::Vector3d drift_gain = Eigen::Vector3d::Zero();  // d(delta) / d(relative drift), s/mm
   for (std::size_t i = 0; i < m.r_mm.size(); ++i) {
     if (fit.w[i] <= 0.0) continue;
+    drift_gain -= fit.w[i] * m.J_mm_s[i] * m.normal[i] / fit.H;
     score[m.frame[i]] += fit.w[i] * fit.e[i] * m.J_mm_s[i] / fit.H;
     has[m.frame[i]] = 1;
     sum_w += fit.w[i];
@@ -509,15 +513,21 @@ ClockOffsetEstimate estimateClockOffsetBackAndForth(const TimedCameraPoints& poi
   var = std::max(var, var_frames);  // never below the frames taken as independent
   out.batch_frames = static_cast<int>(batch);
   out.batches = static_cast<int>(batch_sums.size());
-  out.sigma_ns = std::sqrt(var) * 1e9;
+  out.sigma_noise_ns = std::sqrt(var) * 1e9;
+  // The robot's drift: independent between the halves, so the relative drift has sqrt(2) x its
+  // 1-sigma per axis.
+  const double drift_var = 2.0 * options.robot_drift_mm * options.robot_drift_mm *
+                           drift_gain.squaredNorm();
+  out.sigma_drift_ns = std::sqrt(drift_var) * 1e9;
+  out.sigma_ns = std::sqrt(var + drift_var) * 1e9;
   const double dof = sum_w - 1.0;
   const double sigma_e2 = dof > 0.0 ? sum_we2 / dof : 0.0;
   out.sigma_independent_ns = std::sqrt(sigma_e2 / fit.H) * 1e9;
   out.effective_points =
-      out.sigma_ns > 0.0 ? static_cast<double>(out.used_points) *
-                               (out.sigma_independent_ns * out.sigma_independent_ns) /
-                               (out.sigma_ns * out.sigma_ns)
-                         : 0.0;
+      out.sigma_noise_ns > 0.0 ? static_cast<double>(out.used_points) *
+                                     (out.sigma_independent_ns * out.sigma_independent_ns) /
+                                     (out.sigma_noise_ns * out.sigma_noise_ns)
+                               : 0.0;
   out.valid = true;
   return out;
 }

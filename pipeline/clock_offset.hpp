@@ -31,6 +31,9 @@
 /// frames used), long enough to hold the correlation of neighbouring frames (batch means):
 ///   var(delta) = K / (K - 1) sum_b U_b^2,   U_b = sum of u_f over batch b,
 /// and never below sum_f u_f^2 (the frames taken as independent).
+/// The robot's drift (see above) leaves no residual; given its 1-sigma per axis as configured
+/// (robot_drift_mm, 0: not counted), it adds var = 2 robot_drift_mm^2 |sum w J n / H|^2 (the two
+/// halves' drifts independent).
 /// effective_points = (points) x var_independent / var: how many independent points the overlap
 /// is worth.
 
@@ -99,6 +102,9 @@ struct ClockOffsetOptions {
   int max_iterations = 30;
   double tolerance_ns = 200.0;   ///< stop when a step is below this
   long min_points = 200;         ///< fewer informative overlap points: refused
+  /// 1-sigma per axis of the robot's slowly varying error of the scanned points' positions
+  /// (translation and rotation together), as configured; 0: not in the 1-sigma.
+  double robot_drift_mm = 0.0;
 };
 
 struct ClockOffsetEstimate {
@@ -106,7 +112,9 @@ struct ClockOffsetEstimate {
   std::string reason;  ///< why not valid
   std::int64_t initial_offset_ns = 0;
   std::int64_t offset_ns = 0;   ///< the estimate of robot_clock_offset_ns
-  double sigma_ns = 0.0;        ///< its 1-sigma (frame-correlated, see above)
+  double sigma_ns = 0.0;        ///< its 1-sigma: noise and drift together
+  double sigma_noise_ns = 0.0;  ///< the part the residuals show (frame-correlated, see above)
+  double sigma_drift_ns = 0.0;  ///< the part of the configured robot drift
   double sigma_independent_ns = 0.0;  ///< the 1-sigma if every point were independent
   double rms_before_mm = 0.0;   ///< robust RMS (1.4826 MAD) of r at the initial offset
   double rms_after_mm = 0.0;    ///< the same at the estimate

@@ -162,6 +162,27 @@ TEST(ClockOffset, NoisySweepsMatchTheirSigma) {
   EXPECT_LT(ratio, 2.5);
 }
 
+TEST(ClockOffset, ConfiguredRobotDriftAddsToTheSigma) {
+  SweepSetup s;
+  s.true_offset_ns = 2'000'000;
+  s.point_noise_mm = 0.03;
+  const SyntheticSweep sweep = makeSweep(s);
+  const ClockOffsetEstimate plain = estimate(sweep);
+  ClockOffsetOptions o;
+  o.robot_drift_mm = 0.02;
+  const ClockOffsetEstimate e =
+      estimateClockOffsetBackAndForth(sweep.points, sweep.robot, sweep.T_end_cam, 0, o);
+  ASSERT_TRUE(plain.valid && e.valid) << plain.reason << e.reason;
+  EXPECT_EQ(plain.sigma_drift_ns, 0.0);
+  EXPECT_EQ(e.offset_ns, plain.offset_ns);  // the estimate does not depend on it
+  EXPECT_NEAR(e.sigma_ns * e.sigma_ns,
+              e.sigma_noise_ns * e.sigma_noise_ns + e.sigma_drift_ns * e.sigma_drift_ns, 1.0);
+  // A relative drift along the motion is an offset of drift / 2v: with sqrt(2) x 0.02 mm between
+  // the halves and 2v = 100 mm/s, at least 0.28 ms (the other axes add to it).
+  EXPECT_GE(e.sigma_drift_ns, 0.999 * std::sqrt(2.0) * 0.02 / 100.0 * 1e9);
+  EXPECT_LT(e.sigma_drift_ns, 3.0 * std::sqrt(2.0) * 0.02 / 100.0 * 1e9);
+}
+
 TEST(ClockOffset, ASceneWithoutSlopesAlongTheMotionIsRefused) {
   SweepSetup s;
   s.ridges = false;
