@@ -98,4 +98,11 @@ cp -r "$seq" "$tmp/badrobot"
 sed -i '5s/.*/5,not,a,pose/' "$tmp/badrobot/robot.csv"
 expect_error "robot.csv line 5" "robot.csv:5" "$tmp/none" -- \
   "$lscan" timing "$tmp/badrobot" --calib "$seq/truth.yaml" --write -q
+# A ramp (changing speed) against a model: the joint fit is not in this version: refused.
+"$lscan" simulate scan --out "$tmp/ramp" --sweep ramp --speed 300 --clock-offset-ms 1 -q >/dev/null ||
+  fail "simulate ramp"
+expect_error "ramp with a model" "not supported" "$tmp/none" -- \
+  "$lscan" timing "$tmp/ramp" --calib "$tmp/ramp/truth.yaml" --model "$tmp/prism.stl" -q
+expect_error "bad --clock-offset-ms" "--clock-offset-ms" "$tmp/badoffset" -- \
+  "$lscan" simulate scan --out "$tmp/badoffset" --clock-offset-ms nan -q
 echo "timing CLI: $checks checks passed"
