@@ -155,6 +155,7 @@ class ModelCache {
     m.global = config_.global_alignment;
     m.global.icp = config_.icp;
     m.support = config_.support;
+    m.symmetry = config_.symmetry;
     if (options_.no_support_crop) m.support.enabled = false;
     measurer_ = std::make_unique<PoseMeasurer>(mesh, options_.model, m);
     return *measurer_;
@@ -284,6 +285,12 @@ void runSingle(const PoseOptions& o) {
       << "\", \"registered\": " << (m.registered ? "true" : "false");
     if (!m.registered) j << ", \"reason\": \"" << jsonEscape(m.reason) << "\"";
     if (m.registered) j << ", \"T_base_object\": " << jsonPose(m.T_base_object);
+    j << ", \"symmetry\": \"" << pm.symmetry.name() << "\", \"symmetry_order\": "
+      << pm.symmetry.order();
+    if (m.registered && pm.symmetry.axial) {
+      j << ", \"free_axis_base\": " << jsonVector(pm.free_axis_base)
+        << ", \"free_axis_point_base_mm\": " << jsonVector(pm.free_point_base_mm);
+    }
     j << ", \"fitness\": " << formatSignificant(icp.fitness, 8)
       << ", \"inlier_rmse_mm\": " << formatSignificant(icp.inlier_rmse_mm, 8)
       << ", \"inlier_count\": " << icp.inlier_count
@@ -325,6 +332,20 @@ void runSingle(const PoseOptions& o) {
     os << "\n";
     if (m.registered) {
       printPoseText(os, "T_base_object", m.T_base_object);
+      if (pm.symmetry.axial) {
+        os << "symmetry: " << pm.symmetry.name()
+           << ": the pose is fixed up to a rotation about the free axis (base frame) "
+           << formatSignificant(pm.free_axis_base.x(), 6) << " "
+           << formatSignificant(pm.free_axis_base.y(), 6) << " "
+           << formatSignificant(pm.free_axis_base.z(), 6) << " through "
+           << formatSignificant(pm.free_point_base_mm.x(), 8) << " "
+           << formatSignificant(pm.free_point_base_mm.y(), 8) << " "
+           << formatSignificant(pm.free_point_base_mm.z(), 8)
+           << " mm; the pose shown is the one whose rotation is nearest the identity\n";
+      } else if (!pm.symmetry.none()) {
+        os << "symmetry: discrete, " << pm.symmetry.order()
+           << " equivalent poses; the one whose rotation is nearest the identity is shown\n";
+      }
     } else {
       os << "registered: no (" << m.reason << ")\n";
     }

@@ -233,6 +233,9 @@ PoseMeasurer::PoseMeasurer(const registration::TriangleMesh& mesh, std::string m
   model_diagonal_mm_ = registration::boundingBox(mesh).diagonal_mm();
   model_ = std::make_unique<registration::RegistrationModel>(
       registration::sampleSurface(mesh, options_.sampling), options_.model);
+  options_.global.symmetry = options_.symmetry == SymmetrySource::kAuto
+                                 ? registration::detectSymmetry(*model_)
+                                 : registration::ModelSymmetry{};
   aligner_ = std::make_unique<registration::GlobalAligner>(*model_, options_.global);
   preparation_ns_ = nsSince(start);
 }
@@ -309,8 +312,13 @@ PoseMeasurement PoseMeasurer::measure(
 
   if (T_base_object_guess) {
     const auto icp_start = std::chrono::steady_clock::now();
-    m.icp = registration::alignScanToModel(*model_, points, T_base_object_guess->inverse(),
-                                           options_.global.icp);
+    registration::IcpOptions icp = options_.global.icp;
+    if (symmetry().axial) {
+      icp.free_rotation = true;
+      icp.free_axis_model = symmetry().axis_model;
+      icp.free_point_model_mm = symmetry().point_model_mm;
+    }
+    m.icp = registration::alignScanToModel(*model_, points, T_base_object_guess->inverse(), icp);
     m.coverage = registration::viewCoverage(*model_, m.icp.T_model_scan, points, footprint);
     m.icp_ns = nsSince(icp_start);
     std::ostringstream why;
@@ -341,6 +349,12 @@ PoseMeasurement PoseMeasurer::measure(
   m.registered = m.icp.registered;
   m.reason = m.icp.reason;
   m.T_base_object = m.icp.T_model_scan.inverse();
+  m.symmetry = symmetry();
+  if (!m.symmetry.none()) m.T_base_object = registration::canonicalPose(m.symmetry, m.T_base_object);
+  if (m.symmetry.axial) {
+    m.free_axis_base = m.T_base_object.linear() * m.symmetry.axis_model;
+    m.free_point_base_mm = m.T_base_object * m.symmetry.point_model_mm;
+  }
   return m;
 }
 

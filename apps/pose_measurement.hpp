@@ -15,6 +15,7 @@
 
 #include "registration/global_alignment.hpp"
 #include "registration/mesh.hpp"
+#include "registration/model_symmetry.hpp"
 #include "registration/model_sampling.hpp"
 #include "registration/registration_model.hpp"
 
@@ -46,11 +47,16 @@ struct SupportPlaneOptions {
   Eigen::Vector4d plane_base = Eigen::Vector4d(0.0, 0.0, 1.0, 0.0);
 };
 
+/// Where the model's symmetry comes from: detected from the model (registration/model_symmetry.hpp)
+/// or none (every pose distinct; a cylinder is then refused for its free rotation).
+enum class SymmetrySource { kAuto, kNone };
+
 struct PoseMeasurementOptions {
   registration::SurfaceSamplingOptions sampling;  ///< model cloud (50,000 points by default)
   registration::RegistrationModelOptions model;
   registration::GlobalAlignmentOptions global;  ///< its `icp` is the final ICP's settings
   SupportPlaneOptions support;
+  SymmetrySource symmetry = SymmetrySource::kAuto;
   /// Robust extent of the cloud / the model's bounding-box diagonal above this (or below its
   /// inverse) is a unit mismatch (metres vs millimetres), an error.
   double max_extent_ratio = 30.0;
@@ -80,6 +86,12 @@ struct PoseMeasurement {
   /// (registration/view_coverage.hpp); a pose below global.min_coverage is not registered.
   registration::ViewCoverage coverage;
   SupportPlaneCrop support;
+  /// The model's symmetry: with one, T_base_object is the canonical pose of the equivalent ones
+  /// (registration::canonicalPose) and, for an axial part, free_axis_base is the free rotation's
+  /// axis in the base frame (unit, through free_point_base_mm).
+  registration::ModelSymmetry symmetry;
+  Eigen::Vector3d free_axis_base = Eigen::Vector3d::Zero();
+  Eigen::Vector3d free_point_base_mm = Eigen::Vector3d::Zero();
   std::size_t points_in = 0;    ///< finite input points
   std::size_t points_used = 0;  ///< after the crop
   std::int64_t crop_ns = 0;
@@ -130,6 +142,8 @@ class PoseMeasurer {
   std::int64_t preparation_ns() const { return preparation_ns_; }
   const registration::RegistrationModel& model() const { return *model_; }
   double model_diagonal_mm() const { return model_diagonal_mm_; }
+  /// The symmetry the measurements use (none unless options.symmetry is auto and one is found).
+  const registration::ModelSymmetry& symmetry() const { return options_.global.symmetry; }
 
  private:
   std::string model_file_;

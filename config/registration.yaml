@@ -71,3 +71,8 @@ support:                      # apps/pose_measurement.hpp: the plane the part st
   min_above_share: 0.9        # [0, 1] with this share of the other points on the sensor's side
   max_planes: 3               # [1, 20] planes tried (the farthest support candidate wins)
   sample_points: 4000         # [100, 1e7] RANSAC on a subset of this size
+
+symmetry:                     # registration/model_symmetry.hpp: a part with a symmetry (a
+                              # cylinder, a plain block) has a family of equally good poses
+  source: auto                # auto: detected from the model; the pose is reported up to it
+                              # (lscan pose --json: symmetry, free_axis_base); none: ignored

@@ -17,6 +17,7 @@ target_sources(lscan_registration PRIVATE
   icp.cpp
   global_alignment.cpp
   view_coverage.cpp
+  model_symmetry.cpp
   relative_pose.cpp
 )
 target_include_directories(lscan_registration PUBLIC ${PROJECT_SOURCE_DIR})

@@ -318,7 +318,13 @@ GlobalAlignmentResult GlobalAligner::align(
   std::vector<Eigen::Vector3d> subset;
   const size_t stride = std::max<size_t>(1, points_scan_mm.size() / 3000);
   for (size_t i = 0; i < points_scan_mm.size(); i += stride) subset.push_back(points_scan_mm[i]);
-  IcpOptions quick = options_.icp;
+  IcpOptions final_icp = options_.icp;
+  if (options_.symmetry.axial) {
+    final_icp.free_rotation = true;
+    final_icp.free_axis_model = options_.symmetry.axis_model;
+    final_icp.free_point_model_mm = options_.symmetry.point_model_mm;
+  }
+  IcpOptions quick = final_icp;
   quick.max_iterations = std::min(quick.max_iterations, 30);
   quick.translation_tolerance_mm = std::max(quick.translation_tolerance_mm, 1e-3);
   quick.rotation_tolerance_rad = std::max(quick.rotation_tolerance_rad, 1e-5);
@@ -349,24 +355,46 @@ GlobalAlignmentResult GlobalAligner::align(
     if (x.icp.registered != y.icp.registered) return x.icp.registered;
     return x.score > y.score;
   });
-  double runner_up_plain = 0.0;  // fitness of the best acceptable distinct pose
+  // Distinct poses that would themselves be accepted are compared with the best on the same
+  // scan points: those in either pose's fitness region (each pose's fitness counts its own
+  // region only, so a pose that leaves part of the scan outside its region -- a box turned
+  // upside down, its step and boss beyond it -- would look as fit as the best). A difference
+  // counts only beyond the margin plus the share the best itself leaves unexplained: when the
+  // best does not explain the scan either (another object), nearly as good is ambiguous.
+  const FitnessRegion region = fitnessRegion(model_, options_.icp);
+  const auto inBoth = [&](const Eigen::Isometry3d& T_a, const Eigen::Isometry3d& T_b) {
+    int both = 0;
+    for (const Eigen::Vector3d& p : subset) both += region.contains(T_a * p) && region.contains(T_b * p);
+    return both;
+  };
+  double runner_up_plain = 0.0;  // its fitness over both regions
+  double best_plain = 0.0;       // the best's over the same points
   for (size_t k = 1; k < screened.size(); ++k) {
     if (!screened[k].icp.converged) continue;
-    if (samePose(screened[k].icp.T_model_scan, screened.front().icp.T_model_scan, model_centre,
-                 2.0, 2.0 * std::numbers::pi / 180.0))
-      continue;
+    const SymmetricDifference d = differenceUpToSymmetry(
+        options_.symmetry, screened[k].icp.T_model_scan.inverse(),
+        screened.front().icp.T_model_scan.inverse(), model_centre);
+    if (d.translation_mm < 2.0 && d.rotation_rad < 2.0 * std::numbers::pi / 180.0) continue;
     result.runner_up_fitness = std::max(result.runner_up_fitness, screened[k].score);
     // A distinct pose that would itself be accepted (it covers what it should) and puts as
     // much of the scan on the model.
     if (screened[k].coverage >= options_.min_coverage) {
-      runner_up_plain = std::max(runner_up_plain, screened[k].icp.fitness);
+      const IcpResult& b = screened.front().icp;
+      const IcpResult& r = screened[k].icp;
+      const int both = inBoth(b.T_model_scan, r.T_model_scan);
+      const double near = std::max(1, b.region_count + r.region_count - both);
+      const double fit_r = r.inlier_count / near, fit_b = b.inlier_count / near;
+      if (fit_r - fit_b > runner_up_plain - best_plain) {
+        runner_up_plain = fit_r;
+        best_plain = fit_b;
+      }
     }
   }
   result.best_score = screened.front().score;
   result.search_ns = since(start);
   const auto refine_start = std::chrono::steady_clock::now();
   result.icp =
-      alignScanToModel(model_, points_scan_mm, screened.front().icp.T_model_scan, options_.icp);
+      alignScanToModel(model_, points_scan_mm, screened.front().icp.T_model_scan, final_icp);
   result.coverage = viewCoverage(model_, result.icp.T_model_scan, points_scan_mm, *footprint);
   result.refine_ns = since(refine_start);
   if (result.icp.registered && result.icp.fitness < options_.min_fitness) {
@@ -392,12 +420,12 @@ GlobalAlignmentResult GlobalAligner::align(
     result.icp.reason = "ambiguous: a different pose fits almost as well (score " +
                         std::to_string(result.runner_up_fitness) + " vs " +
                         std::to_string(result.best_score) + ", fitness x coverage)";
-  } else if (result.icp.registered &&
-             runner_up_plain > screened.front().icp.fitness - options_.min_fitness_margin) {
+  } else if (result.icp.registered && runner_up_plain > 0.0 &&
+             runner_up_plain > best_plain - options_.min_fitness_margin - (1.0 - best_plain)) {
     result.icp.registered = false;
     result.icp.reason = "ambiguous: a different pose that covers the scan as well fits almost as "
                         "well (fitness " + std::to_string(runner_up_plain) + " vs " +
-                        std::to_string(screened.front().icp.fitness) + ")";
+                        std::to_string(best_plain) + " over the scan points near either pose)";
   }
   return result;
 }

@@ -10,7 +10,8 @@
 /// the model's expected visible surface that the scan covers, so that clutter beside the part
 /// does not sink the right pose and a pose hanging the model over empty or other surfaces does
 /// not win. The result is rejected as ambiguous when a different pose scores almost as well (a
-/// symmetric part, or a view that shows too little of it).
+/// view that shows too little of it); poses that differ by the model's own symmetry are the same
+/// pose.
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
@@ -20,6 +21,7 @@
 #include <span>
 
 #include "registration/icp.hpp"
+#include "registration/model_symmetry.hpp"
 #include "registration/registration_model.hpp"
 #include "registration/view_coverage.hpp"
 
@@ -55,6 +57,9 @@ struct GlobalAlignmentOptions {
   /// Cell of the coverage's columns and voxels (mm); 0 = icp.inlier_distance_mm.
   double coverage_cell_mm = 0.0;
   IcpOptions icp;
+  /// The model's symmetry (model_symmetry.hpp; none by default): poses equivalent under it are
+  /// one pose, not an ambiguity, and an axial part's rotation about its axis is left free.
+  ModelSymmetry symmetry;
 };
 
 struct GlobalAlignmentResult {

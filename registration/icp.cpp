@@ -5,6 +5,7 @@
 
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
+#include <Eigen/QR>
 #include <algorithm>
 #include <cassert>
 #include <cmath>
@@ -229,6 +230,14 @@ Matrix6d movePerturbation(const Eigen::Vector3d& y_minus_x) {
 
 }  // namespace
 
+FitnessRegion fitnessRegion(const RegistrationModel& model, const IcpOptions& options) {
+  const double diagonal = (model.bounds_hi_mm() - model.bounds_lo_mm()).norm();
+  const Eigen::Vector3d grow = Eigen::Vector3d::Constant(std::max(
+      options.inlier_distance_mm,
+      options.region_margin_mm > 0.0 ? options.region_margin_mm : 0.05 * diagonal));
+  return {model.bounds_lo_mm() - grow, model.bounds_hi_mm() + grow};
+}
+
 IcpResult alignScanToModel(const RegistrationModel& model,
                            std::span<const Eigen::Vector3d> points_scan_mm,
                            const Eigen::Isometry3d& T_model_scan_guess, const IcpOptions& options) {
@@ -249,12 +258,9 @@ IcpResult alignScanToModel(const RegistrationModel& model,
   const double gate_floor = std::max(options.min_correspondence_mm, 2.0 * model.spacing_mm());
   double gate = std::min(std::max(options.max_correspondence_mm, gate_floor), model.band_mm());
   const Eigen::Vector3d c = model.centroid_mm();
-  const double diagonal = (model.bounds_hi_mm() - model.bounds_lo_mm()).norm();
-  const Eigen::Vector3d grow = Eigen::Vector3d::Constant(std::max(
-      options.inlier_distance_mm,
-      options.region_margin_mm > 0.0 ? options.region_margin_mm : 0.05 * diagonal));
-  const Eigen::Vector3d region_lo = model.bounds_lo_mm() - grow;
-  const Eigen::Vector3d region_hi = model.bounds_hi_mm() + grow;
+  const FitnessRegion region = fitnessRegion(model, options);
+  const Eigen::Vector3d region_lo = region.lo_mm;
+  const Eigen::Vector3d region_hi = region.hi_mm;
 
   // The scan, copied in a spatial order; `coarse` lists the positions (in that copy) of the
   // stride subset of the input order.
@@ -334,7 +340,14 @@ IcpResult alignScanToModel(const RegistrationModel& model,
     }
     // Gauss-Newton step; a tiny Levenberg damping keeps exactly singular systems (a plane) finite.
     const double damping = 1e-12 * std::max(acc.H.diagonal().maxCoeff(), 1e-300);
-    const Vector6d xi = -(acc.H + damping * Matrix6d::Identity()).ldlt().solve(acc.b);
+    Matrix6d H = acc.H + damping * Matrix6d::Identity();
+    if (options.free_rotation) {
+      // A stiff spring against the free rotation about its axis: the step stays orthogonal to it.
+      Vector6d f;
+      f << options.free_axis_model, options.free_axis_model.cross(c - options.free_point_model_mm);
+      H += acc.H.diagonal().maxCoeff() * f * f.transpose() / f.squaredNorm();
+    }
+    const Vector6d xi = -H.ldlt().solve(acc.b);
     if (!xi.allFinite()) {
       result.T_model_scan = T;
       result.reason = "the normal equations could not be solved (non-finite step)";
@@ -411,12 +424,30 @@ IcpResult alignScanToModel(const RegistrationModel& model,
     const double L = std::sqrt(std::max(radius2, 1e-300));
     H_m.topRows<3>() /= L;
     H_m.leftCols<3>() /= L;
-    const Eigen::SelfAdjointEigenSolver<Matrix6d> eig(H_m);
-    const double lmax = eig.eigenvalues()(5);
-    const double lmin = std::max(eig.eigenvalues()(0), 0.0);
-    result.condition_ratio = lmax > 0.0 ? lmin / lmax : 0.0;
-    result.weak_share = lmin / static_cast<double>(last.gated);
-    result.weak_direction = eig.eigenvectors().col(0);
+    if (options.free_rotation) {
+      // The free rotation in these scaled coordinates about the centroid c + m; the analysis on
+      // the 5 motions orthogonal to it.
+      const Eigen::Vector3d& a = options.free_axis_model;
+      Vector6d f;
+      f << L * a, a.cross(c + m - options.free_point_model_mm);
+      const Eigen::HouseholderQR<Vector6d> qr(f);
+      const Matrix6d Q_full = qr.householderQ();
+      const Eigen::Matrix<double, 6, 5> Q = Q_full.rightCols<5>();
+      const Eigen::Matrix<double, 5, 5> H5 = Q.transpose() * H_m * Q;
+      const Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 5, 5>> eig(H5);
+      const double lmax = eig.eigenvalues()(4);
+      const double lmin = std::max(eig.eigenvalues()(0), 0.0);
+      result.condition_ratio = lmax > 0.0 ? lmin / lmax : 0.0;
+      result.weak_share = lmin / static_cast<double>(last.gated);
+      result.weak_direction = Q * eig.eigenvectors().col(0);
+    } else {
+      const Eigen::SelfAdjointEigenSolver<Matrix6d> eig(H_m);
+      const double lmax = eig.eigenvalues()(5);
+      const double lmin = std::max(eig.eigenvalues()(0), 0.0);
+      result.condition_ratio = lmax > 0.0 ? lmin / lmax : 0.0;
+      result.weak_share = lmin / static_cast<double>(last.gated);
+      result.weak_direction = eig.eigenvectors().col(0);
+    }
   }
 
   std::ostringstream why;

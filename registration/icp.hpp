@@ -64,6 +64,12 @@ struct IcpOptions {
   double min_weak_share = 2e-3;
   double max_inlier_rmse_mm = 1.0;
   Execution execution = Execution::kParallel;
+  /// A rotation that leaves the model unchanged (a cylinder's axis, ModelSymmetry::axial): the
+  /// steps do not move along it and the conditioning and weak-direction tests leave it out (the
+  /// pose is a measurement up to it). Set by the caller from the model, not by configuration.
+  bool free_rotation = false;
+  Eigen::Vector3d free_axis_model = Eigen::Vector3d::UnitZ();        ///< unit
+  Eigen::Vector3d free_point_model_mm = Eigen::Vector3d::Zero();     ///< on the axis
 };
 
 struct IcpResult {
@@ -89,7 +95,8 @@ struct IcpResult {
   double condition_ratio = 0.0;
   /// Smallest eigenvalue of that scaled information / the gated point count, and its
   /// eigenvector [omega (rad, scaled by the radius), v (mm)] about the inliers' centroid, in the
-  /// model frame: the least constrained motion of the pose.
+  /// model frame: the least constrained motion of the pose. With a free rotation both (and
+  /// condition_ratio) are taken over the motions orthogonal to it.
   double weak_share = 0.0;
   Eigen::Matrix<double, 6, 1> weak_direction = Eigen::Matrix<double, 6, 1>::Zero();
   /// sum_i w_i J_i^T J_i at the result for xi = [omega (rad), v (mm)], the left perturbation
@@ -98,6 +105,18 @@ struct IcpResult {
   Eigen::Matrix<double, 6, 6> information = Eigen::Matrix<double, 6, 6>::Zero();
   std::string reason;  ///< empty when registered
 };
+
+/// The model's bounding region of the fitness (model frame): its bounding box grown by
+/// IcpOptions::region_margin_mm (0: 5 % of its diagonal, at least inlier_distance_mm).
+struct FitnessRegion {
+  Eigen::Vector3d lo_mm = Eigen::Vector3d::Zero();
+  Eigen::Vector3d hi_mm = Eigen::Vector3d::Zero();
+  bool contains(const Eigen::Vector3d& p_model_mm) const {
+    return (p_model_mm.array() >= lo_mm.array()).all() &&
+           (p_model_mm.array() <= hi_mm.array()).all();
+  }
+};
+FitnessRegion fitnessRegion(const RegistrationModel& model, const IcpOptions& options);
 
 /// Registers the scan to the model starting from T_model_scan_guess. Never fails silently: a
 /// result that is not `registered` carries the reason (non-finite scan points, too few

@@ -19,6 +19,10 @@ constexpr std::array<Choice<PlaneSource>, 2> kPlaneSources = {{
     {"auto", PlaneSource::kAuto},
     {"given", PlaneSource::kGiven},
 }};
+constexpr std::array<Choice<SymmetrySource>, 2> kSymmetrySources = {{
+    {"auto", SymmetrySource::kAuto},
+    {"none", SymmetrySource::kNone},
+}};
 constexpr std::array<Choice<registration::Execution>, 2> kExecutions = {{
     {"serial", registration::Execution::kSerial},
     {"parallel", registration::Execution::kParallel},
@@ -87,6 +91,9 @@ void visit(V& v, RegistrationConfig& c) {
   v.real("min_above_share", s.min_above_share, 0.0, 1.0);
   v.integer("max_planes", s.max_planes, 1, 20);
   v.integer("sample_points", s.sample_points, 100, 10'000'000);
+
+  v.section("symmetry");
+  v.choice("source", c.symmetry, kSymmetrySources);
 }
 
 std::vector<ConfigEntry> entriesOf(RegistrationConfig c) {

@@ -9,6 +9,7 @@
 ///   icp:               registration::IcpOptions; also used as global_alignment.icp
 ///   global_alignment:  registration::GlobalAlignmentOptions without its icp member
 ///   support:           apps::SupportPlaneOptions (the support plane removed before registering)
+///   symmetry:          source: auto (detected from the model) or none
 
 #include <filesystem>
 #include <string>
@@ -31,6 +32,8 @@ struct RegistrationConfig {
   registration::GlobalAlignmentOptions global_alignment;
   /// `plane: given` sets plane_given; normal_x/y/z and offset_mm are plane_base.
   SupportPlaneOptions support;
+  /// `symmetry: {source: auto | none}`: the model's symmetry detected or ignored.
+  SymmetrySource symmetry = SymmetrySource::kAuto;
 };
 
 /// Reads a registration.yaml over the defaults. Throws InputError (file, line, key, reason).

@@ -18,6 +18,7 @@
 #include "pipeline/frame_pipeline.hpp"
 #include "pipeline/point_cloud.hpp"
 #include "registration/mesh.hpp"
+#include "registration/model_symmetry.hpp"
 #include "sim/part_models.hpp"
 #include "sim/random.hpp"
 
@@ -116,8 +117,10 @@ std::vector<SceneKind> standardSceneKinds() {
 
   s = {};
   s.part = sim::PartKind::kCylinder;
-  add("cylinder", "cylinder: symmetric, its rotation about its axis is free (must be refused)",
-      s, false);
+  add("cylinder",
+      "cylinder: symmetric, its pose is measured up to the rotation about its axis (named as the "
+      "free axis)",
+      s, true);
   return kinds;
 }
 
@@ -186,8 +189,11 @@ SceneExperimentResult runSceneExperiment(const sim::Scenario& scenario,
       t.weak_share = m.icp.weak_share;
       t.condition_ratio = m.icp.condition_ratio;
       t.runner_up = m.runner_up_fitness;
+      t.symmetry = m.symmetry.name();
       if (m.registered) {
-        const PoseDifference d = poseDifference(m.T_base_object, t.T_base_object_true);
+        // Against the truth up to the part's symmetry (the same as poseDifference without one).
+        const registration::SymmetricDifference d = registration::differenceUpToSymmetry(
+            m.symmetry, m.T_base_object, t.T_base_object_true, Eigen::Vector3d::Zero());
         t.translation_error_mm = d.translation_mm;
         t.rotation_error_rad = d.rotation_rad;
         t.wrong = !kind.scene.part_present ||
@@ -300,7 +306,8 @@ std::string sceneExperimentJson(const SceneExperimentResult& r) {
       << "\", \"pose\": " << t.pose
       << ", \"platform_angle_deg\": " << radToDeg(t.platform_angle_rad)
       << ", \"registered\": " << (t.registered ? "true" : "false")
-      << ", \"wrong\": " << (t.wrong ? "true" : "false");
+      << ", \"wrong\": " << (t.wrong ? "true" : "false")
+      << ", \"symmetry\": \"" << t.symmetry << "\"";
     if (t.registered) {
       j << ", \"translation_error_mm\": " << t.translation_error_mm
         << ", \"rotation_error_deg\": " << radToDeg(t.rotation_error_rad);

@@ -2,7 +2,8 @@
 /// Pose measurement in real scenes (`lscan experiment pose --scenes`): a set of scene kinds of the
 /// twin (sim/scan_scene.hpp) -- supports seen on some sides only, sweeps that start or end on the
 /// part, clamps touching it, a neighbour beside it, the part partly beyond the laser line, and
-/// scenes that must be refused (nothing but clutter, too little of the part, a symmetric part) --
+/// a symmetric part measured up to its symmetry, and scenes that must be refused (nothing but
+/// clutter, too little of the part) --
 /// each swept at several platform angles and seeds, rendered in memory, run through the frame
 /// pipeline and measured by apps::PoseMeasurer with no guess, then compared with the truth.
 ///
@@ -31,7 +32,7 @@ struct SceneKind {
   bool must_register = true;
 };
 
-/// The standard set (at least 6 kinds that must register and 3 that must be refused).
+/// The standard set (at least 6 kinds that must register and 2 that must be refused).
 std::vector<SceneKind> standardSceneKinds();
 
 struct SceneExperimentOptions {
@@ -52,7 +53,10 @@ struct SceneTrial {
   bool registered = false;
   bool wrong = false;
   std::string reason;  ///< why not registered
-  double translation_error_mm = 0.0, rotation_error_rad = 0.0;  ///< when registered
+  /// When registered, against the truth up to the part's symmetry (axial: the axis' point and
+  /// direction).
+  double translation_error_mm = 0.0, rotation_error_rad = 0.0;
+  std::string symmetry = "none";  ///< the model's (registration::ModelSymmetry::name)
   double fitness = 0.0, coverage = 0.0, seen_share = 0.0;
   double weak_share = 0.0, condition_ratio = 0.0, runner_up = 0.0;
   long cloud_points = 0;

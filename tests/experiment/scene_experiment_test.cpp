@@ -61,7 +61,7 @@ TEST(SceneExperiment, StandardSetHasTheKindsTheBarsNeed) {
   int must = 0, refuse = 0;
   for (const SceneKind& k : kinds) (k.must_register ? must : refuse)++;
   EXPECT_GE(must, 6);
-  EXPECT_GE(refuse, 3);
+  EXPECT_GE(refuse, 2);
   for (const char* name : {"platform", "belt-start-on-part", "pallet-edge", "clamps",
                            "neighbour", "cut-by-sweep", "line-end", "clutter-only", "sliver",
                            "cylinder"}) {
