@@ -245,3 +245,43 @@ TEST(SceneFitness, CoverageTellsTheRightPoseFromOneOverOtherSurfaces) {
 
 }  // namespace
 }  // namespace lscan::apps::scene_test
+
+namespace lscan::apps::scene_test {
+namespace {
+
+// A plain block has 4 equally good poses: the measurer detects that from the model, registers
+// it (no ambiguity among the equivalent poses) and reports the canonical one, which matches the
+// truth up to the symmetry; with the symmetry ignored the same scan is refused as ambiguous.
+TEST(SceneSymmetry, PlainBlockIsMeasuredUpToItsSymmetry) {
+  const registration::TriangleMesh block = registration::test::makeBox(70, 45, 30);
+  const PoseMeasurer measurer(block, "block.stl");
+  ASSERT_EQ(measurer.symmetry().order(), 4);
+  PoseMeasurementOptions ignore;
+  ignore.symmetry = SymmetrySource::kNone;
+  const PoseMeasurer plain(block, "block.stl", ignore);
+  EXPECT_TRUE(plain.symmetry().none());
+  for (int k = 0; k < 2; ++k) {
+    const Eigen::Isometry3d truth = test::platformPose(0.3 + 1.7 * k);
+    const test::Scene scene = test::sceneOnPlatform(block, truth, 30000, 30000, 90, 0.03,
+                                                    61 + static_cast<std::uint64_t>(k));
+    const PoseMeasurement m = measurer.measure(scene.points_base_mm, kViewpoint);
+    ASSERT_TRUE(m.registered) << m.reason;
+    EXPECT_EQ(m.symmetry.name(), "discrete");
+    const registration::SymmetricDifference d = registration::differenceUpToSymmetry(
+        m.symmetry, m.T_base_object, truth, Eigen::Vector3d::Zero());
+    // Not a wrong pose (1 mm / 0.5 deg): a plain block's turn about the vertical rests on its
+    // side walls, seen at grazing angles in this synthetic view (0.28 and 0.47 deg here).
+    EXPECT_LT(d.translation_mm, 0.5);
+    EXPECT_LT(d.rotation_rad / kDeg, 0.5);
+    // The canonical pose: no equivalent one has a rotation nearer the identity.
+    for (const Eigen::Isometry3d& S : m.symmetry.S_model_model) {
+      EXPECT_LE((m.T_base_object * S).linear().trace(), m.T_base_object.linear().trace() + 1e-9);
+    }
+    const PoseMeasurement refused = plain.measure(scene.points_base_mm, kViewpoint);
+    EXPECT_FALSE(refused.registered);
+    EXPECT_NE(refused.reason.find("ambiguous"), std::string::npos) << refused.reason;
+  }
+}
+
+}  // namespace
+}  // namespace lscan::apps::scene_test
