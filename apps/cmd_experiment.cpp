@@ -255,7 +255,8 @@ void registerExperimentCommand(CLI::App& app) {
   p->add_flag("-q,--quiet", pose->quiet, "no progress output");
   p->add_flag("--scenes", pose->scenes,
               "instead: the scene set (docs/twin.md, \"Scan scenes\"): parts on belts and "
-              "pallet edges, with clamps and neighbours, cut by the sweep or the laser line, and "
+              "pallet edges, with clamps and neighbours, cut by the sweep or the laser line, a "
+              "cylinder (measured up to its symmetry) and "
               "scenes that must be refused, each at --poses platform angles and seeds (sweep at "
               "--speed, default 100 mm/s); registered share, errors against truth and wrong "
               "poses (> 1 mm or 0.5 deg off yet registered: exit 1 if any)");
