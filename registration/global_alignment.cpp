@@ -355,20 +355,7 @@ GlobalAlignmentResult GlobalAligner::align(
     if (x.icp.registered != y.icp.registered) return x.icp.registered;
     return x.score > y.score;
   });
-  // Distinct poses that would themselves be accepted are compared with the best on the same
-  // scan points: those in either pose's fitness region (each pose's fitness counts its own
-  // region only, so a pose that leaves part of the scan outside its region -- a box turned
-  // upside down, its step and boss beyond it -- would look as fit as the best). A difference
-  // counts only beyond the margin plus the share the best itself leaves unexplained: when the
-  // best does not explain the scan either (another object), nearly as good is ambiguous.
-  const FitnessRegion region = fitnessRegion(model_, options_.icp);
-  const auto inBoth = [&](const Eigen::Isometry3d& T_a, const Eigen::Isometry3d& T_b) {
-    int both = 0;
-    for (const Eigen::Vector3d& p : subset) both += region.contains(T_a * p) && region.contains(T_b * p);
-    return both;
-  };
-  double runner_up_plain = 0.0;  // its fitness over both regions
-  double best_plain = 0.0;       // the best's over the same points
+  double runner_up_plain = 0.0;  // fitness of the best acceptable distinct pose
   for (size_t k = 1; k < screened.size(); ++k) {
     if (!screened[k].icp.converged) continue;
     const SymmetricDifference d = differenceUpToSymmetry(
@@ -379,15 +366,7 @@ GlobalAlignmentResult GlobalAligner::align(
     // A distinct pose that would itself be accepted (it covers what it should) and puts as
     // much of the scan on the model.
     if (screened[k].coverage >= options_.min_coverage) {
-      const IcpResult& b = screened.front().icp;
-      const IcpResult& r = screened[k].icp;
-      const int both = inBoth(b.T_model_scan, r.T_model_scan);
-      const double near = std::max(1, b.region_count + r.region_count - both);
-      const double fit_r = r.inlier_count / near, fit_b = b.inlier_count / near;
-      if (fit_r - fit_b > runner_up_plain - best_plain) {
-        runner_up_plain = fit_r;
-        best_plain = fit_b;
-      }
+      runner_up_plain = std::max(runner_up_plain, screened[k].icp.fitness);
     }
   }
   result.best_score = screened.front().score;
@@ -420,12 +399,12 @@ GlobalAlignmentResult GlobalAligner::align(
     result.icp.reason = "ambiguous: a different pose fits almost as well (score " +
                         std::to_string(result.runner_up_fitness) + " vs " +
                         std::to_string(result.best_score) + ", fitness x coverage)";
-  } else if (result.icp.registered && runner_up_plain > 0.0 &&
-             runner_up_plain > best_plain - options_.min_fitness_margin - (1.0 - best_plain)) {
+  } else if (result.icp.registered &&
+             runner_up_plain > screened.front().icp.fitness - options_.min_fitness_margin) {
     result.icp.registered = false;
     result.icp.reason = "ambiguous: a different pose that covers the scan as well fits almost as "
                         "well (fitness " + std::to_string(runner_up_plain) + " vs " +
-                        std::to_string(best_plain) + " over the scan points near either pose)";
+                        std::to_string(screened.front().icp.fitness) + ")";
   }
   return result;
 }
