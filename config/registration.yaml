@@ -79,3 +79,7 @@ covariance:                   # registration/pose_covariance.hpp: the robot's re
   robot_drift_period_s: 0     # [0, 1e6] correlation cos(2 pi dt / period); 0: common to a sweep
   robot_jitter_mm: 0          # [0, 100] 1-sigma per axis, independent between frames
   robot_jitter_deg: 0         # [0, 10]
+symmetry:                     # registration/model_symmetry.hpp: a part with a symmetry (a
+                              # cylinder, a plain block) has a family of equally good poses
+  source: auto                # auto: detected from the model; the pose is reported up to it
+                              # (lscan pose --json: symmetry, free_axis_base); none: ignored

@@ -18,6 +18,7 @@ target_sources(lscan_registration PRIVATE
   global_alignment.cpp
   pose_covariance.cpp
   view_coverage.cpp
+  model_symmetry.cpp
   relative_pose.cpp
 )
 target_include_directories(lscan_registration PUBLIC ${PROJECT_SOURCE_DIR})

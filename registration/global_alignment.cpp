@@ -318,7 +318,13 @@ GlobalAlignmentResult GlobalAligner::align(
   std::vector<Eigen::Vector3d> subset;
   const size_t stride = std::max<size_t>(1, points_scan_mm.size() / 3000);
   for (size_t i = 0; i < points_scan_mm.size(); i += stride) subset.push_back(points_scan_mm[i]);
-  IcpOptions quick = options_.icp;
+  IcpOptions final_icp = options_.icp;
+  if (options_.symmetry.axial) {
+    final_icp.free_rotation = true;
+    final_icp.free_axis_model = options_.symmetry.axis_model;
+    final_icp.free_point_model_mm = options_.symmetry.point_model_mm;
+  }
+  IcpOptions quick = final_icp;
   quick.max_iterations = std::min(quick.max_iterations, 30);
   quick.translation_tolerance_mm = std::max(quick.translation_tolerance_mm, 1e-3);
   quick.rotation_tolerance_rad = std::max(quick.rotation_tolerance_rad, 1e-5);
@@ -352,9 +358,10 @@ GlobalAlignmentResult GlobalAligner::align(
   double runner_up_plain = 0.0;  // fitness of the best acceptable distinct pose
   for (size_t k = 1; k < screened.size(); ++k) {
     if (!screened[k].icp.converged) continue;
-    if (samePose(screened[k].icp.T_model_scan, screened.front().icp.T_model_scan, model_centre,
-                 2.0, 2.0 * std::numbers::pi / 180.0))
-      continue;
+    const SymmetricDifference d = differenceUpToSymmetry(
+        options_.symmetry, screened[k].icp.T_model_scan.inverse(),
+        screened.front().icp.T_model_scan.inverse(), model_centre);
+    if (d.translation_mm < 2.0 && d.rotation_rad < 2.0 * std::numbers::pi / 180.0) continue;
     result.runner_up_fitness = std::max(result.runner_up_fitness, screened[k].score);
     // A distinct pose that would itself be accepted (it covers what it should) and puts as
     // much of the scan on the model.
@@ -366,7 +373,7 @@ GlobalAlignmentResult GlobalAligner::align(
   result.search_ns = since(start);
   const auto refine_start = std::chrono::steady_clock::now();
   result.icp =
-      alignScanToModel(model_, points_scan_mm, screened.front().icp.T_model_scan, options_.icp);
+      alignScanToModel(model_, points_scan_mm, screened.front().icp.T_model_scan, final_icp);
   result.coverage = viewCoverage(model_, result.icp.T_model_scan, points_scan_mm, *footprint);
   result.refine_ns = since(refine_start);
   if (result.icp.registered && result.icp.fitness < options_.min_fitness) {

@@ -19,6 +19,10 @@ constexpr std::array<Choice<PlaneSource>, 2> kPlaneSources = {{
     {"auto", PlaneSource::kAuto},
     {"given", PlaneSource::kGiven},
 }};
+constexpr std::array<Choice<SymmetrySource>, 2> kSymmetrySources = {{
+    {"auto", SymmetrySource::kAuto},
+    {"none", SymmetrySource::kNone},
+}};
 constexpr std::array<Choice<registration::Execution>, 2> kExecutions = {{
     {"serial", registration::Execution::kSerial},
     {"parallel", registration::Execution::kParallel},
@@ -95,6 +99,8 @@ void visit(V& v, RegistrationConfig& c) {
   v.real("robot_drift_period_s", n.drift_period_s, 0.0, 1e6);
   v.real("robot_jitter_mm", n.jitter_translation_sigma_mm, 0.0, 100.0);
   v.degrees("robot_jitter_deg", n.jitter_rotation_sigma_rad, 0.0, 10.0);
+  v.section("symmetry");
+  v.choice("source", c.symmetry, kSymmetrySources);
 }
 
 std::vector<ConfigEntry> entriesOf(RegistrationConfig c) {

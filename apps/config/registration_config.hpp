@@ -11,6 +11,7 @@
 ///   support:           apps::SupportPlaneOptions (the support plane removed before registering)
 ///   covariance:        registration::RobotPoseNoise (the robot's pose noise in each measured
 ///                      pose's covariance, registration/pose_covariance.hpp)
+///   symmetry:          source: auto (detected from the model) or none
 
 #include <filesystem>
 #include <string>
@@ -37,6 +38,8 @@ struct RegistrationConfig {
   /// The robot's reported-pose error in the pose covariance; the default is the joint
   /// refinement's stated robot accuracy (0.05 mm, 0.005 deg per axis) common to the sweep.
   registration::RobotPoseNoise robot_noise{0.05, 8.726646259971648e-05, 0.0, 0.0, 0.0};
+  /// `symmetry: {source: auto | none}`: the model's symmetry detected or ignored.
+  SymmetrySource symmetry = SymmetrySource::kAuto;
 };
 
 /// Reads a registration.yaml over the defaults. Throws InputError (file, line, key, reason).
