@@ -251,7 +251,8 @@ void printText(const pipeline::CalibrationStageResult& r, const calib::Calibrati
                 << " deg (" << formatFixed(radToDeg(sg.plane_normal_rad), 4) << ")\n";
       const char* axes = "xyz";
       for (int a = 0; a < 3; ++a) {
-        std::cout << "  " << he_name << " t" << axes[a] << " [mm] " << formatFixed(t0[a], 3) << " -> "
+        std::cout << "  " << he_name << " t" << axes[a] << " [mm] " << formatFixed(t0[a], 3)
+                  << " -> "
                   << formatFixed(t1[a], 3) << " (" << formatFixed(sg.T_end_cam_translation_mm[a], 3)
                   << ")\n";
       }

@@ -36,9 +36,10 @@ ScanToCloudResult scanToCloud(const calib::LoadedSensorModel& model,
   result.cloud_filter = pipeline::filterCloud(result.cloud, cloud_filter);
   for (const calib::RobotSample& s : recording.robot) {
     // A fixed sensor: the camera in the cloud's (flange) frame at each sample.
-    result.mean_camera_base_mm += model.model.mount == calib::Mount::kEyeToHand
-                                      ? (s.T_base_end.inverse() * model.model.T_base_cam).translation()
-                                      : (s.T_base_end * model.model.T_end_cam).translation();
+    const Eigen::Isometry3d T_cloud_cam = model.model.mount == calib::Mount::kEyeToHand
+                                              ? s.T_base_end.inverse() * model.model.T_base_cam
+                                              : s.T_base_end * model.model.T_end_cam;
+    result.mean_camera_base_mm += T_cloud_cam.translation();
   }
   if (!recording.robot.empty()) {
     result.mean_camera_base_mm /= static_cast<double>(recording.robot.size());

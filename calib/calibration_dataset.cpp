@@ -340,7 +340,9 @@ void writeCalibrationDataset(const CalibrationDataset& dataset) {
                       std::any_of(dataset.captures.begin(), dataset.captures.end(),
                                   [](const Capture& c) { return c.singleImage(); });
   if (dataset.laser_in_board_image) yaml += "laser_in_board_image: true\n";
-  if (dataset.mount != Mount::kEyeInHand) yaml += "mount: " + std::string(mountName(dataset.mount)) + "\n";
+  if (dataset.mount != Mount::kEyeInHand) {
+    yaml += "mount: " + std::string(mountName(dataset.mount)) + "\n";
+  }
   if (single) yaml += "laser_colour: " + std::string(laserColourName(dataset.laser_colour)) + "\n";
   yaml += "image_width: " + std::to_string(dataset.image_width) + "\n";
   yaml += "image_height: " + std::to_string(dataset.image_height) + "\n";

@@ -96,7 +96,8 @@ EyeToHandResult calibrateEyeToHand(const std::vector<EyeToHandView>& views,
                  countDistinctRotations(poses, options.hand_eye.min_pair_rotation_rad));
   }
   if (result.distinct_rotations < 3) {
-    result.reason = "eye_to_hand needs at least 3 distinct robot rotations of the board (at least " +
+    result.reason =
+        "eye_to_hand needs at least 3 distinct robot rotations of the board (at least " +
                     fmt(options.hand_eye.min_pair_rotation_rad * kRadToDeg, 1) +
                     " deg apart), have " + std::to_string(result.distinct_rotations) + " in " +
                     std::to_string(views.size()) +
@@ -125,7 +126,8 @@ EyeToHandResult calibrateEyeToHand(const std::vector<EyeToHandView>& views,
     const double d = angleOf(A.linear()) - angleOf(B.linear());
     sum_sq += d * d;
   }
-  const double pairs = static_cast<double>(std::max<std::size_t>(1, result.solve.pairs_used.size()));
+  const double pairs =
+      static_cast<double>(std::max<std::size_t>(1, result.solve.pairs_used.size()));
   result.rotation_noise_rad = std::sqrt(sum_sq / pairs);
 
   const HandEyeResult alternative = solveWellConditioned(as_given, options.hand_eye);

@@ -202,7 +202,8 @@ JointRefinementResult refineJointly(const JointRefinementInput& input,
       }
       for (const Eigen::Vector2d& uv : v.stripe_px) {
         if (posed[i]) {
-          auto* cost = autoDiffCost(StripePosed{uv, *v.T_base_end, skew, 1.0 / stripe_sigma, fixed});
+          auto* cost =
+              autoDiffCost(StripePosed{uv, *v.T_base_end, skew, 1.0 / stripe_sigma, fixed});
           problem->AddResidualBlock(cost, new ceres::HuberLoss(huber), b.intr.data(), b.dist.data(),
                                     b.ec.data(), b.bt[v.target].data(), b.dpose[i].data(),
                                     b.n.data(), b.d.data());
@@ -289,9 +290,9 @@ JointRefinementResult refineJointly(const JointRefinementInput& input,
         double res;
         bool ok;
         if (posed[i]) {
-          ok = StripePosed{uv, *v.T_base_end, skew, 1.0, fixed}(b.intr.data(), b.dist.data(), b.ec.data(),
-                                                         b.bt[v.target].data(), b.dpose[i].data(),
-                                                         b.n.data(), b.d.data(), &res);
+          ok = StripePosed{uv, *v.T_base_end, skew, 1.0, fixed}(
+              b.intr.data(), b.dist.data(), b.ec.data(), b.bt[v.target].data(), b.dpose[i].data(),
+              b.n.data(), b.d.data(), &res);
         } else {
           ok = StripeFree{uv, skew, 1.0}(b.intr.data(), b.dist.data(), b.ct[i].data(), b.n.data(),
                                          b.d.data(), &res);

@@ -327,7 +327,9 @@ CalibrationStageResult runCalibrationStage(const calib::CalibrationDataset& data
       }
       // The placement poses of the joint refinement are the board in the flange.
       for (const auto& [target, T] : result.eye_to_hand.T_end_board_by_target) {
-        if (posed_per_target[target] >= 2) result.T_base_target_by_placement.emplace_back(target, T);
+        if (posed_per_target[target] >= 2) {
+          result.T_base_target_by_placement.emplace_back(target, T);
+        }
       }
     } else {
       result.hand_eye_status.reason = result.eye_to_hand.reason;

@@ -253,8 +253,8 @@ SensorModel readSensorModelNodes(const cv::FileNode& root, const std::string& fi
   const char* other = fixed ? "T_end_cam" : "T_base_cam";
   if (!root[other].empty() && !root[other].isNone()) {
     throw InputError(file, 0, other,
-                     std::string("does not belong to a model with mount ") + mountName(model.mount) +
-                         " (which has " + key + ")");
+                     std::string("does not belong to a model with mount ") +
+                         mountName(model.mount) + " (which has " + key + ")");
   }
   const bool has_T = !root[key].empty() && !root[key].isNone();
   if (!has_T && !require.hand_eye) {

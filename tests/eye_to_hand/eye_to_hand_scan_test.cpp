@@ -70,15 +70,16 @@ TEST(EyeToHandScan, AFixedSensorOverAPartTheRobotCarriesGivesTheCloudInTheFlange
   // The twin's eye-in-hand sweep in its scene frame W: the part still, the camera moving.
   const sim::ScanPlan plan = sim::planScan(s, spec, 1, 80);
   ASSERT_TRUE(plan.valid) << plan.reason;
-  const sim::SceneLayout layout =
-      sim::layoutScene(s, sim::ScanScene{}, plan.T_base_platform, degToRad(spec.platform_angle_deg));
+  const sim::SceneLayout layout = sim::layoutScene(s, sim::ScanScene{}, plan.T_base_platform,
+                                                   degToRad(spec.platform_angle_deg));
   const sim::Mesh part = sim::partMesh(sim::PartKind::kPrism);
   sim::Mesh part_W = part;  // the part alone (no platform: the robot holds it)
   for (Eigen::Vector3d& v : part_W.vertices_mm) v = layout.T_base_object * v;
   const sim::ScanRenderer renderer(s, spec, part_W, 0.0);
   auto T_W_cam = [&](std::int64_t t_ns) {
     Eigen::Isometry3d T = plan.T_base_cam_start;
-    T.translation() += plan.velocity_base_mm_s * (1e-9 * static_cast<double>(t_ns - plan.t_start_ns));
+    const double dt_s = 1e-9 * static_cast<double>(t_ns - plan.t_start_ns);
+    T.translation() += plan.velocity_base_mm_s * dt_s;
     return T;
   };
   // Kinematically the same: the camera fixed at its start pose in the cell, the whole part moving
