@@ -86,7 +86,8 @@ TEST(PartLog, WritesTheDocumentedSchemaInWalModeAndReadsAPartBack) {
             "1|cell-a|1|7|ok|55.25|-31.7|/clouds/run1_part7.ply\n"
             "2|cell-a|1|8|not_registered|||\n");
   EXPECT_EQ(sqlite(db, "SELECT run, kind, detail FROM events ORDER BY seq;"),
-            "1|line_start|start\n2|line_start|start again\n");
+            // Run 1 has no line_stop: the second start says it ended without stopping.
+            "1|line_start|start\n2|line_start|start again, previous_run_ended: killed\n");
   // Every field back as written.
   const PartLog log(db, PartLog::Access::kReadOnly);
   const std::vector<PartRecord> parts = log.parts({});
