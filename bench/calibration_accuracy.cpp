@@ -1,15 +1,24 @@
-// Accuracy, honesty and speed of lscan's calibration (issue 4) on the digital twin, against a
-// plain OpenCV implementation of the paper's method on the same datasets.
+// Accuracy, honesty and speed of lscan's calibration (issues 4 and 17) on the digital twin,
+// against a plain OpenCV implementation of the paper's method on the same datasets.
 //
 // Per seed: the twin renders the paper's calibration dataset (16 images, section III-E) into a
 // temporary directory; lscan calibrates it (closed form and joint refinement, timed from decoding
-// the images to the refined model); the baseline takes the same stripe pixels and does what the
-// paper does with plain OpenCV:
-//   camera:    cv::findChessboardCornersSB (full resolution, default flags) in the same views,
-//              then cv::calibrateCamera (5-term distortion, default flags) on those corners;
+// the images to the refined model); the baseline reads the same image files itself (cv::imread)
+// and does what the paper does with plain OpenCV, sharing nothing with lscan but the view list
+// and, for chessboards, the numbering of the corners (each OpenCV corner takes the index of the
+// nearest lscan corner, so that a placement's target frame agrees across its views; positions are
+// OpenCV's):
+//   camera:    cv::findChessboardCornersSB (full resolution, default flags) or, for ChArUco
+//              boards, cv::aruco::detectMarkers + interpolateCornersCharuco, on the views lscan
+//              calibrated (a view OpenCV misses is left out), then cv::calibrateCamera (5-term
+//              distortion, default flags);
+//   stripe:    a classic threshold centroid per column of the laser image (the column's maximum,
+//              the run of pixels above half of it, weights I - half; runs over 15 px rejected),
+//              only inside the convex hull of OpenCV's corners;
 //   plane:     stripe pixels undistorted (cv::undistortPoints), put on each board plane by the
 //              baseline's own extrinsics (eqs. 8-10), then eq. (14): z = l1 x + l2 y + l3 by
-//              ordinary least squares (cv::solve, normal equations);
+//              ordinary least squares (cv::solve, normal equations), refit twice without the
+//              points beyond 3 robust sigmas;
 //   hand-eye:  cv::calibrateHandEye, CALIB_HAND_EYE_TSAI, on every view of the placement seen
 //              from several robot poses.
 // Then it prints per parameter the median error against truth.yaml, the 2-sigma coverage of the
@@ -18,12 +27,24 @@
 //   calibration_accuracy [--seeds N] [--first-seed S] [--threads T] [--fix-k3 0|1]
 //                        [--robot-prior 0|1] [--known-intrinsics] [--only-target ID] [--json]
 //                        [--keep DIR] [--scenario FILE]
+//   calibration_accuracy --matrix [--scenarios A,B,...] [--seeds N] [--json] ...
+//   calibration_accuracy --floor [--seeds N] [--json]
+//   calibration_accuracy --advice K [--seeds N] [--json]
 // --known-intrinsics hands the twin's true camera to the stage as known intrinsics (what
 // `lscan calibrate --camera truth.yaml` does); --only-target ID keeps the views of one target
 // placement (e.g. 4: the paper's step 2 alone, six robot poses of one placement).
 // --scenario renders the datasets from a scenario YAML (config/scenario-paper.yaml's keys) instead
 // of the built-in twin, e.g. bench/scenario-exact-images.yaml: image noise off, robot noise kept,
 // which measures how far the robot's pose error alone limits the hand-eye estimate.
+// --matrix runs the scenario matrix (matrixScenarios below: one factor at a time from the paper's
+// rig, or from --scenario, plus two combined worst cases; 10 seeds each unless --seeds) and prints
+// per scenario lscan's and the baseline's medians side by side, their ratio and the 2-sigma
+// coverage; the bar is lscan <= baseline on every parameter and coverage >= 90 % everywhere.
+// --floor compares the refined hand-eye translation error's median (20 seeds unless --seeds) with
+// the median the refinement's own stated 1-sigma implies (bar: within 10 %). --advice K adds, K
+// times, the pose the pose-set check suggests to the twin's procedure (rendered by the twin) and
+// calibrates again (10 seeds unless --seeds; bar: the hand-eye translation error's median cut by
+// at least 30 %). Exit code 0 only when the bars hold; progress goes to stderr.
 #include <tbb/global_control.h>
 #include <sys/resource.h>
 #include <unistd.h>

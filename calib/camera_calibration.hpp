@@ -79,7 +79,7 @@ namespace lscan::calib {
 ///    subpix_max_half_window_px.
 /// With the old fixed 1.5 px pre-smoothing (the twin's blur 0.7 px), 20 twin datasets gave an RMS
 /// corner error per axis of 0.020 px unsmoothed, 0.013 px at sigma 1 px, 0.012 px at 1.5 and 2 px;
-/// plain full-resolution SB 0.024 px. tests/calibration/derived_constants_test.cpp checks the
+/// plain full-resolution SB 0.024 px. tests/derived/derived_constants_test.cpp checks the
 /// derived settings on three blur levels against the rendered truth.
 struct BoardDetectionOptions {
   bool use_sector_based = true;  ///< cv::findChessboardCornersSB first (chessboards)
