@@ -256,6 +256,15 @@ void writeIndex(const PaperExperimentResult& r, const PaperExperimentOptions& o,
   page.image("registered_cloud.png", "registered cloud",
              "Position 0: the scan (green near the model, red 0.5 mm or more away) over the CAD "
              "model, both in the object frame.");
+  {
+    std::ostringstream coverage;
+    printCoverageTable(r.pose.coverage, coverage);
+    page.paragraph(
+        "Each measured pose's stated 1-sigma (docs/conventions.md, \"Pose covariance\") against "
+        "the truth: the share of positions with the true pose within 2 sigma, per axis (the "
+        "bench over several parts: lscan experiment pose --coverage).");
+    page.preformatted(coverage.str());
+  }
   page.heading("Files");
   std::vector<std::string> items;
   for (const fs::path& f : files) items.push_back(f.string());
