@@ -269,7 +269,8 @@ TEST(RobotLink, TheLineStreamEmulatorOverTcpAndUdpInEveryPoseFormatAndUnit) {
     if (!c.udp) {
       EXPECT_EQ(server.clients(), 1);
     }
-    EXPECT_GE(server.linesSent(), 120);
+    // The server counts a line after sending it: the count may trail the client by one.
+    EXPECT_TRUE(waitFor([&] { return server.linesSent() >= 120; })) << server.linesSent();
   }
 }
 
