@@ -18,23 +18,6 @@ std::string fmt(double v, int precision) {
   return buf;
 }
 
-/// Mean of rigid transforms: translations averaged, rotations by the normalised quaternion sum.
-Eigen::Isometry3d meanPose(const std::vector<Eigen::Isometry3d>& poses) {
-  Eigen::Vector3d t = Eigen::Vector3d::Zero();
-  Eigen::Vector4d q_sum = Eigen::Vector4d::Zero();
-  const Eigen::Quaterniond q0(poses.front().linear());
-  for (const Eigen::Isometry3d& T : poses) {
-    t += T.translation();
-    Eigen::Quaterniond q(T.linear());
-    if (q.dot(q0) < 0) q.coeffs() = -q.coeffs();
-    q_sum += q.coeffs();
-  }
-  Eigen::Isometry3d mean = Eigen::Isometry3d::Identity();
-  mean.translation() = t / static_cast<double>(poses.size());
-  mean.linear() = Eigen::Quaterniond(q_sum.normalized()).toRotationMatrix();
-  return mean;
-}
-
 /// calibrateHandEye on the views with the camera frame turned by Q: T_cam_target_i -> Q^-1 *
 /// T_cam_target_i turns B into Q^-1 B Q, whose solution is X Q (A X Q = X Q Q^-1 B Q); X Q is
 /// returned as X again. Residual angles and translations are those of X (conjugation keeps them).

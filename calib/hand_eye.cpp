@@ -350,4 +350,20 @@ HandEyeResult calibrateHandEye(const std::vector<HandEyeView>& views,
   return result;
 }
 
+Eigen::Isometry3d meanPose(const std::vector<Eigen::Isometry3d>& poses) {
+  Eigen::Vector3d t = Eigen::Vector3d::Zero();
+  Eigen::Vector4d q_sum = Eigen::Vector4d::Zero();
+  const Eigen::Quaterniond q0(poses.front().linear());
+  for (const auto& T : poses) {
+    t += T.translation();
+    Eigen::Quaterniond q(T.linear());
+    if (q.dot(q0) < 0) q.coeffs() = -q.coeffs();
+    q_sum += q.coeffs();
+  }
+  Eigen::Isometry3d mean = Eigen::Isometry3d::Identity();
+  mean.translation() = t / static_cast<double>(poses.size());
+  mean.linear() = Eigen::Quaterniond(q_sum.normalized()).toRotationMatrix();
+  return mean;
+}
+
 }  // namespace lscan::calib

@@ -75,6 +75,10 @@ struct HandEyeResult {
   double max_translation_mm = 0.0;
 };
 
+/// Mean of rigid transforms (at least one): translations averaged, rotations by the normalised
+/// quaternion sum (the chordal L2 mean; exact for identical rotations, accurate for small spreads).
+Eigen::Isometry3d meanPose(const std::vector<Eigen::Isometry3d>& poses);
+
 /// Solves A X = X B for X = T_end_cam with the selected method. Never throws on degenerate
 /// input: the result says what is missing.
 HandEyeResult calibrateHandEye(const std::vector<HandEyeView>& views,

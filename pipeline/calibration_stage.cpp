@@ -34,24 +34,6 @@ void checkSize(const GrayImage& image, const calib::CalibrationDataset& dataset,
                        std::to_string(dataset.image_height));
 }
 
-/// Mean of rigid transforms: translations averaged, rotations by the normalised quaternion sum
-/// (the chordal L2 mean; exact for identical rotations, accurate for small spreads).
-Eigen::Isometry3d meanPose(const std::vector<Eigen::Isometry3d>& poses) {
-  Eigen::Vector3d t = Eigen::Vector3d::Zero();
-  Eigen::Vector4d q_sum = Eigen::Vector4d::Zero();
-  const Eigen::Quaterniond q0(poses.front().linear());
-  for (const auto& T : poses) {
-    t += T.translation();
-    Eigen::Quaterniond q(T.linear());
-    if (q.dot(q0) < 0) q.coeffs() = -q.coeffs();
-    q_sum += q.coeffs();
-  }
-  Eigen::Isometry3d mean = Eigen::Isometry3d::Identity();
-  mean.translation() = t / static_cast<double>(poses.size());
-  mean.linear() = Eigen::Quaterniond(q_sum.normalized()).toRotationMatrix();
-  return mean;
-}
-
 /// The convex hull of 2-D points, counter-clockwise (Andrew's monotone chain).
 std::vector<Eigen::Vector2d> convexHull(std::vector<Eigen::Vector2d> p) {
   std::sort(p.begin(), p.end(), [](const Eigen::Vector2d& a, const Eigen::Vector2d& b) {
@@ -362,7 +344,7 @@ CalibrationStageResult runCalibrationStage(const calib::CalibrationDataset& data
       }
       for (const auto& [target, poses] : per_target) {
         if (posed_per_target[target] >= 2) {
-          result.T_base_target_by_placement.emplace_back(target, meanPose(poses));
+          result.T_base_target_by_placement.emplace_back(target, calib::meanPose(poses));
         }
       }
     } else {

@@ -61,22 +61,6 @@ struct Accumulator {
   }
 };
 
-double robustWeight(RobustKernel kernel, double r, double scale) {
-  const double a = std::abs(r);
-  switch (kernel) {
-    case RobustKernel::kNone:
-      return 1.0;
-    case RobustKernel::kHuber:
-      return a <= scale ? 1.0 : scale / a;
-    case RobustKernel::kTukey: {
-      if (a >= scale) return 0.0;
-      const double u = 1.0 - (r / scale) * (r / scale);
-      return u * u;
-    }
-  }
-  return 1.0;
-}
-
 struct PassSettings {
   double gate2;
   double inlier2;
@@ -229,6 +213,22 @@ Matrix6d movePerturbation(const Eigen::Vector3d& y_minus_x) {
 }
 
 }  // namespace
+
+double robustWeight(RobustKernel kernel, double r, double scale) {
+  const double a = std::abs(r);
+  switch (kernel) {
+    case RobustKernel::kNone:
+      return 1.0;
+    case RobustKernel::kHuber:
+      return a <= scale ? 1.0 : scale / a;
+    case RobustKernel::kTukey: {
+      if (a >= scale) return 0.0;
+      const double u = 1.0 - (r / scale) * (r / scale);
+      return u * u;
+    }
+  }
+  return 1.0;
+}
 
 FitnessRegion fitnessRegion(const RegistrationModel& model, const IcpOptions& options) {
   const double diagonal = (model.bounds_hi_mm() - model.bounds_lo_mm()).norm();

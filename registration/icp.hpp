@@ -25,6 +25,9 @@
 namespace lscan::registration {
 
 enum class RobustKernel { kNone, kHuber, kTukey };
+/// A residual's weight under the kernel of width `scale` (mm): kNone 1; kHuber 1 within the scale,
+/// scale / |r| beyond; kTukey (1 - (r / scale)^2)^2 within, 0 beyond.
+double robustWeight(RobustKernel kernel, double r, double scale);
 /// kParallel reduces with TBB (deterministic for a given thread count); kSerial is the reference.
 enum class Execution { kSerial, kParallel };
 

@@ -23,22 +23,6 @@ struct GatedPoint {
   std::size_t index = 0;  // into the scan
 };
 
-double tukeyOrHuber(RobustKernel kernel, double r, double scale) {
-  const double a = std::abs(r);
-  switch (kernel) {
-    case RobustKernel::kNone:
-      return 1.0;
-    case RobustKernel::kHuber:
-      return a <= scale ? 1.0 : scale / a;
-    case RobustKernel::kTukey: {
-      if (a >= scale) return 0.0;
-      const double u = 1.0 - (r / scale) * (r / scale);
-      return u * u;
-    }
-  }
-  return 1.0;
-}
-
 Vector6d gradient(const Eigen::Vector3d& p, const Eigen::Vector3d& n, const Eigen::Vector3d& centre) {
   Vector6d g;
   g.head<3>() = n;
@@ -176,7 +160,7 @@ PoseCovariance poseCovariance(const RegistrationModel& model, const Eigen::Isome
     g.p = p;
     g.n = R * n_obj;
     g.r = n_obj.dot(x - q);
-    g.w = tukeyOrHuber(icp.kernel, g.r, icp.kernel_scale_mm);
+    g.w = robustWeight(icp.kernel, g.r, icp.kernel_scale_mm);
     if (!(g.w > 0.0)) continue;
     g.frame = have_ids ? scan.frame[i] : 0;
     g.line = have_ids ? scan.line[i] : static_cast<std::uint16_t>(0);
