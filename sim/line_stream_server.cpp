@@ -1,5 +1,6 @@
 // The generic robot line stream served on loopback (TCP or UDP), paced in real time.
 #include "sim/line_stream_server.hpp"
+#include "sim/sample_pacing.hpp"
 
 #include <arpa/inet.h>
 #include <netinet/in.h>
@@ -19,12 +20,6 @@
 
 namespace lscan::sim {
 namespace {
-
-std::int64_t steadyNs() {
-  return std::chrono::duration_cast<std::chrono::nanoseconds>(
-             std::chrono::steady_clock::now().time_since_epoch())
-      .count();
-}
 
 sockaddr_in loopback(int port) {
   sockaddr_in a{};
@@ -56,7 +51,7 @@ struct LineStreamServer::Impl {
   void waitUntil(std::int64_t until_ns) {
     for (;;) {
       if (stop) return;
-      const std::int64_t left = until_ns - steadyNs();
+      const std::int64_t left = until_ns - steadyClockNs();
       if (left <= 0) return;
       const int timeout_ms = static_cast<int>(std::min<std::int64_t>(left / 1'000'000 + 1, 20));
       if (options.udp) {
@@ -102,23 +97,10 @@ struct LineStreamServer::Impl {
   }
 
   void run() {
-    LineRobotSample s;
-    std::int64_t j = 0;
-    bool have = source(j, s);
-    const bool epoch = options.pace_epoch_steady_ns != 0;
-    const std::int64_t wall0 = epoch ? options.pace_epoch_steady_ns : steadyNs();
-    const std::int64_t t0 = epoch ? options.pace_t0_robot_ns : s.t_robot_ns;
-    while (!stop) {
-      if (!have) {
-        ended = true;
-        waitUntil(steadyNs() + 50'000'000);
-        continue;
-      }
-      waitUntil(wall0 + (s.t_robot_ns - t0));
-      if (stop) break;
-      send(s);
-      have = source(++j, s);
-    }
+    paceSamples<LineRobotSample>(
+        source, options.pace_epoch_steady_ns, options.pace_t0_robot_ns, stop, ended,
+        [this](std::int64_t until_ns) { waitUntil(until_ns); },
+        [this](const LineRobotSample& s) { send(s); });
     closeClient();
   }
 };

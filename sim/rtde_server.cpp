@@ -1,5 +1,6 @@
 // An RTDE (protocol version 2) controller on loopback, written from UR's RTDE guide.
 #include "sim/rtde_server.hpp"
+#include "sim/sample_pacing.hpp"
 
 #include <arpa/inet.h>
 #include <netinet/in.h>
@@ -23,12 +24,6 @@
 
 namespace lscan::sim {
 namespace {
-
-std::int64_t steadyNs() {
-  return std::chrono::duration_cast<std::chrono::nanoseconds>(
-             std::chrono::steady_clock::now().time_since_epoch())
-      .count();
-}
 
 /// Big-endian writer of one package: [uint16 size][uint8 type][payload].
 class Package {
@@ -242,7 +237,7 @@ struct RtdeServer::Impl {
     for (;;) {
       if (stop) return;
       if (drop.exchange(false)) closeClient();
-      const std::int64_t left = until_ns - steadyNs();
+      const std::int64_t left = until_ns - steadyClockNs();
       if (left <= 0) return;
       pollfd fds[2] = {{listen_fd, POLLIN, 0}, {client_fd, POLLIN, 0}};
       const int timeout_ms = static_cast<int>(std::min<std::int64_t>(left / 1'000'000 + 1, 20));
@@ -255,7 +250,7 @@ struct RtdeServer::Impl {
 
   void sendSample(const RtdeRobotState& s) {
     if (client_fd < 0 || !started) return;
-    if (steadyNs() < stall_until_ns.load()) return;
+    if (steadyClockNs() < stall_until_ns.load()) return;
     // Subsampled to the requested frequency (the controller's loop runs at the source's rate).
     const auto period_ns = static_cast<std::int64_t>(1e9 / frequency_hz);
     if (sent_any && s.t_robot_ns - last_sent_t_ns < period_ns - 1'000'000) return;
@@ -293,23 +288,9 @@ struct RtdeServer::Impl {
   }
 
   void run() {
-    RtdeRobotState state;
-    std::int64_t j = 0;
-    bool have = source(j, state);
-    const bool epoch = options.pace_epoch_steady_ns != 0;
-    const std::int64_t wall0 = epoch ? options.pace_epoch_steady_ns : steadyNs();
-    const std::int64_t t0 = epoch ? options.pace_t0_robot_ns : state.t_robot_ns;
-    while (!stop) {
-      if (!have) {
-        ended = true;
-        serveUntil(steadyNs() + 50'000'000);
-        continue;
-      }
-      serveUntil(wall0 + (state.t_robot_ns - t0));
-      if (stop) break;
-      sendSample(state);
-      have = source(++j, state);
-    }
+    paceSamples<RtdeRobotState>(
+        source, options.pace_epoch_steady_ns, options.pace_t0_robot_ns, stop, ended,
+        [this](std::int64_t until_ns) { serveUntil(until_ns); }, [this](const RtdeRobotState& s) { sendSample(s); });
     closeClient();
   }
 };
@@ -352,7 +333,7 @@ long RtdeServer::clients() const { return impl_->accepted; }
 bool RtdeServer::ended() const { return impl_->ended; }
 void RtdeServer::dropClient() { impl_->drop = true; }
 void RtdeServer::stallFor(int ms) {
-  impl_->stall_until_ns = steadyNs() + std::int64_t{ms} * 1'000'000;
+  impl_->stall_until_ns = steadyClockNs() + std::int64_t{ms} * 1'000'000;
 }
 void RtdeServer::sendBackwardsOnce() { impl_->backwards = true; }
 void RtdeServer::jumpClockBy(std::int64_t ms) { impl_->clock_jump_ns += ms * 1'000'000; }
