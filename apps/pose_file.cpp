@@ -12,6 +12,7 @@
 
 #include "calib/detail/file_io.hpp"
 #include "calib/detail/opencv_matrix.hpp"
+#include "calib/detail/opencv_yaml.hpp"
 #include "calib/input_error.hpp"
 #include "calib/pose.hpp"
 #include "calib/robot_pose_format.hpp"
@@ -33,22 +34,6 @@ cv::Mat matFromIsometry(const Eigen::Isometry3d& T) {
 
 cv::Mat matFromVector(const Eigen::Vector3d& v) {
   return (cv::Mat_<double>(1, 3) << v.x(), v.y(), v.z());
-}
-
-cv::FileStorage openForReading(const fs::path& path) {
-  std::error_code ec;
-  if (!fs::is_regular_file(path, ec)) throw InputError(path.string(), 0, "", "file not found");
-  try {
-    cv::FileStorage storage(path.string(), cv::FileStorage::READ);
-    if (!storage.isOpened()) throw InputError(path.string(), 0, "", "cannot open as YAML");
-    return storage;
-  } catch (const cv::Exception& e) {
-    throw InputError(path.string(), 0, "", "not a readable FileStorage YAML file: " + e.msg);
-  } catch (const std::exception& e) {
-    // OpenCV's parser lets standard exceptions escape on some malformed input (length_error).
-    throw InputError(path.string(), 0, "",
-                     std::string("not a readable FileStorage YAML file: ") + e.what());
-  }
 }
 
 /// A rigid 4x4 (mm) under `key`, validated by the pose-format adapter.
@@ -132,10 +117,9 @@ void writePoseFile(const fs::path& path, const PoseRecord& record) {
   calib::detail::writeFileAtomically(path, text);
 }
 
-PoseRecord readPoseFile(const fs::path& path) {
-  const std::string file = path.string();
-  cv::FileStorage in = openForReading(path);
-  const cv::FileNode root = in.root();
+namespace {
+
+PoseRecord readPoseRecord(const cv::FileNode& root, const std::string& file) {
   // FileNode::operator[] asserts (throws cv::Exception) on a node that is not a map.
   if (!root.isMap()) throw InputError(file, 0, "", "expected a map of keys");
   if (root["format"].empty() || root["format"].string() != kFormat) {
@@ -197,10 +181,21 @@ PoseRecord readPoseFile(const fs::path& path) {
   return record;
 }
 
+}  // namespace
+
+PoseRecord readPoseFile(const fs::path& path) {
+  const calib::detail::OpenCvYaml yaml = calib::detail::openOpenCvYaml(path);
+  return calib::detail::readWithKeyLines(yaml, [&](const cv::FileNode& root) {
+    return readPoseRecord(root, path.string());
+  });
+}
+
 Eigen::Isometry3d readTruthObjectPose(const fs::path& truth_yaml) {
-  cv::FileStorage in = openForReading(truth_yaml);
-  if (!in.root().isMap()) throw InputError(truth_yaml.string(), 0, "", "expected a map of keys");
-  return readIsometry(in.root()["T_base_object"], truth_yaml.string(), "T_base_object");
+  const calib::detail::OpenCvYaml yaml = calib::detail::openOpenCvYaml(truth_yaml);
+  return calib::detail::readWithKeyLines(yaml, [&](const cv::FileNode& root) {
+    if (!root.isMap()) throw InputError(truth_yaml.string(), 0, "", "expected a map of keys");
+    return readIsometry(root["T_base_object"], truth_yaml.string(), "T_base_object");
+  });
 }
 
 }  // namespace lscan::apps

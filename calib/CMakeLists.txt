@@ -17,6 +17,7 @@ target_sources(lscan_calib PRIVATE
   laser_plane.cpp
   triangulation.cpp
   sensor_model_io.cpp
+  detail/opencv_yaml.cpp
   detail/sensor_model_nodes.cpp
   image.cpp
   csv_table.cpp

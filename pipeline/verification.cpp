@@ -11,6 +11,7 @@
 
 #include "calib/dense_solvers.hpp"
 #include "calib/detail/opencv_matrix.hpp"
+#include "calib/detail/opencv_yaml.hpp"
 #include "calib/input_error.hpp"
 #include "calib/plane_fit.hpp"
 #include "calib/sensor_model_io.hpp"
@@ -213,13 +214,8 @@ std::optional<VerificationTruth> readVerificationTruth(const std::filesystem::pa
   const calib::LoadedSensorModel loaded = calib::readSensorModel(path);
   truth.laser_plane = loaded.model.laser_plane;
   truth.T_end_cam = loaded.model.T_end_cam;
-  cv::FileStorage fs;
-  try {
-    fs.open(file, cv::FileStorage::READ);
-  } catch (const cv::Exception& e) {
-    throw InputError(file, 0, "", std::string("cannot parse: ") + e.what());
-  }
-  if (!fs.isOpened()) throw InputError(file, 0, "", "cannot open");
+  const calib::detail::OpenCvYaml yaml = calib::detail::openOpenCvYaml(path);
+  const cv::FileStorage& fs = yaml.storage;
   const cv::FileNode views = fs["views"];
   if (!views.isSeq()) throw InputError(file, 0, "views", "missing or not a sequence");
   for (const cv::FileNode& v : views) {

@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <functional>
 #include <limits>
 #include <string>
 #include <vector>
@@ -223,6 +224,43 @@ TEST(YamlFindings, StandardExceptionsFromOpenCvsParserBecomeInputErrors) {
     EXPECT_EQ(runBounded([&] { (void)apps::readPoseFile(dir / "pose.yaml"); }),
               Outcome::kInputError);
   }
+}
+
+TEST(YamlFindings, TextThatHungOpenCvsParserIsRefusedAtItsLine) {
+  TempDir dir;
+  // Found by fuzz_pose_file (reduced): after a document's root collection, OpenCV 4.6's YAML
+  // parser skips three characters of what follows and then waits forever for a '---'. Each is
+  // refused before the parser sees it, naming the line, by every reader of OpenCV YAML.
+  struct Case {
+    std::string text;
+    int line;
+  };
+  const std::vector<Case> cases = {
+      {"%YAML:1.\n---s:8\ntio-\n", 2},               // the fuzzer's input, reduced
+      {"%YAML:1.0\n--- s:8\ntio-\n", 2},             // content on the marker's line
+      {"%YAML:1.0\n---\n{a: 1}\ntio-\n", 3},         // a flow map as the document
+      {"%YAML:1.0\n---\na: 1\n---\n[1]\nxy-\n", 5},  // in a second document
+      {std::string("%YAML:1.0\n---\na: 1\nb:\0 2\n", 25), 4},  // a NUL byte
+  };
+  for (const Case& c : cases) {
+    writeBytes(dir / "file.yaml", c.text);
+    const std::vector<std::function<void()>> readers = {
+        [&] { (void)apps::readPoseFile(dir / "file.yaml"); },
+        [&] { (void)apps::readTruthObjectPose(dir / "file.yaml"); },
+        [&] { (void)calib::readSensorModel(dir / "file.yaml", {false, false}); },
+    };
+    for (const auto& read : readers) {
+      ASSERT_EQ(runBounded(read, 5), Outcome::kInputError) << c.text;
+      expectNames(inputErrorOf(read), "file.yaml", c.line, "");
+    }
+  }
+  // What lscan and OpenCV write still reads: a marker followed by a comment, a directive-less
+  // file, comments and blank lines before the first key.
+  writeBytes(dir / "ok.yaml",
+             "# a pose written by hand\n\n--- # the document\nformat: lscan-pose\n"
+             "T_base_object: !!opencv-matrix\n   rows: 4\n   cols: 4\n   dt: d\n"
+             "   data: [ 1., 0., 0., 600., 0., 1., 0., -20., 0., 0., 1., 5., 0., 0., 0., 1. ]\n");
+  EXPECT_NEAR(apps::readPoseFile(dir / "ok.yaml").T_base_object.translation().x(), 600.0, 1e-12);
 }
 
 TEST(YamlFindings, AScenarioKeyThatIsNotANameIsAnInputError) {
