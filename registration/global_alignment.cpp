@@ -11,6 +11,7 @@
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <chrono>
+#include <cstdint>
 #include <cmath>
 #include <numbers>
 #include <optional>
@@ -116,6 +117,46 @@ bool samePose(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b,
   return moved < mm && angle < rad;
 }
 
+/// How a pose accounts for each scan point: bit 1 "near" (inside the model's fitness region, or
+/// beyond it on the plane of its closest model point: IcpResult::region_count), bit 2
+/// "explained" (its closest model point within inlier_mm: IcpResult::inlier_count).
+void explainedPoints(const RegistrationModel& model, const FitnessRegion& region,
+                     const Eigen::Isometry3d& T_model_scan,
+                     std::span<const Eigen::Vector3d> points_scan_mm, double inlier_mm,
+                     std::vector<std::uint8_t>& out) {
+  out.assign(points_scan_mm.size(), 0);
+  const double inlier2 = inlier_mm * inlier_mm;
+  for (size_t i = 0; i < points_scan_mm.size(); ++i) {
+    const Eigen::Vector3d p = T_model_scan * points_scan_mm[i];
+    bool near = region.contains(p);
+    bool explained = false;
+    const int j = model.closestPoint(p);
+    if (j >= 0) {
+      const Eigen::Vector3d d = p - model.points_mm()[static_cast<size_t>(j)];
+      const double r = model.normals()[static_cast<size_t>(j)].dot(d);
+      explained = d.squaredNorm() <= inlier2;
+      near = near || r * r <= inlier2;
+    }
+    out[i] = static_cast<std::uint8_t>((near ? 1 : 0) | (explained ? 2 : 0));
+  }
+}
+
+SharedFitness sharedFitness(const std::vector<std::uint8_t>& a, const std::vector<std::uint8_t>& b) {
+  SharedFitness f;
+  int explained_a = 0, explained_b = 0;
+  for (size_t i = 0; i < a.size(); ++i) {
+    if (!((a[i] | b[i]) & 1)) continue;
+    ++f.shared;
+    explained_a += (a[i] & 2) != 0;
+    explained_b += (b[i] & 2) != 0;
+  }
+  if (f.shared > 0) {
+    f.a = static_cast<double>(explained_a) / f.shared;
+    f.b = static_cast<double>(explained_b) / f.shared;
+  }
+  return f;
+}
+
 }  // namespace
 
 GlobalAligner::GlobalAligner(const RegistrationModel& model, const GlobalAlignmentOptions& options)
@@ -152,6 +193,17 @@ GlobalAligner::GlobalAligner(const RegistrationModel& model, const GlobalAlignme
 }
 
 GlobalAligner::~GlobalAligner() = default;
+
+SharedFitness sharedFitness(const RegistrationModel& model, const IcpOptions& options,
+                            const Eigen::Isometry3d& T_model_scan_a,
+                            const Eigen::Isometry3d& T_model_scan_b,
+                            std::span<const Eigen::Vector3d> points_scan_mm) {
+  const FitnessRegion region = fitnessRegion(model, options);
+  std::vector<std::uint8_t> a, b;
+  explainedPoints(model, region, T_model_scan_a, points_scan_mm, options.inlier_distance_mm, a);
+  explainedPoints(model, region, T_model_scan_b, points_scan_mm, options.inlier_distance_mm, b);
+  return sharedFitness(a, b);
+}
 
 double GlobalAligner::coverageCellMm() const {
   return options_.coverage_cell_mm > 0.0 ? options_.coverage_cell_mm
@@ -355,7 +407,16 @@ GlobalAlignmentResult GlobalAligner::align(
     if (x.icp.registered != y.icp.registered) return x.icp.registered;
     return x.score > y.score;
   });
-  double runner_up_plain = 0.0;  // fitness of the best acceptable distinct pose
+  // Distinct poses that would themselves be accepted (they cover what they should) are compared
+  // with the best on the same scan points: those near either pose (sharedFitness).
+  const FitnessRegion region = fitnessRegion(model_, options_.icp);
+  std::vector<std::uint8_t> best_points, rival_points;
+  // How far the best leads a rival: the explained shares' difference less the share the best
+  // leaves unexplained. Below the margin the answer is ambiguous: when the best does not explain
+  // the scan either (another object, a scaled copy of the part), a rival nearly as good is an
+  // alternative, not a runner-up.
+  const auto lead = [](const SharedFitness& f) { return f.a - f.b - (1.0 - f.a); };
+  std::optional<SharedFitness> closest_rival;  // .a: the best, .b: the rival
   for (size_t k = 1; k < screened.size(); ++k) {
     if (!screened[k].icp.converged) continue;
     const SymmetricDifference d = differenceUpToSymmetry(
@@ -363,11 +424,15 @@ GlobalAlignmentResult GlobalAligner::align(
         screened.front().icp.T_model_scan.inverse(), model_centre);
     if (d.translation_mm < 2.0 && d.rotation_rad < 2.0 * std::numbers::pi / 180.0) continue;
     result.runner_up_fitness = std::max(result.runner_up_fitness, screened[k].score);
-    // A distinct pose that would itself be accepted (it covers what it should) and puts as
-    // much of the scan on the model.
-    if (screened[k].coverage >= options_.min_coverage) {
-      runner_up_plain = std::max(runner_up_plain, screened[k].icp.fitness);
+    if (screened[k].coverage < options_.min_coverage) continue;
+    if (best_points.empty()) {
+      explainedPoints(model_, region, screened.front().icp.T_model_scan, subset,
+                      options_.icp.inlier_distance_mm, best_points);
     }
+    explainedPoints(model_, region, screened[k].icp.T_model_scan, subset,
+                    options_.icp.inlier_distance_mm, rival_points);
+    const SharedFitness f = sharedFitness(best_points, rival_points);
+    if (!closest_rival || lead(f) < lead(*closest_rival)) closest_rival = f;
   }
   result.best_score = screened.front().score;
   result.search_ns = since(start);
@@ -399,12 +464,14 @@ GlobalAlignmentResult GlobalAligner::align(
     result.icp.reason = "ambiguous: a different pose fits almost as well (score " +
                         std::to_string(result.runner_up_fitness) + " vs " +
                         std::to_string(result.best_score) + ", fitness x coverage)";
-  } else if (result.icp.registered &&
-             runner_up_plain > screened.front().icp.fitness - options_.min_fitness_margin) {
+  } else if (result.icp.registered && closest_rival &&
+             lead(*closest_rival) < options_.min_fitness_margin) {
     result.icp.registered = false;
     result.icp.reason = "ambiguous: a different pose that covers the scan as well fits almost as "
-                        "well (fitness " + std::to_string(runner_up_plain) + " vs " +
-                        std::to_string(screened.front().icp.fitness) + ")";
+                        "well (it explains " + std::to_string(closest_rival->b) + " vs " +
+                        std::to_string(closest_rival->a) + " of the " +
+                        std::to_string(closest_rival->shared) +
+                        " screening points near either pose)";
   }
   return result;
 }

@@ -39,8 +39,12 @@ struct GlobalAlignmentOptions {
   double normal_radius_mm = 0.0;
   /// Strongest pose clusters screened by ICP.
   int hypotheses_refined = 8;
-  /// A second pose (more than 2 mm or 2 deg away) whose score (fitness x coverage) is within
-  /// this margin of the best makes the result ambiguous (not registered).
+  /// A second pose (more than 2 mm or 2 deg away) makes the result ambiguous (not registered)
+  /// when its score (fitness x coverage) is within this margin of the best, or when it would
+  /// itself be accepted (coverage >= min_coverage) and, on the scan points near either pose
+  /// (sharedFitness), the best leads it by less than this margin: lead = the best's explained
+  /// share - the rival's - the share the best leaves unexplained (when the best does not explain
+  /// the scan either, as for another object, a rival nearly as good is an alternative).
   double min_fitness_margin = 0.02;
   /// A pose found from no guess must put this share of the scan points in the model's bounding
   /// region on the model (stricter than icp.min_fitness): a 70 x 45 x 30 mm box scanned like the
@@ -75,6 +79,23 @@ struct GlobalAlignmentResult {
   std::int64_t search_ns = 0;  ///< normals, voting, clustering and screening (steady clock)
   std::int64_t refine_ns = 0;  ///< the final ICP on every scan point
 };
+
+/// Two poses compared on the same scan points: those near either pose (inside its fitness
+/// region, or beyond it on the plane of their closest model point: IcpResult::region_count).
+/// Each pose's own fitness counts only the points near it, so a pose that leaves part of the
+/// part's points beyond its region (a box turned upside down: its step and boss outside the
+/// flipped box) looks as fit as the right one; here those points count against it. The
+/// ambiguity test of GlobalAligner::align compares distinct poses so.
+struct SharedFitness {
+  double a = 0.0;  ///< share of the shared points pose a explains (closest model point within
+                   ///< icp.inlier_distance_mm)
+  double b = 0.0;  ///< the same for pose b
+  int shared = 0;  ///< points near either pose
+};
+SharedFitness sharedFitness(const RegistrationModel& model, const IcpOptions& options,
+                            const Eigen::Isometry3d& T_model_scan_a,
+                            const Eigen::Isometry3d& T_model_scan_b,
+                            std::span<const Eigen::Vector3d> points_scan_mm);
 
 /// Holds the model's hashed point pairs; build once per model and reuse for every scan. `model`
 /// must outlive the aligner. align() is const and may run concurrently.

@@ -7,6 +7,7 @@
 #include <Eigen/Eigenvalues>
 #include <Eigen/QR>
 #include <algorithm>
+#include <array>
 #include <cassert>
 #include <cmath>
 #include <sstream>
@@ -29,6 +30,10 @@ constexpr double kGateFactor = 3.0;
 // once kStallIterations successive steps are each below kStallFactor x the tolerances.
 constexpr double kStallFactor = 20.0;
 constexpr int kStallIterations = 4;
+// The full stage is also converged when the pose returns to one of its last kCycleLength poses
+// (within the tolerances): the closest-point assignment then repeats, and the iteration cycles
+// among those poses for ever (seen on boxes: a 5-step cycle of 2e-3 mm / 5e-5 rad steps).
+constexpr int kCycleLength = 8;
 // The grid-seed stage only steers the pose into the exact stages' basin; it uses this share of
 // the subset's size (coarse_point_count / kGridSubsetDivisor points, spread evenly).
 constexpr int kGridSubsetDivisor = 4;
@@ -308,6 +313,8 @@ IcpResult alignScanToModel(const RegistrationModel& model,
   bool have_last_full = false;
   int stage_iterations = 0;
   int stalled_iterations = 0;  // successive full-stage steps below the stall bound
+  std::array<Eigen::Isometry3d, kCycleLength> recent;  // the last full-stage poses (a ring)
+  int recent_count = 0;
   for (int it = 0; it < options.max_iterations; ++it) {
     const bool full = stage == Stage::kFull || (coarse.empty() && stage == Stage::kSubsetExact);
     const bool exact = stage != Stage::kSubsetGrid;
@@ -382,7 +389,21 @@ IcpResult alignScanToModel(const RegistrationModel& model,
     const bool stall_step = v.norm() < kStallFactor * options.translation_tolerance_mm &&
                             angle < kStallFactor * options.rotation_tolerance_rad;
     stalled_iterations = full && stall_step && gate_settled ? stalled_iterations + 1 : 0;
-    if (full && gate_settled && (small_step || stalled_iterations >= kStallIterations)) {
+    bool cycled = false;
+    if (full && gate_settled) {
+      for (int k = 0; k < std::min(recent_count, kCycleLength) && !cycled; ++k) {
+        const Eigen::Isometry3d& P = recent[static_cast<std::size_t>(k)];
+        cycled = (T * c - P * c).norm() < options.translation_tolerance_mm &&
+                 Eigen::AngleAxisd(T.linear() * P.linear().transpose()).angle() <
+                     options.rotation_tolerance_rad;
+      }
+      recent[static_cast<std::size_t>(recent_count % kCycleLength)] = T;
+      ++recent_count;
+    } else {
+      recent_count = 0;
+    }
+    if (full && gate_settled &&
+        (small_step || stalled_iterations >= kStallIterations || cycled)) {
       result.converged = true;
       break;
     }

@@ -46,7 +46,9 @@ struct IcpOptions {
   int coarse_point_count = 15000;
   /// Converged when one step moves less than both (translation measured at the model centroid),
   /// or when 4 successive steps each move less than 20 x both (a noisy scan whose closest points
-  /// switch between model samples stalls there, far below its measurement noise).
+  /// switch between model samples stalls there, far below its measurement noise), or when the
+  /// pose comes back to within both of one of its last 8 poses (the closest-point assignment
+  /// repeats: the iteration would cycle among them for ever).
   double translation_tolerance_mm = 1e-4;
   double rotation_tolerance_rad = 1e-6;
   /// A scan point is an inlier if its closest model point is within this distance (mm).

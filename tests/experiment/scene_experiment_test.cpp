@@ -1,6 +1,7 @@
 // The scene set on the twin, end to end (render -> frame pipeline -> pose measurement with no
-// guess), short: support seen on one side with the sweep starting on the part, clamps touching
-// it, a neighbour beside it, the part beyond the laser line's end must register at the truth;
+// guess), short: support seen on one side with the sweep starting on the part, a box with a step
+// and a boss on a narrow belt (the box turned upside down is no rival), clamps touching it, a
+// neighbour beside it, the part beyond the laser line's end must register at the truth;
 // nothing but clutter and a symmetric part must be refused; no pose is ever wrong.
 #include "apps/experiment/scene_experiment.hpp"
 
@@ -22,19 +23,19 @@ TEST(SceneExperiment, SceneKindsRegisterOrAreRefusedAndNoPoseIsWrong) {
   sensor.T_end_cam = scenario.T_end_cam;
   std::vector<SceneKind> kinds;
   for (const SceneKind& k : standardSceneKinds()) {
-    for (const char* name : {"belt-start-on-part", "clamps", "neighbour", "line-end",
-                             "clutter-only", "cylinder"}) {
+    for (const char* name : {"belt-start-on-part", "belt-box", "clamps", "neighbour",
+                             "line-end", "clutter-only", "cylinder"}) {
       if (k.name == name) kinds.push_back(k);
     }
   }
-  ASSERT_EQ(kinds.size(), 6u);
+  ASSERT_EQ(kinds.size(), 7u);
   SceneExperimentOptions options;
   options.poses = 2;
   options.sweep_speed_mm_s = 150.0;
   options.seed = 5;
   const SceneExperimentResult r = runSceneExperiment(scenario, sensor, kinds, options);
   std::printf("%s", sceneExperimentText(r).c_str());
-  ASSERT_EQ(r.trials.size(), 12u);
+  ASSERT_EQ(r.trials.size(), 14u);
   EXPECT_EQ(r.wrong, 0);
   for (const SceneTrial& t : r.trials) {
     const SceneKind& k = kinds[static_cast<std::size_t>(t.kind)];

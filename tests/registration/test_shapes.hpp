@@ -69,6 +69,21 @@ inline TriangleMesh makeCylinder(double r, double h, int segments = 48) {
   return cylinder;
 }
 
+/// A 70 x 45 x 30 box (makeBox) with a 20 x 17.5 x 12 block on its +x, +y top corner and a
+/// round boss (r 8, 10 high) at (-20, -8) on top: overlapping closed shells. Turned upside down
+/// its body fits the same cloud; only the step and the boss tell the two apart.
+inline TriangleMesh makeFeaturedBox() {
+  TriangleMesh mesh = makeBox(70, 45, 30);
+  const auto append = [&mesh](const TriangleMesh& part, const Eigen::Vector3d& offset) {
+    const int base = static_cast<int>(mesh.vertices_mm.size());
+    for (const auto& v : part.vertices_mm) mesh.vertices_mm.push_back(v + offset);
+    for (const auto& f : part.faces) mesh.faces.push_back({base + f[0], base + f[1], base + f[2]});
+  };
+  append(makeBox(20, 17.5, 12), Eigen::Vector3d(25, 13.75, 30));
+  append(makeCylinder(8, 10), Eigen::Vector3d(-20, -8, 30));
+  return mesh;
+}
+
 /// Two triangles of area ratio 1 : 3 in the z = 0 plane, not touching.
 inline TriangleMesh makeTwoTriangles() {
   TriangleMesh mesh;
