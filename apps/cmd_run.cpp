@@ -12,6 +12,7 @@
 #include <ctime>
 #include <filesystem>
 #include <iostream>
+#include <map>
 #include <memory>
 #include <optional>
 #include <stdexcept>
@@ -177,6 +178,15 @@ std::string runCalibrationId(const std::filesystem::path& file) {
   return file.filename().string() + "@" + buf;
 }
 
+/// The sensor model file's stated 1-sigma (its `sigmas:` map), for each part's pose covariance.
+std::map<std::string, double> calibrationSigmas(const std::filesystem::path& file) {
+  try {
+    return calib::readSensorModel(file, {false, false}).info.sigmas;
+  } catch (const InputError&) {
+    return {};  // checked before: the model the line uses was read from it
+  }
+}
+
 /// Between parts: the PLC's command (Modbus coils), acted on before the next sweep begins.
 class PlcCommands {
  public:
@@ -196,6 +206,7 @@ class PlcCommands {
     if (command == LineCommand::kNone && page_calibration_.exchange(false)) {
       // The operator page's request: the same on-site calibration as the PLC's coil.
       d.model = calibrate("by the operator page");
+      if (d.model) d.model_sigmas = calibrationSigmas(config_.calibration.file);
       d.scan = !paused_;
       return d;
     }
@@ -211,6 +222,7 @@ class PlcCommands {
       note("resumed by the PLC");
     } else if (command == LineCommand::kCalibrate) {
       d.model = calibrate("by the PLC");
+      if (d.model) d.model_sigmas = calibrationSigmas(config_.calibration.file);
       outputs_.acknowledge(command, d.model.has_value());
       d.scan = !paused_;
       return d;
@@ -283,8 +295,10 @@ void runLineCommand(const RunOptions& o) {
   // The pieces that need no calibration are checked first, so that a bad input fails fast.
   const registration::TriangleMesh mesh = registration::loadMesh(config.model);
   PoseMeasurementOptions measure_options;
+  registration::RobotPoseNoise robot_noise = RegistrationConfig{}.robot_noise;
   if (!config.registration.empty()) {
     const RegistrationConfig r = readRegistrationConfig(config.registration);
+    robot_noise = r.robot_noise;
     measure_options.sampling = r.sampling;
     measure_options.model = r.model;
     measure_options.global = r.global_alignment;
@@ -460,6 +474,10 @@ void runLineCommand(const RunOptions& o) {
   LineRunOptions run;
   run.line = config.line;
   run.support = measure_options.support;
+  run.covariance.enabled = true;
+  run.covariance.measurement = measure_options;
+  run.covariance.calibration_sigmas = calibrationSigmas(config.calibration.file);
+  run.covariance.robot = robot_noise;
   run.pipeline.threads = config.line.threads;
   run.duration_s = o.duration_s;
   run.stop_requested = &g_stop;
@@ -488,12 +506,13 @@ void runLineCommand(const RunOptions& o) {
   std::unique_ptr<CellSource> source;
   // The page's counters: refreshed at most twice a second from the line's thread.
   LineCounters counters;
+  std::atomic<long> board_parts{0}, board_parts_ok{0};
   std::int64_t counters_due_ns = 0, counters_last_ns = 0;
   long counters_last_frames = 0;
   if (board) {
     run.on_part_cloud = [&](const PartReport& report, const pipeline::PointCloud& cloud) {
-      ++counters.parts;
-      if (report.pose.registered) ++counters.parts_ok;
+      ++board_parts;  // on the part's completion thread: the line's thread reads them
+      if (report.pose.registered) ++board_parts_ok;
       AboveSupport keep;
       keep.enabled = report.pose.support.found;
       keep.normal_base = report.pose.support.normal_base;
@@ -517,6 +536,8 @@ void runLineCommand(const RunOptions& o) {
       counters_last_frames = counters.frames;
       counters_due_ns = now + 500'000'000;
       counters.frames_dropped = source ? source->framesDropped() : 0;
+      counters.parts = board_parts.load();
+      counters.parts_ok = board_parts_ok.load();
       board->setCounters(counters);
     };
   }

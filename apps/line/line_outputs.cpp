@@ -154,6 +154,12 @@ void LineOutputs::partDone(const PartReport& report) {
     p.fitness = static_cast<float>(record.fitness);
     p.rmse_mm = static_cast<float>(record.rmse_mm);
     p.latency_ms = static_cast<float>(record.latency_ms);
+    if (record.has_covariance) {
+      for (std::size_t i = 0; i < 3; ++i) {
+        p.sigma_translation_mm[i] = static_cast<float>(record.sigma[i]);
+        p.sigma_rotation_deg[i] = static_cast<float>(record.sigma[3 + i]);
+      }
+    }
     modbus_->setPart(p);
     const double ms = static_cast<double>(steadyNowNs() - report.pose_steady_ns) * 1e-6;
     lock.lock();

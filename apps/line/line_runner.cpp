@@ -7,6 +7,8 @@
 #include <cmath>
 #include <cstring>
 #include <future>
+#include <limits>
+#include <map>
 #include <optional>
 #include <stdexcept>
 #include <vector>
@@ -14,6 +16,7 @@
 #include "apps/cli_common.hpp"
 #include "apps/line/part_swept_detector.hpp"
 #include "apps/line/scan_signal.hpp"
+#include "apps/pose_uncertainty.hpp"
 #include "calib/plane_fit.hpp"
 #include "calib/pose.hpp"
 #include "pipeline/point_cloud.hpp"
@@ -99,6 +102,18 @@ constexpr std::size_t kRecentSweeps = 9;
 /// margin are a few; more means the crop will not accept this sweep's support anyway.
 constexpr int kMaxFirstSweepCropTests = 8;
 
+/// A registered part between its pose and the outputs: its cloud and what its covariance needs.
+struct CompletingPart {
+  PartReport report;
+  pipeline::PointCloud cloud;
+  calib::SensorModel model;
+  std::map<std::string, double> sigmas;
+  std::uint32_t first_frame = 0;  ///< the sweep's first frame index
+  std::vector<std::uint32_t> frame;  ///< per point, from first_frame
+  std::vector<Eigen::Isometry3d> T_base_end;
+  std::vector<std::int64_t> frame_t_ns;
+};
+
 /// The part being swept.
 struct PartInProgress {
   bool active = false;
@@ -166,6 +181,16 @@ std::string partReportJson(const PartReport& r) {
   s += "}, \"early_frames\": " + std::to_string(r.early_frames);
   s += ", \"early_global_ms\": ";
   appendNumber(s, r.early_global_ms, "%.2f");
+  if (r.covariance) {
+    s += ", \"covariance_ms\": ";
+    appendNumber(s, r.covariance_ms, "%.2f");
+    if (r.covariance->valid) {
+      s += ", " + covarianceJsonMembers(*r.covariance);
+    } else {
+      s += ", \"covariance\": null, \"sigma\": null, \"covariance_reason\": \"" +
+           jsonEscape(r.covariance->reason) + "\"";
+    }
+  }
   s += "}";
   return s;
 }
@@ -205,10 +230,25 @@ LineRunSummary runLine(CellSource& source, const calib::SensorModel& model,
   PartSweptDetector swept(options.support);
   bool watch_first_sweep = false;
   int first_sweep_crop_tests = 0;
+  // The covariance's inputs: the sensor model in use with its sigmas, and per part its frames'
+  // indices and times (buffers kept across parts).
+  calib::SensorModel covariance_model = model;
+  std::map<std::string, double> covariance_sigmas = options.covariance.calibration_sigmas;
+  std::vector<std::uint32_t> part_frame_index;
+  std::vector<std::int64_t> part_frame_t;
+  if (options.covariance.enabled) {
+    part_frame_index.reserve(4096);
+    part_frame_t.reserve(4096);
+  }
   PartInProgress part;
   std::int32_t skipped_part = calib::kNoScan;  // the sweep left out (paused, or recalibrated)
   bool await_gap = false;                      // no part starts before a frame between sweeps
   LineRunSummary summary;
+  // A registered part whose covariance is computed on a thread of its own while the line goes on
+  // with the next sweep; that thread then hands the part to the outputs. One at a time, in part
+  // order: the next part waits for it (declared last: destroyed, i.e. waited for, first).
+  CompletingPart completing;
+  std::future<void> completion;
 
   const std::int64_t start_ns = steadyNs();
   const auto interval_ns = static_cast<std::int64_t>(options.line.stats_interval_s * 1e9);
@@ -272,6 +312,75 @@ LineRunSummary runLine(CellSource& source, const calib::SensorModel& model,
     }
   };
 
+  // The finished part to the outputs: its cloud kept, then on_part_cloud and on_part.
+  auto hand = [&options](PartReport& r, const pipeline::PointCloud& part_cloud) {
+    if (options.keep_cloud) r.cloud_path = options.keep_cloud(r, part_cloud);
+    if (options.on_part_cloud) options.on_part_cloud(r, part_cloud);
+    if (options.on_part) options.on_part(r);
+  };
+  // Waits for the part before (rethrows what its completion threw: a full part log).
+  auto awaitCompletion = [&] {
+    if (completion.valid()) completion.get();
+  };
+  // The registered part `r` (its cloud in `cloud`) to the completion thread: the per-frame inputs
+  // of its covariance are taken here (the robot stream is the line's), the covariance and the
+  // hand-over there. The line's cloud gets the buffers of the part before.
+  auto startCompletion = [&](PartReport& r) {
+    awaitCompletion();
+    CompletingPart& c = completing;
+    c.report = std::move(r);
+    std::swap(c.cloud, cloud);
+    c.model = covariance_model;
+    c.sigmas = covariance_sigmas;
+    signal.samplesOf(c.report.part, part_samples);
+    const pipeline::RobotTrajectory trajectory(part_samples, signal.robotClockOffsetNs(),
+                                               options.pipeline.pose);
+    // Frame indices of the sweep, from its first: the covariance's per-frame arrays.
+    c.first_frame = std::numeric_limits<std::uint32_t>::max();
+    std::uint32_t last = 0;
+    for (const std::uint32_t i : part_frame_index) {
+      c.first_frame = std::min(c.first_frame, i);
+      last = std::max(last, i);
+    }
+    const std::size_t span = part_frame_index.empty() ? 0 : last - c.first_frame + 1;
+    c.T_base_end.assign(span, Eigen::Isometry3d::Identity());
+    c.frame_t_ns.assign(span, 0);
+    for (std::size_t k = 0; k < part_frame_index.size(); ++k) {
+      const std::size_t f = part_frame_index[k] - c.first_frame;
+      c.frame_t_ns[f] = part_frame_t[k];
+      const pipeline::InterpolatedPose pose = trajectory.at(part_frame_t[k]);
+      if (pose.status == pipeline::PoseQueryStatus::kOk) c.T_base_end[f] = pose.T_base_end;
+    }
+    completion = std::async(std::launch::async, [&c, &options, &measurer, hand] {
+      PartReport& rc = c.report;
+      const std::int64_t covariance_start_ns = steadyNs();
+      try {
+        c.frame.resize(c.cloud.size());
+        for (std::size_t i = 0; i < c.cloud.size(); ++i)
+          c.frame[i] = c.cloud.frame[i] - c.first_frame;
+        PoseUncertaintyInput u;
+        u.points_base_mm = c.cloud.points_base_mm;
+        u.frame = c.frame;
+        u.line = c.cloud.line;
+        u.T_base_end_by_frame = c.T_base_end;
+        u.frame_t_ns = c.frame_t_ns;
+        u.viewpoint_base_mm = defaultViewpointBaseMm(c.cloud.points_base_mm);
+        u.sensor = &c.model;
+        u.sigmas = c.sigmas;
+        u.robot = options.covariance.robot;
+        rc.covariance =
+            measurementCovariance(measurer, options.covariance.measurement, rc.pose, u);
+      } catch (const std::exception& e) {
+        rc.covariance = registration::PoseCovariance{};
+        rc.covariance->reason = std::string("the covariance failed: ") + e.what();
+      }
+      rc.pose_steady_ns = steadyNs();
+      rc.covariance_ms = static_cast<double>(rc.pose_steady_ns - covariance_start_ns) * 1e-6;
+      hand(rc, c.cloud);
+      c.cloud.clear();
+    });
+  };
+
   auto finishPart = [&] {
     runChunk();
     PartReport& r = part.report;
@@ -316,9 +425,12 @@ LineRunSummary runLine(CellSource& source, const calib::SensorModel& model,
     ++summary.parts;
     if (r.pose.registered) ++summary.parts_ok;
     latencies.add(r.latency_ms);
-    if (options.keep_cloud) r.cloud_path = options.keep_cloud(r, cloud);
-    if (options.on_part_cloud) options.on_part_cloud(r, cloud);
-    if (options.on_part) options.on_part(r);
+    if (options.covariance.enabled && r.pose.registered) {
+      startCompletion(r);
+    } else {
+      awaitCompletion();  // the parts reach the outputs in their order
+      hand(r, cloud);
+    }
     part.active = false;
     cloud.clear();
   };
@@ -392,6 +504,8 @@ LineRunSummary runLine(CellSource& source, const calib::SensorModel& model,
           throw std::runtime_error("a new sensor model with another camera size cannot scan");
         }
         frame_pipeline.emplace(*decision.model, options.pipeline);
+        covariance_model = *decision.model;
+        covariance_sigmas = decision.model_sigmas;
       }
       // A sweep the line did not begin at its first frame is left out whole. A new model came
       // from work between parts (an on-site calibration) that took its time: the frames queued
@@ -405,6 +519,8 @@ LineRunSummary runLine(CellSource& source, const calib::SensorModel& model,
       part.report = PartReport{};
       part.report.part = id;
       part.report.t_first_ns = frame.t_ns;
+      part_frame_index.clear();
+      part_frame_t.clear();
       early_at_frames = 0;
       watch_first_sweep = early_share > 0.0 && options.line.early_registration_first_sweep &&
                           options.support.enabled && recent_sweep_frames.empty();
@@ -430,6 +546,10 @@ LineRunSummary runLine(CellSource& source, const calib::SensorModel& model,
       ++part.report.frames;
       part.report.t_last_ns = frame.t_ns;
       part.last_frame_arrival_ns = arrival_ns;
+      if (options.covariance.enabled) {
+        part_frame_index.push_back(frame.index);
+        part_frame_t.push_back(frame.t_ns);
+      }
       if (options.recorder) options.recorder->addFrame(frame.image, frame.t_ns);
       if (chunk_count == chunk) runChunk();
     } else {
@@ -454,6 +574,7 @@ LineRunSummary runLine(CellSource& source, const calib::SensorModel& model,
     }
     finishPart();
   }
+  awaitCompletion();
   source.stop();
   source.rethrowProducerError();
   summary.frames_dropped = source.framesDropped();

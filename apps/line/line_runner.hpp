@@ -14,6 +14,7 @@
 #include <cstdint>
 #include <cstdio>
 #include <functional>
+#include <map>
 #include <optional>
 #include <string>
 
@@ -24,6 +25,7 @@
 #include "calib/sensor_model.hpp"
 #include "pipeline/frame_pipeline.hpp"
 #include "pipeline/point_cloud.hpp"
+#include "registration/pose_covariance.hpp"
 
 namespace lscan::apps {
 
@@ -50,8 +52,16 @@ struct PartReport {
   /// End of sweep -> pose ready: from the moment the sweep's data was complete (the robot's end
   /// signal and the sweep's last frame both received) to the pose.
   double latency_ms = 0.0;
+  /// The pose's 6x6 covariance (registration/pose_covariance.hpp; docs/conventions.md, "Pose
+  /// covariance"), computed after the pose (not part of latency_ms); unset when not registered
+  /// or not asked for (LineRunOptions::covariance), invalid (with its reason) when it could not
+  /// be estimated.
+  std::optional<registration::PoseCovariance> covariance;
+  double covariance_ms = 0.0;  ///< the covariance's computation, after the pose
   std::string cloud_path;  ///< where the part's cloud was kept (LineRunOptions::keep_cloud)
-  std::int64_t pose_steady_ns = 0;  ///< steady clock when the pose was ready (outputs' latency)
+  /// Steady clock when the part's measurement (the pose and its covariance) was complete: the
+  /// outputs' latencies are counted from it.
+  std::int64_t pose_steady_ns = 0;
 };
 
 /// What the line does with the sweep that is about to begin (LineRunOptions::before_part).
@@ -59,13 +69,25 @@ struct PartDecision {
   bool scan = true;  ///< false: the sweep is left out (no part, its frames are not used)
   /// Set: the line scans with this sensor model from this sweep on (same camera size).
   std::optional<calib::SensorModel> model;
+  /// With `model`: its stated 1-sigma (calib::CalibrationInfo::sigmas), for the covariance.
+  std::map<std::string, double> model_sigmas;
+};
+
+/// What each part's pose covariance is computed from, besides the part's cloud and flange poses.
+struct LineCovarianceOptions {
+  bool enabled = false;
+  PoseMeasurementOptions measurement;  ///< as the measurer's (crop margin, ICP gates)
+  std::map<std::string, double> calibration_sigmas;  ///< of the sensor model in use
+  registration::RobotPoseNoise robot;                ///< the robot's reported-pose noise
 };
 
 /// The report as one JSON object on one line (no newline): part, t_first_ns, t_last_ns, frames,
 /// points, status ("ok" / "not_registered"), reason, T_base_object (4x4 rows, mm),
 /// euler_zyx_deg {rx, ry, rz} (R = Rz Ry Rx), translation_mm, fitness, rmse_mm, registration,
 /// latency_ms and its parts timing_ms {early_wait, crop, global, icp}, with early_frames and
-/// early_global_ms (spent during the sweep, not part of the latency).
+/// early_global_ms (spent during the sweep, not part of the latency); when registered with a
+/// covariance asked for, covariance_ms and the covariance's members (apps/pose_uncertainty.hpp,
+/// covarianceJsonMembers), or "covariance": null, "sigma": null with "covariance_reason".
 std::string partReportJson(const PartReport& report);
 
 struct LineRunOptions {
@@ -74,7 +96,10 @@ struct LineRunOptions {
   double duration_s = 0.0;  ///< > 0: stop after this long (finishing the current part)
   /// Set (e.g. by SIGINT/SIGTERM): finish the current part, then stop.
   const std::atomic<bool>* stop_requested = nullptr;
-  std::function<void(const PartReport&)> on_part;  ///< called for every finished part
+  /// Called for every finished part, in part order, one part at a time: on the line's thread,
+  /// or (a registered part whose covariance is computed) on the part's completion thread while
+  /// the line goes on with the next sweep. The same for keep_cloud and on_part_cloud.
+  std::function<void(const PartReport&)> on_part;
   /// Called before on_part with the part's cloud (base frame): returns the file it was kept in
   /// ("" when not kept), reported as PartReport::cloud_path.
   std::function<std::string(const PartReport&, const pipeline::PointCloud&)> keep_cloud;
@@ -82,8 +107,8 @@ struct LineRunOptions {
   /// used: pause (leave sweeps out), resume, or a new sensor model (e.g. after an on-site
   /// calibration, which then runs on the line's thread between parts).
   std::function<PartDecision(std::int32_t part)> before_part;
-  /// Called on the line's thread with every finished part and its cloud (base frame, mm) just
-  /// before on_part; must not keep the reference.
+  /// Called with every finished part and its cloud (base frame, mm) just before on_part (on the
+  /// same thread); must not keep the reference.
   std::function<void(const PartReport&, const pipeline::PointCloud&)> on_part_cloud;
   /// Called on the line's thread for every frame received (before it is used); must return at
   /// once (the operator page's live view copies one now and then).
@@ -98,6 +123,8 @@ struct LineRunOptions {
   /// not show the platform around the whole part, which the crop's own test needs. The first sweep
   /// has no such plane: its early registration waits until the cloud so far passes that test.
   SupportPlaneOptions support;
+  /// Each registered part's pose covariance (PartReport::covariance), after its pose.
+  LineCovarianceOptions covariance;
 };
 
 struct LineRunSummary {

@@ -166,7 +166,7 @@ ModbusServer::ModbusServer(const std::string& host, int port, int unit_id)
                             "cannot listen on " + host + ":" + std::to_string(port));
   }
   setServerTimeouts(m.ctx);
-  m.map->tab_registers[modbus_map::kMapVersion] = 1;
+  m.map->tab_registers[modbus_map::kMapVersion] = modbus_map::kMapVersionValue;
   m.thread = std::thread([&m] { m.serve(); });
 }
 
@@ -191,6 +191,10 @@ void ModbusServer::setPart(const ModbusPart& p) {
   m.setFloat(modbus_map::kFitness, p.fitness);
   m.setFloat(modbus_map::kRmseMm, p.rmse_mm);
   m.setFloat(modbus_map::kLatencyMs, p.latency_ms);
+  for (int i = 0; i < 3; ++i) {
+    m.setFloat(modbus_map::kSigmaTranslationMm + 2 * i, p.sigma_translation_mm[i]);
+    m.setFloat(modbus_map::kSigmaRotationDeg + 2 * i, p.sigma_rotation_deg[i]);
+  }
 }
 
 void ModbusServer::setLineState(LineState state) {

@@ -6,6 +6,7 @@
 /// only file that includes modbus.h.
 
 #include <cstdint>
+#include <limits>
 #include <memory>
 #include <string>
 
@@ -14,7 +15,7 @@ namespace lscan::apps {
 /// Holding registers (0-based addresses). 32-bit values take two registers, the high word first
 /// (big-endian word order, "ABCD"); floats are IEEE 754 single precision.
 namespace modbus_map {
-inline constexpr int kMapVersion = 0;      ///< this map's version: 1
+inline constexpr int kMapVersion = 0;      ///< this map's version: kMapVersionValue
 inline constexpr int kHeartbeat = 1;       ///< +1 every second while lscan runs (wraps)
 inline constexpr int kLineState = 2;       ///< LineState
 inline constexpr int kPartSeq = 3;         ///< u32: the part log's seq of the last part
@@ -29,7 +30,13 @@ inline constexpr int kCommandAck = 26;     ///< the last command acted on (Comma
 inline constexpr int kCommandCount = 27;   ///< +1 for every command acted on (wraps)
 inline constexpr int kCommandResult = 28;  ///< 0 done, 1 failed (e.g. a calibration's limits)
 inline constexpr int kRun = 29;            ///< the part log's run number (low 16 bits)
-inline constexpr int kRegisterCount = 32;
+/// 3 floats: the pose's 1-sigma along base x, y, z (mm); NaN without a covariance.
+inline constexpr int kSigmaTranslationMm = 32;
+/// 3 floats: the pose's 1-sigma about base x, y, z (deg); NaN without a covariance.
+inline constexpr int kSigmaRotationDeg = 38;
+inline constexpr int kRegisterCount = 44;
+/// 1: registers 0-29; 2 adds the pose's 1-sigma (32-43).
+inline constexpr std::uint16_t kMapVersionValue = 2;
 /// Coils the PLC sets to 1; the line clears it when it acts on it.
 inline constexpr int kCoilCalibrate = 0;
 inline constexpr int kCoilPause = 1;
@@ -57,6 +64,10 @@ struct ModbusPart {
   float translation_mm[3] = {0, 0, 0};
   float euler_zyx_deg[3] = {0, 0, 0};
   float fitness = 0, rmse_mm = 0, latency_ms = 0;
+  /// The pose's per-axis 1-sigma (docs/conventions.md, "Pose covariance"); NaN: none.
+  float sigma_translation_mm[3] = {kNoSigma, kNoSigma, kNoSigma};
+  float sigma_rotation_deg[3] = {kNoSigma, kNoSigma, kNoSigma};
+  static constexpr float kNoSigma = std::numeric_limits<float>::quiet_NaN();
 };
 
 class ModbusServer {

@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cstdio>
 #include <cstdlib>
 #include <system_error>
 
@@ -14,7 +15,8 @@ namespace lscan::apps {
 namespace {
 
 // Version 1: the parts and events. Version 2 adds the part's cloud file and the consumers'
-// delivery marks. Both are documented in docs/formats.md, "The part log".
+// delivery marks, version 3 the pose's covariance and per-axis 1-sigma. All are documented in
+// docs/formats.md, "The part log".
 constexpr const char* kSchema1 = R"sql(
 CREATE TABLE schema_version(version INTEGER NOT NULL);
 CREATE TABLE parts(
@@ -60,11 +62,52 @@ CREATE TABLE deliveries(
 UPDATE schema_version SET version = 2;
 )sql";
 
+// NULL: no covariance (not registered, or a part logged before version 3).
+constexpr const char* kMigrate2To3 = R"sql(
+ALTER TABLE parts ADD COLUMN sigma_tx_mm REAL;
+ALTER TABLE parts ADD COLUMN sigma_ty_mm REAL;
+ALTER TABLE parts ADD COLUMN sigma_tz_mm REAL;
+ALTER TABLE parts ADD COLUMN sigma_rx_deg REAL;
+ALTER TABLE parts ADD COLUMN sigma_ry_deg REAL;
+ALTER TABLE parts ADD COLUMN sigma_rz_deg REAL;
+ALTER TABLE parts ADD COLUMN covariance TEXT;
+UPDATE schema_version SET version = 3;
+)sql";
+
 constexpr const char* kPartColumns =
     "seq, cell_id, run, part, logged_unix_ns, status, reason, registration, t_first_ns, "
     "t_last_ns, frames, points, tx_mm, ty_mm, tz_mm, rx_deg, ry_deg, rz_deg, fitness, rmse_mm, "
     "latency_ms, report_json, calibration_id, calibration_checksum, config_checksum, "
-    "lscan_version, cloud_path";
+    "lscan_version, cloud_path, sigma_tx_mm, sigma_ty_mm, sigma_tz_mm, sigma_rx_deg, "
+    "sigma_ry_deg, sigma_rz_deg, covariance";
+
+/// The covariance as a JSON array of 36 numbers, each printed to round-trip a double exactly.
+std::string covarianceText(const std::array<double, 36>& c) {
+  std::string s = "[";
+  char buf[32];
+  for (std::size_t i = 0; i < c.size(); ++i) {
+    std::snprintf(buf, sizeof buf, "%.17g", c[i]);
+    s += (i ? ", " : "") + std::string(buf);
+  }
+  return s + "]";
+}
+
+/// The 36 numbers of covarianceText; false when the text is not that.
+bool parseCovariance(const std::string& text, std::array<double, 36>& out) {
+  const char* p = text.c_str();
+  while (*p == ' ') ++p;
+  if (*p++ != '[') return false;
+  for (std::size_t i = 0; i < out.size(); ++i) {
+    char* end = nullptr;
+    out[i] = std::strtod(p, &end);
+    if (end == p) return false;
+    p = end;
+    while (*p == ' ') ++p;
+    if (*p != (i + 1 < out.size() ? ',' : ']')) return false;
+    ++p;
+  }
+  return true;
+}
 
 bool isFull(int code) { return (code & 0xff) == SQLITE_FULL; }
 
@@ -134,6 +177,12 @@ PartRecord readPart(const Statement& s) {
   r.config_checksum = s.text(24);
   r.lscan_version = s.text(25);
   r.cloud_path = s.text(26);
+  r.has_covariance = !s.isNull(27) && !s.isNull(33) && parseCovariance(s.text(33), r.covariance);
+  if (r.has_covariance) {
+    for (int i = 0; i < 6; ++i) r.sigma[static_cast<std::size_t>(i)] = s.real(27 + i);
+  } else {
+    r.covariance.fill(0.0);
+  }
   return r;
 }
 
@@ -266,8 +315,10 @@ PartLog::PartLog(const std::filesystem::path& path, Access access, std::int64_t 
       if (opened_version_ == 0) {
         impl_->exec(kSchema1, "creating the schema");
         impl_->exec(kMigrate1To2, "creating the schema");
-      } else if (opened_version_ == 1) {
-        impl_->exec(kMigrate1To2, "migrating schema 1 to 2");
+        impl_->exec(kMigrate2To3, "creating the schema");
+      } else {
+        if (opened_version_ <= 1) impl_->exec(kMigrate1To2, "migrating schema 1 to 2");
+        if (opened_version_ <= 2) impl_->exec(kMigrate2To3, "migrating schema 2 to 3");
       }
       impl_->exec("COMMIT", "opening");
     } catch (...) {
@@ -366,8 +417,9 @@ std::int64_t PartLog::addPart(PartRecord& r) {
                 "registration, t_first_ns, t_last_ns, frames, points, tx_mm, ty_mm, tz_mm, "
                 "rx_deg, ry_deg, rz_deg, fitness, rmse_mm, latency_ms, report_json, "
                 "calibration_id, calibration_checksum, config_checksum, lscan_version, "
-                "cloud_path) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, "
-                "?, ?, ?, ?, ?, ?)");
+                "cloud_path, sigma_tx_mm, sigma_ty_mm, sigma_tz_mm, sigma_rx_deg, sigma_ry_deg, "
+                "sigma_rz_deg, covariance) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, "
+                "?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)");
     s.bind(1, r.cell_id);
     s.bind(2, r.run);
     s.bind(3, static_cast<std::int64_t>(r.part));
@@ -398,6 +450,18 @@ std::int64_t PartLog::addPart(PartRecord& r) {
     s.bind(24, r.config_checksum);
     s.bind(25, r.lscan_version);
     s.bind(26, r.cloud_path);
+    for (int i = 0; i < 6; ++i) {
+      if (r.has_covariance) {
+        s.bind(27 + i, r.sigma[static_cast<std::size_t>(i)]);
+      } else {
+        s.bindNull(27 + i);
+      }
+    }
+    if (r.has_covariance) {
+      s.bind(33, covarianceText(r.covariance));
+    } else {
+      s.bindNull(33);
+    }
     s.step();
     r.seq = sqlite3_last_insert_rowid(impl_->db);
   });

@@ -39,6 +39,12 @@ struct PartRecord {
   std::string report_json;  ///< the part's JSON line, as `lscan run` prints it
   std::string calibration_id, calibration_checksum, config_checksum, lscan_version;
   std::string cloud_path;  ///< the part's cloud file (--keep-clouds), "" when not kept
+  /// The pose's covariance (docs/conventions.md, "Pose covariance"): row-major, [t (mm),
+  /// r (rad)] in the base frame, and its per-axis 1-sigma tx, ty, tz (mm), rx, ry, rz (deg).
+  /// has_covariance false: not registered, or none was computed (an older log's parts).
+  bool has_covariance = false;
+  std::array<double, 36> covariance{};
+  std::array<double, 6> sigma{};
 };
 
 /// A line event: line_start, line_stop, sweep_start, part_interrupted, calibration,
@@ -73,8 +79,9 @@ class PartLogError : public std::runtime_error {
 
 class PartLog {
  public:
-  /// The schema this lscan writes. 1: parts, events; 2 adds parts.cloud_path and deliveries.
-  static constexpr int kSchemaVersion = 2;
+  /// The schema this lscan writes. 1: parts, events; 2 adds parts.cloud_path and deliveries;
+  /// 3 adds the pose's covariance and 1-sigma columns.
+  static constexpr int kSchemaVersion = 3;
   enum class Access : std::uint8_t { kReadWrite, kReadOnly };
 
   /// How a commit reaches the disk (SQLite's synchronous pragma in WAL mode).

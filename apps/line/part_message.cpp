@@ -4,6 +4,7 @@
 #include <fstream>
 
 #include "apps/cli_common.hpp"
+#include "apps/pose_uncertainty.hpp"
 #include "calib/pose.hpp"
 
 namespace lscan::apps {
@@ -45,6 +46,13 @@ PartRecord partRecordOf(const PartReport& report, const PartContext& context,
   r.config_checksum = context.config_checksum;
   r.lscan_version = context.lscan_version;
   r.cloud_path = report.cloud_path;
+  r.has_covariance = r.has_pose && report.covariance && report.covariance->valid;
+  if (r.has_covariance) {
+    const Eigen::Matrix<double, 6, 1> sigma = edgeSigmas(*report.covariance);
+    for (int i = 0; i < 36; ++i)
+      r.covariance[static_cast<std::size_t>(i)] = report.covariance->covariance(i / 6, i % 6);
+    for (int i = 0; i < 6; ++i) r.sigma[static_cast<std::size_t>(i)] = sigma(i);
+  }
   return r;
 }
 
@@ -65,6 +73,18 @@ std::string partMessageJson(const PartRecord& r) {
   s += ", \"config_checksum\": " + quoted(r.config_checksum);
   s += ", \"lscan_version\": " + quoted(r.lscan_version);
   s += ", \"cloud_path\": " + (r.cloud_path.empty() ? std::string("null") : quoted(r.cloud_path));
+  s += ", \"sigma\": ";
+  if (r.has_covariance) {
+    static const char* kNames[6] = {"tx_mm", "ty_mm", "tz_mm", "rx_deg", "ry_deg", "rz_deg"};
+    char buf[32];
+    for (std::size_t i = 0; i < 6; ++i) {
+      std::snprintf(buf, sizeof buf, "%.17g", r.sigma[i]);
+      s += std::string(i ? ", \"" : "{\"") + kNames[i] + "\": " + buf;
+    }
+    s += "}";
+  } else {
+    s += "null";
+  }
   s += ", \"report\": " + r.report_json + "}";
   return s;
 }

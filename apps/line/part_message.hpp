@@ -29,7 +29,8 @@ PartRecord partRecordOf(const PartReport& report, const PartContext& context,
 std::string partKey(const PartRecord& record);
 
 /// One JSON object on one line: schema, key, seq, cell_id, run, part, logged_unix_ns, the
-/// context's fields, cloud_path (null when not kept) and report (the part's JSON line as is).
+/// context's fields, cloud_path (null when not kept), sigma (the pose's per-axis 1-sigma as the
+/// log holds them, null without a covariance) and report (the part's JSON line as is).
 std::string partMessageJson(const PartRecord& record);
 
 /// 64-bit FNV-1a of a file's bytes, as 16 hex digits; "" when it cannot be read.

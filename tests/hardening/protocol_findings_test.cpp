@@ -200,13 +200,13 @@ std::vector<std::uint8_t> request(std::uint16_t tid, std::uint8_t unit,
 TEST(ModbusRequests, AnsweredThroughASocketPairOnTheServersRegisters) {
   apps::ModbusServer server("127.0.0.1", 0, 1);
   server.setLineState(apps::LineState::kRunning);
-  // Read holding registers 0..2: map version 1, heartbeat, line state running (1).
+  // Read holding registers 0..2: the map version, heartbeat, line state running (1).
   const auto read = modbusConversation(server, request(7, 1, {3, 0, 0, 0, 3}));
   ASSERT_EQ(read.size(), 9U + 6U);
   EXPECT_EQ(read[0] << 8 | read[1], 7);  // the transaction id echoed
   EXPECT_EQ(read[7], 3);
   EXPECT_EQ(read[8], 6);
-  EXPECT_EQ(read[9] << 8 | read[10], 1);
+  EXPECT_EQ(read[9] << 8 | read[10], apps::modbus_map::kMapVersionValue);
   EXPECT_EQ(read[13] << 8 | read[14], 1);
   // The registers are the line's: a write is refused (illegal function), the register unchanged.
   const auto write = modbusConversation(server, request(8, 1, {6, 0, 2, 0, 4}));

@@ -14,6 +14,7 @@
 #include <unistd.h>
 
 #include <cerrno>
+#include <cmath>
 #include <cstring>
 #include <string>
 #include <vector>
@@ -113,6 +114,22 @@ void expectRegistersShow(const std::vector<std::uint16_t>& r, const PartRecord& 
   EXPECT_EQ(floatAt(r, map::kFitness), static_cast<float>(p.fitness));
   EXPECT_EQ(floatAt(r, map::kRmseMm), static_cast<float>(p.rmse_mm));
   EXPECT_EQ(floatAt(r, map::kLatencyMs), static_cast<float>(p.latency_ms));
+  // The pose's 1-sigma: the log's, rounded to float; positive for a part with a covariance.
+  ASSERT_EQ(p.has_covariance, p.has_pose);
+  for (int i = 0; i < 3; ++i) {
+    const auto k = static_cast<std::size_t>(i);
+    const float t = floatAt(r, map::kSigmaTranslationMm + 2 * i);
+    const float a = floatAt(r, map::kSigmaRotationDeg + 2 * i);
+    if (p.has_covariance) {
+      EXPECT_EQ(t, static_cast<float>(p.sigma[k]));
+      EXPECT_EQ(a, static_cast<float>(p.sigma[3 + k]));
+      EXPECT_GT(t, 0.0f);
+      EXPECT_GT(a, 0.0f);
+    } else {
+      EXPECT_TRUE(std::isnan(t));
+      EXPECT_TRUE(std::isnan(a));
+    }
+  }
 }
 
 PartRecord loggedPart(const fs::path& db, std::int64_t seq) {
@@ -139,7 +156,7 @@ TEST(Modbus, RegistersFollowThePartLogAndTheCoilsPauseResumeAndCalibrate) {
   ASSERT_TRUE(plc.connect(60)) << test::readText(dir / "stderr.txt");
   std::vector<std::uint16_t> r = waitRegisters(
       plc, [](const auto& x) { return x[map::kLineState] != 0; }, 60);  // after starting
-  EXPECT_EQ(r[map::kMapVersion], 1);
+  EXPECT_EQ(r[map::kMapVersion], map::kMapVersionValue);
   EXPECT_EQ(r[map::kRun], 1);
   // Two parts, each read after it was logged.
   for (std::uint32_t seq = 1; seq <= 2; ++seq) {
@@ -266,7 +283,8 @@ TEST(Modbus, ClientsLeavingOrStallingMidRequestDoNotStopTheServerOrTheLine) {
     ::close(fd);
     Plc next(port);  // the next client is served
     ASSERT_TRUE(next.connect(5));
-    EXPECT_EQ(next.registers()[map::kMapVersion], 1) << "after a request cut at byte " << cut;
+    EXPECT_EQ(next.registers()[map::kMapVersion], map::kMapVersionValue)
+        << "after a request cut at byte " << cut;
   }
   // 2. Half a request, and the client stays (stalls): the others are still served (libmodbus
   // waits for the rest of a request at most its byte timeout, then the server drops that client).
@@ -275,7 +293,8 @@ TEST(Modbus, ClientsLeavingOrStallingMidRequestDoNotStopTheServerOrTheLine) {
   for (int k = 0; k < 3; ++k) {
     Plc next(port);
     ASSERT_TRUE(next.connect(5));
-    EXPECT_EQ(next.registers()[map::kMapVersion], 1) << "beside a stalled client, read " << k;
+    EXPECT_EQ(next.registers()[map::kMapVersion], map::kMapVersionValue)
+        << "beside a stalled client, read " << k;
     std::this_thread::sleep_for(std::chrono::milliseconds(400));
   }
   // The stalled client was dropped: its socket reads the server's close (0 bytes).

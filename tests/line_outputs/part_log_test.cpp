@@ -1,12 +1,16 @@
 // The part log on its own: schema and WAL checked with the sqlite3 command-line shell (an
 // independent reader), a part round trip, delivery marks, the migration of a schema 1 database
-// written by the shell from the documented schema, a newer schema refused unchanged, paths that
+// written by the shell from the documented schema and of a schema 2 database as the previous lscan
+// wrote it (parts and delivery marks kept, the covariance columns added), a newer schema refused
+// unchanged, paths that
 // cannot be created, and a full database (the size cap) that keeps every committed part.
 #include "apps/line/part_log.hpp"
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <string>
 #include <thread>
 #include <vector>
@@ -61,6 +65,20 @@ PartRecord samplePart(int part, bool ok) {
   r.config_checksum = "fedcba9876543210";
   r.lscan_version = "0.1.0";
   r.cloud_path = ok ? "/clouds/run1_part" + std::to_string(part) + ".ply" : "";
+  r.has_covariance = ok;
+  if (ok) {
+    // A symmetric positive definite matrix with distinct, not short, entries (mm^2, mm rad, rad^2).
+    for (std::size_t i = 0; i < 6; ++i) {
+      for (std::size_t j = 0; j < 6; ++j) {
+        const double scale = (i < 3 ? 1.0 : 1e-3) * (j < 3 ? 1.0 : 1e-3);
+        r.covariance[6 * i + j] = scale * (i == j ? 0.01 * (1.0 + static_cast<double>(i)) / 3.0
+                                                  : 1e-4 / (1.0 + static_cast<double>(i + j)));
+      }
+    }
+    for (std::size_t a = 0; a < 6; ++a) {
+      r.sigma[a] = std::sqrt(r.covariance[7 * a]) * (a < 3 ? 1.0 : 180.0 / 3.141592653589793);
+    }
+  }
   return r;
 }
 
@@ -78,8 +96,15 @@ TEST(PartLog, WritesTheDocumentedSchemaInWalModeAndReadsAPartBack) {
     EXPECT_EQ(log.beginRun("start again", 6), 2);
   }
   // An independent reader: the shell sees the schema version, WAL and the columns.
-  EXPECT_EQ(sqlite(db, "SELECT version FROM schema_version;"), "2\n");
+  EXPECT_EQ(sqlite(db, "SELECT version FROM schema_version;"), "3\n");
   EXPECT_EQ(sqlite(db, "PRAGMA journal_mode;"), "wal\n");
+  // The covariance's columns: the 1-sigma as REALs, the matrix as a JSON array of 36 numbers;
+  // NULL for the part without a pose.
+  EXPECT_EQ(sqlite(db,
+                   "SELECT seq, typeof(sigma_tx_mm), typeof(sigma_rz_deg), "
+                   "json_array_length(covariance), abs(json_extract(covariance, '$[7]') - "
+                   "sigma_ty_mm * sigma_ty_mm) < 1e-15 FROM parts ORDER BY seq;"),
+            "1|real|real|36|1\n2|null|null||\n");
   EXPECT_EQ(sqlite(db,
                    "SELECT seq, cell_id, run, part, status, tx_mm, rz_deg, cloud_path FROM "
                    "parts ORDER BY seq;"),
@@ -111,6 +136,10 @@ TEST(PartLog, WritesTheDocumentedSchemaInWalModeAndReadsAPartBack) {
   EXPECT_EQ(r.calibration_checksum, ok.calibration_checksum);
   EXPECT_EQ(r.config_checksum, ok.config_checksum);
   EXPECT_EQ(r.cloud_path, ok.cloud_path);
+  ASSERT_TRUE(r.has_covariance);
+  EXPECT_EQ(r.covariance, ok.covariance);  // exactly: the text round-trips every double
+  EXPECT_EQ(r.sigma, ok.sigma);
+  EXPECT_FALSE(parts[1].has_covariance);
   EXPECT_FALSE(parts[1].has_pose);
   EXPECT_EQ(parts[1].reason, bad.reason);
   // Queries: by status, after a seq, newest first with a limit.
@@ -134,6 +163,14 @@ TEST(PartLog, WritesTheDocumentedSchemaInWalModeAndReadsAPartBack) {
       << m;
   EXPECT_NE(m.find("\"report\": {\"part\": 7}}"), std::string::npos) << m;
   EXPECT_NE(apps::partMessageJson(parts[1]).find("\"cloud_path\": null"), std::string::npos);
+  EXPECT_NE(apps::partMessageJson(parts[1]).find("\"sigma\": null"), std::string::npos);
+  // The message's sigma: the log's doubles, printed to round-trip.
+  const std::size_t at = m.find("\"sigma\": {\"tx_mm\": ");
+  ASSERT_NE(at, std::string::npos) << m;
+  EXPECT_EQ(std::strtod(m.c_str() + at + 20, nullptr), ok.sigma[0]);
+  const std::size_t rz = m.find("\"rz_deg\": ", at);
+  ASSERT_NE(rz, std::string::npos) << m;
+  EXPECT_EQ(std::strtod(m.c_str() + rz + 10, nullptr), ok.sigma[5]);
   fs::remove_all(dir);
 }
 
@@ -236,10 +273,77 @@ TEST(PartLog, MigratesASchema1DatabaseKeepingItsParts) {
     EXPECT_EQ(log.addPart(r), 2);
     log.setDeliveredUpTo("mqtt", 2);
   }
-  EXPECT_EQ(sqlite(db, "SELECT version FROM schema_version;"), "2\n");
+  EXPECT_EQ(sqlite(db, "SELECT version FROM schema_version;"), "3\n");
   EXPECT_EQ(sqlite(db, "SELECT seq, cell_id, cloud_path FROM parts ORDER BY seq;"),
             "1|old|\n2|cell-a|/clouds/run1_part1.ply\n");
   EXPECT_EQ(sqlite(db, "PRAGMA integrity_check;"), "ok\n");
+  fs::remove_all(dir);
+}
+
+// Schema version 2 as the lscan before the covariance wrote it: version 1's tables, then its
+// migration to 2 (parts.cloud_path, deliveries), with a part, a killed run's sweep_start and a
+// delivery mark as a run of it leaves them.
+const std::string kSchema2Sql = std::string(kSchema1Sql) + R"sql(
+ALTER TABLE parts ADD COLUMN cloud_path TEXT NOT NULL DEFAULT '';
+CREATE TABLE deliveries(consumer TEXT PRIMARY KEY, delivered_seq INTEGER NOT NULL,
+  updated_unix_ns INTEGER NOT NULL);
+UPDATE schema_version SET version = 2;
+INSERT INTO events(unix_ns, run, kind, detail) VALUES (3, 2, 'line_start', 'lscan 2');
+INSERT INTO parts(cell_id, run, part, logged_unix_ns, status, reason, registration, t_first_ns,
+  t_last_ns, frames, points, tx_mm, ty_mm, tz_mm, rx_deg, ry_deg, rz_deg, fitness, rmse_mm,
+  latency_ms, report_json, calibration_id, calibration_checksum, config_checksum, lscan_version,
+  cloud_path)
+  VALUES ('old', 2, 5, 11, 'ok', '', 'early', 3, 4, 110, 1100, 4.5, 5.5, 6.5, 0.4, 0.5, 0.6,
+  0.98, 0.04, 21.0, '{"part": 5}', 'c', '00', '11', '0.1.0', '/clouds/run2_part5.ply');
+INSERT INTO events(unix_ns, run, kind, detail) VALUES (4, 2, 'sweep_start', 'part 6');
+INSERT INTO deliveries(consumer, delivered_seq, updated_unix_ns) VALUES ('mqtt', 2, 12);
+)sql";
+
+TEST(PartLog, MigratesASchema2DatabaseAddingTheCovarianceColumns) {
+  const fs::path dir = test::freshTempDir("partlog");
+  const fs::path db = dir / "v2.db";
+  sqlite(db, kSchema2Sql);
+  EXPECT_EQ(sqlite(db, "SELECT version FROM schema_version;"), "2\n");
+  try {
+    const PartLog reader(db, PartLog::Access::kReadOnly);
+    ADD_FAILURE() << "schema 2 was read without migration";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("schema version 2 (older): lscan run migrates it to 3"),
+              std::string::npos)
+        << e.what();
+  }
+  {
+    PartLog log(db);
+    EXPECT_EQ(log.openedSchemaVersion(), 2);
+    // The killed run 2 is found: its sweep of part 6 was not logged.
+    EXPECT_EQ(log.beginRun("lscan 3", 20), 3);
+    EXPECT_TRUE(log.previousRun().killed);
+    EXPECT_EQ(log.previousRun().interrupted_part, 6);
+    EXPECT_EQ(log.deliveredUpTo("mqtt"), 2);  // the mark is kept
+    std::vector<PartRecord> parts = log.parts({});
+    ASSERT_EQ(parts.size(), 2u);
+    EXPECT_EQ(parts[1].cell_id, "old");
+    EXPECT_EQ(parts[1].cloud_path, "/clouds/run2_part5.ply");
+    EXPECT_TRUE(parts[1].has_pose);
+    EXPECT_FALSE(parts[1].has_covariance);  // logged before the covariance: NULL
+    EXPECT_NE(apps::partMessageJson(parts[1]).find("\"sigma\": null"), std::string::npos);
+    PartRecord r = samplePart(1, true);
+    r.run = 3;
+    EXPECT_EQ(log.addPart(r), 3);
+    parts = log.parts({});
+    ASSERT_EQ(parts.size(), 3u);
+    ASSERT_TRUE(parts[2].has_covariance);
+    EXPECT_EQ(parts[2].covariance, r.covariance);
+    EXPECT_EQ(parts[2].sigma, r.sigma);
+  }
+  EXPECT_EQ(sqlite(db, "SELECT version FROM schema_version;"), "3\n");
+  EXPECT_EQ(sqlite(db,
+                   "SELECT seq, cell_id, typeof(sigma_tx_mm), json_array_length(covariance) FROM "
+                   "parts ORDER BY seq;"),
+            "1|old|null|\n2|old|null|\n3|cell-a|real|36\n");
+  EXPECT_EQ(sqlite(db, "PRAGMA integrity_check;"), "ok\n");
+  // Opened again: nothing to migrate.
+  EXPECT_EQ(PartLog(db, PartLog::Access::kReadOnly).openedSchemaVersion(), 3);
   fs::remove_all(dir);
 }
 
@@ -248,7 +352,7 @@ TEST(PartLog, RefusesANewerSchemaAndLeavesItUnchanged) {
   const fs::path db = dir / "future.db";
   sqlite(db,
          "CREATE TABLE schema_version(version INTEGER NOT NULL); INSERT INTO "
-         "schema_version VALUES (3); CREATE TABLE parts(x); CREATE TABLE gadgets(y);");
+         "schema_version VALUES (4); CREATE TABLE parts(x); CREATE TABLE gadgets(y);");
   const std::string before = apps::fileChecksum(db);
   for (const auto access : {PartLog::Access::kReadWrite, PartLog::Access::kReadOnly}) {
     try {
@@ -257,7 +361,7 @@ TEST(PartLog, RefusesANewerSchemaAndLeavesItUnchanged) {
     } catch (const InputError& e) {
       EXPECT_EQ(e.file(), db.string());
       EXPECT_EQ(e.field(), "schema_version");
-      EXPECT_NE(e.reason().find("schema version 3, newer than this lscan's (2)"), std::string::npos)
+      EXPECT_NE(e.reason().find("schema version 4, newer than this lscan's (3)"), std::string::npos)
           << e.what();
     }
   }
@@ -265,7 +369,7 @@ TEST(PartLog, RefusesANewerSchemaAndLeavesItUnchanged) {
   EXPECT_EQ(sqlite(db,
                    "SELECT version FROM schema_version; SELECT name FROM sqlite_master "
                    "WHERE name = 'deliveries';"),
-            "3\n");
+            "4\n");
   fs::remove_all(dir);
 }
 
