@@ -39,7 +39,8 @@ MqttPublisher::MqttPublisher(const MqttOptions& o, ConnectionCallback on_connect
                              AcknowledgedCallback on_acknowledged)
     : on_connection_(std::move(on_connection)),
       on_acknowledged_(std::move(on_acknowledged)),
-      tls_ca_file_(o.tls_ca_file.string()) {
+      tls_ca_file_(o.tls_ca_file.string()),
+      tls_cert_file_(o.tls_cert_file.string()) {
   std::call_once(g_library_init, [] { mosquitto_lib_init(); });
   // A clean session: what was not acknowledged is sent again from the part log's mark.
   client_ = mosquitto_new(o.client_id.c_str(), true, this);
@@ -158,8 +159,11 @@ void MqttPublisher::reportFailure(const std::string& reason) {
 }
 
 void MqttPublisher::onLog(struct mosquitto*, void* self, int level, const char* text) {
-  // OpenSSL's reason for a failed handshake reaches only the log (libmosquitto writes it twice).
-  if (level != MOSQ_LOG_ERR || text == nullptr || std::strncmp(text, "OpenSSL Error", 13) != 0) {
+  // OpenSSL's reason for a failed handshake reaches only the log (libmosquitto writes it twice),
+  // as does a client key that does not match its certificate.
+  if (level != MOSQ_LOG_ERR || text == nullptr ||
+      (std::strncmp(text, "OpenSSL Error", 13) != 0 &&
+       std::strstr(text, "certificate") == nullptr)) {
     return;
   }
   auto* p = static_cast<MqttPublisher*>(self);
@@ -212,11 +216,23 @@ void MqttPublisher::onDisconnect(struct mosquitto*, void* self, int rc) {
     std::lock_guard lock(p->error_mutex_);
     tls = p->tls_error_;
   }
-  const std::string reason =
+  std::string reason =
       (rc == MOSQ_ERR_TLS || rc == MOSQ_ERR_TLS_HANDSHAKE) && !tls.empty()
           ? "TLS handshake failed: " + tls + " (the broker's certificate checked against " +
                 p->tls_ca_file_ + ")"
           : "connection lost: " + errorText(rc);
+  if (!was_connected && !p->tls_ca_file_.empty() && rc != MOSQ_ERR_TLS &&
+      rc != MOSQ_ERR_TLS_HANDSHAKE) {
+    // Over TLS 1.3 the broker checks the client's certificate after the client has finished its
+    // handshake: a refusal reaches the client as a closed connection before the CONNACK.
+    reason = "the broker closed the connection during the TLS set-up, before its CONNACK" +
+             (tls.empty() ? std::string() : " (" + tls + ")") +
+             (p->tls_cert_file_.empty()
+                  ? ": it may require a client certificate (results.mqtt.tls.cert_file and "
+                    "key_file)"
+                  : ": it did not accept the client certificate " + p->tls_cert_file_ +
+                        " (is it signed by a CA of the broker's cafile, and not expired?)");
+  }
   {
     std::lock_guard lock(p->error_mutex_);
     p->last_error_ = reason;

@@ -84,6 +84,7 @@ class MqttPublisher {
   std::string last_error_;
   std::string tls_error_;  ///< OpenSSL's reason from the log callback, for this attempt
   std::string tls_ca_file_;
+  std::string tls_cert_file_;  ///< the client's certificate ("" none)
   int backoff_s_ = 1;  ///< the network thread's: the delay before the next attempt
   std::atomic<bool> stop_{false};
   std::thread thread_;

@@ -2,7 +2,9 @@
 // status and stats of a run as the part log holds them; the password path (refused, then the
 // backlog delivered at the next start); TLS with certificates the test makes with the openssl
 // command (a broker whose certificate does not verify against the CA file is a clear error, the
-// line goes on, and once the broker has a right one the backlog arrives); a broker outage during a
+// line goes on, and once the broker has a right one the backlog arrives); a broker that requires
+// client certificates (a wrong one is a clear error, the line goes on, the backlog arrives once
+// the cell has a right one); a broker outage during a
 // run with nothing lost; two cells into one broker; a cell broker bridged to a plant broker as
 // docs/formats.md shows; the last will when lscan dies.
 #include <gtest/gtest.h>
@@ -274,6 +276,108 @@ TEST(Mqtt, OverTlsAWrongCertificateIsAClearErrorAndTheBacklogGoesOnceItIsRight) 
   std::printf("[ mqtt ] TLS: %d refusals logged, then %zu parts delivered\n", tls_refused(),
               logged.size());
   sub.reset();
+  fs::remove_all(dir);
+}
+
+/// A client certificate (TLS client authentication) signed by the CA `ca`: `name`.key and
+/// `name`.crt in `dir`.
+bool makeClientCertificate(const fs::path& dir, const std::string& ca, const std::string& name,
+                           const std::string& serial) {
+  test::writeText(dir / (name + ".ext"), "extendedKeyUsage = clientAuth\n");
+  return openssl({"req", "-new", "-newkey", "ec", "-pkeyopt", "ec_paramgen_curve:prime256v1",
+                  "-nodes", "-keyout", (dir / (name + ".key")).string(), "-out",
+                  (dir / (name + ".csr")).string(), "-subj", "/CN=" + name},
+                 dir) &&
+         openssl({"x509", "-req", "-in", (dir / (name + ".csr")).string(), "-CA",
+                  (dir / (ca + ".crt")).string(), "-CAkey", (dir / (ca + ".key")).string(),
+                  "-set_serial", serial, "-days", "2", "-extfile",
+                  (dir / (name + ".ext")).string(), "-out", (dir / (name + ".crt")).string()},
+                 dir);
+}
+
+/// lscan's client certificate and key (client.crt, client.key) from `name`.crt and `name`.key.
+void installClientCertificate(const fs::path& dir, const std::string& name) {
+  for (const std::string ext : {".crt", ".key"}) {
+    fs::copy_file(dir / (name + ext), dir / ("client" + ext), fs::copy_options::overwrite_existing);
+  }
+}
+
+TEST(Mqtt, ABrokerRequiringClientCertificatesRefusesAWrongOneClearlyAndTakesTheBacklogOnceRight) {
+  const fs::path dir = test::freshTempDir("mqtt");
+  ASSERT_TRUE(makeCa(dir, "plant-ca"));
+  ASSERT_TRUE(makeCa(dir, "other-ca"));
+  ASSERT_TRUE(makeServerCertificate(dir, "plant-ca", "good", "1"));
+  ASSERT_TRUE(makeClientCertificate(dir, "plant-ca", "cell-good", "2"));
+  ASSERT_TRUE(makeClientCertificate(dir, "other-ca", "cell-bad", "3"));
+  installServerCertificate(dir, "good");
+  // lscan's certificate is first one of a CA the broker does not trust.
+  installClientCertificate(dir, "cell-bad");
+  // The TLS listener requires a client certificate signed by plant-ca; the test's subscriber is
+  // on a plain listener of the same broker.
+  const int plain_port = test::freeLoopbackPort();
+  test::Broker broker(dir, "cafile " + (dir / "plant-ca.crt").string() + "\ncertfile " +
+                               (dir / "server.crt").string() + "\nkeyfile " +
+                               (dir / "server.key").string() +
+                               "\nrequire_certificate true\nlistener " +
+                               std::to_string(plain_port) + " 127.0.0.1\nallow_anonymous true\n");
+  ASSERT_TRUE(test::waitForListener(plain_port, 10)) << test::readText(dir / "mosquitto.err");
+  Subscriber sub(plain_port, "lscan/cell-k/part", "plant-mtls", true);
+  ASSERT_TRUE(sub.waitSubscribed(1, 10));
+  const fs::path line = test::writeLine(
+      dir, "  seed: 15\n  exchange_s: 0.05\n",  // endless
+      mqttResults(broker.port(), "cell-k",
+                  "    tls:\n      ca_file: plant-ca.crt\n      cert_file: client.crt\n"
+                  "      key_file: client.key\n"));
+  test::ChildProcess lscan(test::startProcess(LSCAN_BIN, {"run", "--config", line.string()},
+                                              dir / "stdout.txt", dir / "stderr.txt"));
+  // The line goes on: parts are logged, none delivered, each refusal an event saying why.
+  const auto refused = [&] {
+    int n = 0;
+    const PartLog log(dir / "results.db", PartLog::Access::kReadOnly);
+    for (const apps::LineEvent& e : log.events()) {
+      n += e.kind == "broker_lost" &&
+           e.detail.find("before its CONNACK") != std::string::npos &&
+           e.detail.find("unknown ca") != std::string::npos &&
+           e.detail.find("did not accept the client certificate") != std::string::npos &&
+           e.detail.find("client.crt") != std::string::npos;
+    }
+    return n;
+  };
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(90);
+  while ((test::textLines(dir / "stdout.txt").size() < 2 || refused() < 2) &&
+         std::chrono::steady_clock::now() < deadline) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  ASSERT_GE(refused(), 2) << test::lscanOutput(
+      {"results", (dir / "results.db").string(), "--events"}, dir);
+  ASSERT_GE(test::textLines(dir / "stdout.txt").size(), 2u);
+  {
+    const PartLog log(dir / "results.db", PartLog::Access::kReadOnly);
+    EXPECT_EQ(log.deliveredUpTo("mqtt"), 0);
+  }
+  EXPECT_TRUE(sub.messages().empty());
+  // The cell gets a certificate of the plant's CA: at its next attempt (the files are read at
+  // each connection) lscan delivers the backlog, in order, then the parts that follow.
+  installClientCertificate(dir, "cell-good");
+  const std::size_t parts_then = test::textLines(dir / "stdout.txt").size();
+  ASSERT_TRUE(sub.waitFor([&](const auto& m) { return m.size() >= parts_then + 1; }, 60))
+      << test::readText(dir / "stderr.txt");
+  lscan.signal(SIGTERM);
+  ASSERT_EQ(lscan.finish(60), 0) << test::readText(dir / "stderr.txt");
+  const std::vector<std::string> logged = loggedMessages(dir / "results.db");
+  ASSERT_TRUE(sub.waitFor(
+      [&](const auto& m) {
+        std::set<std::string> keys;
+        for (const auto& x : m) keys.insert(keyOf(x.payload));
+        return keys.size() >= logged.size();
+      },
+      20));
+  expectEveryPartInOrder(test::payloadsOn(sub.messages(), "/part"), logged);
+  const PartLog log(dir / "results.db", PartLog::Access::kReadOnly);
+  EXPECT_EQ(log.deliveredUpTo("mqtt"), static_cast<std::int64_t>(logged.size()));
+  std::printf("[ mqtt ] client certificates: %d refusals logged, then %zu parts delivered\n",
+              refused(), logged.size());
+  std::fflush(stdout);
   fs::remove_all(dir);
 }
 
