@@ -230,8 +230,11 @@ TEST(ModbusRequests, AnAddressOutsideTheMapIsAnsweredWithoutStallingTheServer) {
   // inputs/s). Ten such requests took at least 5 s; now they are answered at once.
   apps::ModbusServer server("127.0.0.1", 0, 1);
   const auto start = std::chrono::steady_clock::now();
+  // Two registers from the first address past the map.
+  const auto past = static_cast<std::uint8_t>(apps::modbus_map::kRegisterCount);
   for (int i = 0; i < 10; ++i) {
-    const auto reply = modbusConversation(server, request(static_cast<std::uint16_t>(i), 1, {3, 0, 40, 0, 2}));
+    const auto reply =
+        modbusConversation(server, request(static_cast<std::uint16_t>(i), 1, {3, 0, past, 0, 2}));
     ASSERT_EQ(reply.size(), 9U) << i;
     EXPECT_EQ(reply[7], 0x83);
     EXPECT_EQ(reply[8], 2);  // illegal data address
