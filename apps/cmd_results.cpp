@@ -96,7 +96,8 @@ void printCsv(const std::vector<PartRecord>& parts) {
   std::printf(
       "seq,key,cell_id,run,part,logged_utc,status,reason,registration,frames,points,tx_mm,ty_mm,"
       "tz_mm,rx_deg,ry_deg,rz_deg,fitness,rmse_mm,latency_ms,calibration_id,"
-      "calibration_checksum,config_checksum,lscan_version,cloud_path\n");
+      "calibration_checksum,config_checksum,lscan_version,cloud_path,sigma_tx_mm,sigma_ty_mm,"
+      "sigma_tz_mm,sigma_rx_deg,sigma_ry_deg,sigma_rz_deg\n");
   for (const PartRecord& r : parts) {
     std::string row = std::to_string(r.seq) + "," + csvField(partKey(r)) + "," +
                       csvField(r.cell_id) + "," + std::to_string(r.run) + "," +
@@ -112,6 +113,10 @@ void printCsv(const std::vector<PartRecord>& parts) {
     row += "," + number(r.fitness, 4) + "," + number(r.rmse_mm, 4) + "," + number(r.latency_ms, 2) +
            "," + csvField(r.calibration_id) + "," + r.calibration_checksum + "," +
            r.config_checksum + "," + csvField(r.lscan_version) + "," + csvField(r.cloud_path);
+    for (std::size_t i = 0; i < 6; ++i) {
+      row += ',';
+      if (r.has_covariance) row += formatSignificant(r.sigma[i], 6);
+    }
     std::printf("%s\n", row.c_str());
   }
 }
