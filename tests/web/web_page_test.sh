@@ -1,11 +1,12 @@
 #!/usr/bin/env bash
 # The line's web page end to end, in a real browser: `lscan run` on the live twin cell with its
 # page on a free loopback port; the JSON API is read with curl and checked against the line's own
-# JSON lines; then headless Chromium (Debian's) loads the page, runs its scripts and dumps the
-# DOM: no script error, the state reads "running", the last part shows the pose of its JSON line,
-# the live view and the 3-D view have drawn (the page counts the non-background pixels of its
-# WebGL canvas); a screenshot is written to BUILD/web/line-page.png. Bad requests are answered
-# with their status codes; SIGTERM ends the line with exit 0.
+# JSON lines (a part's pose covariance with it); then headless Chromium (Debian's) loads the
+# page, runs its scripts and dumps the DOM: no script error, the state reads "running", the last
+# part shows the pose of its JSON line, the live view and the 3-D view have drawn (the page
+# counts the non-background pixels of its WebGL canvas); a screenshot is written to
+# BUILD/web/line-page.png. Bad requests are answered with their status codes; SIGTERM ends the
+# line with exit 0.
 # Usage: web_page_test.sh LSCAN SOURCE_DIR BUILD_DIR
 set -uo pipefail
 lscan=$1
@@ -91,6 +92,10 @@ assert [l["part"] for l in lines[:len(api)]] == [p["report"]["part"] for p in ap
 ok = [l for l in lines if l["status"] == "ok"]
 one = json.load(urllib.request.urlopen(sys.argv[3] + f"api/parts/{ok[0]['part']}"))
 assert one["report"] == ok[0], "/api/parts/N differs from the JSON line"
+# The pose's covariance with it: 36 numbers, symmetric, and positive per-axis sigmas.
+C = one["report"]["covariance"]
+assert len(C) == 36 and all(C[6 * i + j] == C[6 * j + i] for i in range(6) for j in range(6)), C
+assert all(v > 0 for v in one["report"]["sigma"].values()), one["report"]["sigma"]
 assert [p["seq"] for p in api] == list(range(1, len(api) + 1)), "seq is not 1, 2, ..."
 since = json.load(urllib.request.urlopen(sys.argv[3] + "api/parts?since=1"))
 assert [p["seq"] for p in since] == [p["seq"] for p in api][1:], "since=1 is not all but the first"
