@@ -114,6 +114,38 @@ void TwinFakeCamera::powerOff() {
   impl_->fake = nullptr;
 }
 
+void TwinFakeCamera::shrinkRegion(int width, int height) {
+  if (impl_->fake == nullptr) throw std::runtime_error("the fake camera is powered off");
+  const int w = regionWidth(), h = regionHeight();
+  if (width <= 0 || height <= 0 || width > w || height > h) {
+    throw std::invalid_argument("shrinkRegion: " + std::to_string(width) + "x" +
+                                std::to_string(height) + " is not within the region " +
+                                std::to_string(w) + "x" + std::to_string(h));
+  }
+  // Height first: between the two writes a buffer is at most the old width by the new height,
+  // which fits the payload the fill was checked against (the fill runs on the camera's thread).
+  arv_fake_camera_write_register(impl_->fake, ARV_FAKE_CAMERA_REGISTER_HEIGHT,
+                                 static_cast<guint32>(height));
+  arv_fake_camera_write_register(impl_->fake, ARV_FAKE_CAMERA_REGISTER_WIDTH,
+                                 static_cast<guint32>(width));
+}
+
+int TwinFakeCamera::regionWidth() const {
+  guint32 v = 0;
+  if (impl_->fake != nullptr) {
+    arv_fake_camera_read_register(impl_->fake, ARV_FAKE_CAMERA_REGISTER_WIDTH, &v);
+  }
+  return static_cast<int>(v);
+}
+
+int TwinFakeCamera::regionHeight() const {
+  guint32 v = 0;
+  if (impl_->fake != nullptr) {
+    arv_fake_camera_read_register(impl_->fake, ARV_FAKE_CAMERA_REGISTER_HEIGHT, &v);
+  }
+  return static_cast<int>(v);
+}
+
 std::string TwinFakeCamera::deviceId() const { return "Aravis-Fake-" + impl_->serial; }
 
 long TwinFakeCamera::framesRendered() const { return impl_->rendered; }

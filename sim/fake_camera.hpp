@@ -41,6 +41,15 @@ class TwinFakeCamera {
   /// cannot start again.
   void powerOff();
   void powerOn();
+  /// The camera's region shrinks to `width` x `height` while it streams, as when another GenICam
+  /// client (or the camera's own web page) writes its Width and Height registers: the next
+  /// buffers carry the new size (in the payload the stream was started with). Only a smaller or
+  /// equal region (Aravis' fake camera sends a larger one only after its stream restarts); throws
+  /// std::invalid_argument otherwise, std::runtime_error while powered off. A fault for tests.
+  void shrinkRegion(int width, int height);
+  /// The region's size in the camera's registers now.
+  int regionWidth() const;
+  int regionHeight() const;
 
  private:
   struct Impl;

@@ -74,6 +74,7 @@ struct GenicamSource::Impl {
   mutable std::mutex mutex;
   GenicamStats stats;
   std::unique_ptr<pipeline::LiveSource> live;
+  int ring_width = 0, ring_height = 0;  ///< the size of the line's frames, from the first opening
 
   Impl(const GenicamOptions& o, Log l)
       : options(o), log(std::move(l)), fit(o.fit_window), backoff_ms(o.backoff_initial_ms) {}
@@ -285,23 +286,34 @@ struct GenicamSource::Impl {
       if (!sleepFor(backoff_ms)) return false;
       backoff_ms = std::min(2 * backoff_ms, options.backoff_max_ms);
       try {
-        const GenicamSettings before = settings;
         open();
+        if (settings.width != ring_width || settings.height != ring_height) {
+          // Only where the configured size is the sensor's (width/height 0): the line's frames
+          // keep the size they started with.
+          char buf[200];
+          std::snprintf(buf, sizeof buf,
+                        "the camera now gives %dx%d frames, the line started with %dx%d (set "
+                        "camera.width and camera.height, or restart lscan)",
+                        settings.width, settings.height, ring_width, ring_height);
+          throw CameraError(buf);
+        }
         {
           std::lock_guard lock(mutex);
           ++stats.reconnects;
-        }
-        if (settings.width != before.width || settings.height != before.height) {
-          say("reopened with another frame size: its frames are dropped");
         }
         fit.reset();  // a camera that restarted may have restarted its clock
         say("reopened");
         return true;
       } catch (const CameraError& err) {
         close();
-        std::lock_guard lock(mutex);
-        ++stats.open_failures;
-        stats.last_error = err.what();
+        bool new_reason = false;
+        {
+          std::lock_guard lock(mutex);
+          ++stats.open_failures;
+          new_reason = stats.last_error != err.what();
+          stats.last_error = err.what();
+        }
+        if (new_reason) say(std::string("cannot open it again: ") + err.what());
       }
     }
     return false;
@@ -315,6 +327,20 @@ struct GenicamSource::Impl {
     std::lock_guard lock(mutex);
     stats.resent_packets = resent_before + resent;
     stats.missing_packets = missing_before + missing;
+  }
+
+  /// A frame of another size than set: dropped and counted, and the camera set up again as
+  /// configured (its region was changed behind lscan's back, or it restarted with other
+  /// settings), which reads every setting back; a camera that cannot be given the configured
+  /// size any more is retried with back-off, the reason in the stats' last error.
+  void sizeChanged(const std::string& what) {
+    {
+      std::lock_guard lock(mutex);
+      ++stats.size_changes;
+    }
+    char set[64];
+    std::snprintf(set, sizeof set, "%dx%d", settings.width, settings.height);
+    lose(what + " where " + set + " is set: dropped, setting the camera up again");
   }
 
   void lose(const std::string& why) {
@@ -367,31 +393,34 @@ struct GenicamSource::Impl {
       }
       waited_ns = 0;
       updatePacketCounters();
-      if (arv_buffer_get_status(buffer) != ARV_BUFFER_STATUS_SUCCESS) {
+      const ArvBufferStatus status = arv_buffer_get_status(buffer);
+      if (status == ARV_BUFFER_STATUS_SIZE_MISMATCH) {
+        // A frame larger than the buffers (the camera's region grew behind lscan's back).
+        arv_stream_push_buffer(stream, buffer);
+        sizeChanged("a frame larger than the payload of " +
+                    std::to_string(settings.payload_bytes) + " bytes");
+        continue;
+      }
+      if (status != ARV_BUFFER_STATUS_SUCCESS) {
         arv_stream_push_buffer(stream, buffer);
         std::lock_guard lock(mutex);
         ++stats.incomplete;
         continue;
       }
       last_frame_ns = arrival;
-      backoff_ms = options.backoff_initial_ms;
       const int w = static_cast<int>(arv_buffer_get_image_width(buffer));
       const int h = static_cast<int>(arv_buffer_get_image_height(buffer));
-      if (w != image.width || h != image.height) {
-        arv_stream_push_buffer(stream, buffer);
-        std::lock_guard lock(mutex);
-        ++stats.size_changes;
-        continue;
-      }
       size_t size = 0;
       const auto* data = static_cast<const std::uint8_t*>(arv_buffer_get_image_data(buffer, &size));
       const std::size_t row = monoRowBytes(options.pixel_format, w);
-      if (data == nullptr || size < row * static_cast<std::size_t>(h)) {
+      if (w != image.width || h != image.height || data == nullptr ||
+          size < row * static_cast<std::size_t>(h)) {
         arv_stream_push_buffer(stream, buffer);
-        std::lock_guard lock(mutex);
-        ++stats.size_changes;
+        sizeChanged("a frame of " + std::to_string(w) + "x" + std::to_string(h) + " (" +
+                    std::to_string(size) + " bytes)");
         continue;
       }
+      backoff_ms = options.backoff_initial_ms;
       monoTo8Bit(data, row, options.pixel_format, w, h, image);
       std::int64_t stamp = static_cast<std::int64_t>(arv_buffer_get_timestamp(buffer));
       if (stamp == 0) stamp = realtimeToSteadyNs(static_cast<std::int64_t>(arv_buffer_get_system_timestamp(buffer)));
@@ -429,6 +458,8 @@ GenicamSource::GenicamSource(const GenicamOptions& options, Log log)
     throw;
   }
   impl_->say("opened: " + genicamSettingsLine(impl_->settings));
+  impl_->ring_width = impl_->settings.width;
+  impl_->ring_height = impl_->settings.height;
   pipeline::LiveSourceOptions live;
   live.rate_hz = 0.0;  // the camera's pace
   live.buffer_frames = options.ring_frames;

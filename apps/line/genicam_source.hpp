@@ -15,8 +15,8 @@
 /// mid-time: + exposure / 2 when the camera stamps the exposure start.
 ///
 /// Faults are counted, never fatal: incomplete buffers (missing packets, after resends), resent
-/// packets, timeouts, frames of another size than the one set (dropped), frames dropped because
-/// the line was behind; a camera that stops delivering for lost_after_ms or whose control
+/// packets, timeouts, frames of another size than the one set (dropped, and the camera set up
+/// again as configured), frames dropped because the line was behind; a camera that stops delivering for lost_after_ms or whose control
 /// connection is lost is closed and opened again with exponential back-off, and the stream goes on.
 
 #include <cstdint>

@@ -17,7 +17,7 @@ add_dependencies(test_cell_io lscan)
 add_executable(test_genicam genicam_test.cpp mono_pixels_test.cpp cell_loopback_test.cpp)
 target_precompile_headers(test_genicam REUSE_FROM lscan_test_pch)
 target_compile_options(test_genicam PRIVATE ${lscan_test_optimization})
-target_link_libraries(test_genicam PRIVATE lscan::line GTest::gtest GTest::gtest_main)
+target_link_libraries(test_genicam PRIVATE lscan::line lscan::sim_camera GTest::gtest GTest::gtest_main)
 target_include_directories(test_genicam PRIVATE ${PROJECT_SOURCE_DIR}/tests)
 target_compile_definitions(test_genicam PRIVATE LSCAN_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                                                 LSCAN_BIN="$<TARGET_FILE:lscan>")

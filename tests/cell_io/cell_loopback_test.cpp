@@ -40,6 +40,15 @@ pid_t start(const std::vector<std::string>& args, const fs::path& dir, const std
   return test::startProcess(LSCAN_BIN, args, dir / (name + ".stdout"), dir / (name + ".stderr"));
 }
 
+/// Removes a test's directory when it passed; keeps it, with the devices' logs, when it failed.
+void removeUnlessFailed(const fs::path& dir) {
+  if (::testing::Test::HasFailure()) {
+    std::printf("[ kept ] %s\n", dir.c_str());
+  } else {
+    fs::remove_all(dir);
+  }
+}
+
 /// The number after `"key": ` in a JSON line, from position `from`.
 double numberAfter(const std::string& line, const std::string& key, std::size_t from = 0) {
   const std::size_t at = line.find("\"" + key + "\": ", from);
@@ -148,7 +157,7 @@ TEST(CellLoopback, AWholeLineThroughGigEVisionAndRtdeMeasuresEveryPartAsInProces
   EXPECT_NE(run_log.find("camera: streaming"), std::string::npos) << run_log;
 
   expectEveryPartAsTruth(dir, 2, run_log);
-  fs::remove_all(dir);
+  removeUnlessFailed(dir);
 }
 
 TEST(CellLoopback, AWholeLineWithTheRobotLineStreamOverUdp) {
@@ -185,7 +194,7 @@ TEST(CellLoopback, AWholeLineWithTheRobotLineStreamOverUdp) {
             std::string::npos)
       << run_log;
   expectEveryPartAsTruth(dir, 2, run_log);
-  fs::remove_all(dir);
+  removeUnlessFailed(dir);
 }
 
 TEST(CellLoopback, DeviceFaultsThroughTheWholeLineAreCountedAndTheLineGoesOn) {
@@ -266,7 +275,7 @@ TEST(CellLoopback, DeviceFaultsThroughTheWholeLineAreCountedAndTheLineGoesOn) {
   }
   std::printf("[ cell faults ] %zu parts reported, %zu registered, of 12\n", parts.size(),
               ok_parts.size());
-  fs::remove_all(dir);
+  removeUnlessFailed(dir);
 }
 
 }  // namespace

@@ -10,6 +10,8 @@
 
 #include "apps/line/genicam_source.hpp"
 #include "fake_camera_process.hpp"
+#include "sim/fake_camera.hpp"
+#include "sim/live_cell.hpp"
 
 namespace lscan::apps {
 namespace {
@@ -32,23 +34,25 @@ GenicamOptions small(const std::string& id) {
 }
 
 TEST(Genicam, ListsOpensReadsBackAndStreams) {
-  test::FakeCameraProcess fake("LSCAN1");
+  const std::string serial = test::uniqueSerial("LS");
+  test::FakeCameraProcess fake(serial);
   ASSERT_TRUE(fake.waitUntilVisible());
   const std::vector<CameraInfo> cameras = listGenicamCameras();
   const auto it = std::find_if(cameras.begin(), cameras.end(),
-                               [](const CameraInfo& c) { return c.serial == "LSCAN1"; });
+                               [&](const CameraInfo& c) { return c.serial == serial; });
   ASSERT_NE(it, cameras.end());
   EXPECT_EQ(it->address, "127.0.0.1");
   EXPECT_EQ(it->protocol, "GigEVision");
   // By device id, serial and address: the same camera.
-  for (const std::string& id : {it->device_id, std::string("LSCAN1"), std::string("127.0.0.1")}) {
+  // (The address is this test's camera alone: FakeCameraProcess holds GVCP's port machine-wide.)
+  for (const std::string& id : {it->device_id, serial, std::string("127.0.0.1")}) {
     SCOPED_TRACE(id);
     GenicamOptions o = small(id);
     o.clock = CameraClockMode::kRealtime;  // the fake camera stamps with g_get_real_time()
     o.stamp = StampPoint::kExposureMid;
     GenicamSource camera(o);
     const GenicamSettings& s = camera.settings();
-    EXPECT_EQ(s.serial, "LSCAN1");
+    EXPECT_EQ(s.serial, serial);
     EXPECT_EQ(s.pixel_format, "Mono8");
     EXPECT_EQ(s.width, 320);
     EXPECT_EQ(s.height, 240);
@@ -89,9 +93,9 @@ TEST(Genicam, ListsOpensReadsBackAndStreams) {
 }
 
 TEST(Genicam, FullSizeFramesArriveWhole) {
-  test::FakeCameraProcess fake("LSCAN6");
+  test::FakeCameraProcess fake(test::uniqueSerial("FS"));
   ASSERT_TRUE(fake.waitUntilVisible());
-  GenicamOptions o = small("Aravis-Fake-LSCAN6");
+  GenicamOptions o = small("Aravis-Fake-" + fake.serial());
   o.roi_x = o.roi_y = 0;
   o.width = 1280;
   o.height = 1024;
@@ -104,9 +108,9 @@ TEST(Genicam, FullSizeFramesArriveWhole) {
 }
 
 TEST(Genicam, FitModeMapsStampsOntoTheArrivalsLowerEnvelope) {
-  test::FakeCameraProcess fake("LSCAN2");
+  test::FakeCameraProcess fake(test::uniqueSerial("FT"));
   ASSERT_TRUE(fake.waitUntilVisible());
-  GenicamOptions o = small("Aravis-Fake-LSCAN2");
+  GenicamOptions o = small("Aravis-Fake-" + fake.serial());
   o.stamp = StampPoint::kExposureStart;
   GenicamSource camera(o);
   pipeline::Frame f;
@@ -122,7 +126,7 @@ TEST(Genicam, FitModeMapsStampsOntoTheArrivalsLowerEnvelope) {
 }
 
 TEST(Genicam, MissingFeaturesAndBadIdsAreClearErrors) {
-  test::FakeCameraProcess fake("LSCAN3");
+  test::FakeCameraProcess fake(test::uniqueSerial("MF"));
   ASSERT_TRUE(fake.waitUntilVisible());
   {
     GenicamOptions o = small("no-such-camera");
@@ -136,7 +140,7 @@ TEST(Genicam, MissingFeaturesAndBadIdsAreClearErrors) {
     }
   }
   {
-    GenicamOptions o = small("Aravis-Fake-LSCAN3");
+    GenicamOptions o = small("Aravis-Fake-" + fake.serial());
     o.pixel_format = MonoFormat::kMono12Packed;
     try {
       GenicamSource camera(o);
@@ -149,7 +153,7 @@ TEST(Genicam, MissingFeaturesAndBadIdsAreClearErrors) {
     }
   }
   {
-    GenicamOptions o = small("Aravis-Fake-LSCAN3");
+    GenicamOptions o = small("Aravis-Fake-" + fake.serial());
     o.roi_x = 5000;  // beyond the sensor
     try {
       GenicamSource camera(o);
@@ -165,11 +169,11 @@ TEST(Genicam, PacketLossIsCountedAndOnlyCompleteFramesArriveWithResendsOrWithout
   // 1 % of the GVSP packets lost. Aravis' fake camera does not answer PACKETRESEND (it does not
   // declare the capability), so the frames a loss hits stay incomplete with resends on or off:
   // they are counted and never delivered.
-  test::FakeCameraProcess fake("LSCAN4", 10);
+  test::FakeCameraProcess fake(test::uniqueSerial("PL"), 10);
   ASSERT_TRUE(fake.waitUntilVisible());
   for (const bool resend : {true, false}) {
     SCOPED_TRACE(resend ? "resend" : "no resend");
-    GenicamOptions o = small("Aravis-Fake-LSCAN4");
+    GenicamOptions o = small("Aravis-Fake-" + fake.serial());
     o.packet_resend = resend;
     o.lost_after_ms = 3000;
     GenicamSource camera(o);
@@ -187,11 +191,11 @@ TEST(Genicam, PacketLossIsCountedAndOnlyCompleteFramesArriveWithResendsOrWithout
 }
 
 TEST(Genicam, CameraGoingAwayIsReopenedAndTheStreamGoesOn) {
-  auto fake = std::make_unique<test::FakeCameraProcess>("LSCAN5");
+  auto fake = std::make_unique<test::FakeCameraProcess>(test::uniqueSerial("GA"));
   ASSERT_TRUE(fake->waitUntilVisible());
   std::vector<std::string> log;
   std::mutex log_mutex;
-  GenicamSource camera(small("Aravis-Fake-LSCAN5"), [&](const std::string& l) {
+  GenicamSource camera(small("Aravis-Fake-" + fake->serial()), [&](const std::string& l) {
     std::lock_guard lock(log_mutex);
     log.push_back(l);
   });
@@ -213,6 +217,75 @@ TEST(Genicam, CameraGoingAwayIsReopenedAndTheStreamGoesOn) {
   std::lock_guard lock(log_mutex);
   EXPECT_TRUE(std::any_of(log.begin(), log.end(),
                           [](const std::string& l) { return l.find("lost") != std::string::npos; }));
+}
+
+TEST(Genicam, AFrameSizeChangedMidStreamIsDroppedCountedAndTheCameraSetUpAgain) {
+  // The twin's camera served in process (sim/fake_camera: Aravis' ArvGvFakeCamera on 127.0.0.1),
+  // whose Width and Height registers shrink while it streams, as when another client changes
+  // the region: the frames of the other size are counted and dropped, never handed on, and the
+  // camera is set up again as configured; the stream goes on at the configured size.
+  sim::LiveCellSpec spec;
+  sim::LiveCell cell(sim::defaultScenario(), spec, 3);
+  ASSERT_TRUE(cell.valid()) << cell.reason();
+  sim::FakeCameraOptions fake_options;
+  fake_options.serial = test::uniqueSerial("SZ");
+  test::GvcpLock gvcp;
+  sim::TwinFakeCamera fake(cell, pipeline::steadyNowNs(), fake_options);
+  std::vector<std::string> log;
+  std::mutex log_mutex;
+  GenicamOptions o = small(fake.deviceId());
+  o.clock = CameraClockMode::kRealtime;
+  o.packet_socket = false;  // in process, Aravis' packet socket received none of its packets
+  GenicamSource camera(o, [&](const std::string& l) {
+    std::lock_guard lock(log_mutex);
+    log.push_back(l);
+  });
+  EXPECT_EQ(camera.settings().serial, fake_options.serial);
+  pipeline::Frame f;
+  for (int i = 0; i < 5; ++i) {
+    ASSERT_TRUE(camera.next(f)) << genicamStatsLine(camera.stats());
+    ASSERT_EQ(f.image.width, 320);
+  }
+  ASSERT_EQ(fake.regionWidth(), 320);
+  fake.shrinkRegion(160, 120);
+  // Every frame handed on has the configured size, before and after the change.
+  long delivered_after = 0;
+  for (int i = 0; i < 400 && delivered_after < 10; ++i) {
+    ASSERT_TRUE(camera.next(f)) << genicamStatsLine(camera.stats());
+    ASSERT_EQ(f.image.width, 320);
+    ASSERT_EQ(f.image.height, 240);
+    if (camera.stats().reconnects >= 1) ++delivered_after;
+  }
+  const GenicamStats s = camera.stats();
+  EXPECT_GE(s.size_changes, 1) << genicamStatsLine(s);
+  EXPECT_GE(s.reconnects, 1) << genicamStatsLine(s);
+  EXPECT_EQ(s.open_failures, 0) << genicamStatsLine(s);
+  EXPECT_EQ(delivered_after, 10) << genicamStatsLine(s);
+  EXPECT_EQ(s.state, "streaming");
+  // Set up again: the camera's registers hold the configured region.
+  EXPECT_EQ(fake.regionWidth(), 320);
+  EXPECT_EQ(fake.regionHeight(), 240);
+  EXPECT_NE(genicamStatsLine(s).find(", " + std::to_string(s.size_changes) + " size changes"),
+            std::string::npos);
+  std::lock_guard lock(log_mutex);
+  EXPECT_TRUE(std::any_of(log.begin(), log.end(), [](const std::string& l) {
+    return l.find("lost (a frame of 160x120") != std::string::npos &&
+           l.find("where 320x240 is set: dropped, setting the camera up again") != std::string::npos;
+  })) << (log.empty() ? std::string() : log.back());
+}
+
+TEST(Genicam, ShrinkRegionRefusesALargerRegion) {
+  sim::LiveCellSpec spec;
+  sim::LiveCell cell(sim::defaultScenario(), spec, 3);
+  sim::FakeCameraOptions fake_options;
+  fake_options.serial = test::uniqueSerial("SR");
+  test::GvcpLock gvcp;
+  sim::TwinFakeCamera fake(cell, pipeline::steadyNowNs(), fake_options);
+  EXPECT_THROW(fake.shrinkRegion(fake.regionWidth() + 1, fake.regionHeight()),
+               std::invalid_argument);
+  EXPECT_THROW(fake.shrinkRegion(0, 10), std::invalid_argument);
+  fake.powerOff();
+  EXPECT_THROW(fake.shrinkRegion(10, 10), std::runtime_error);
 }
 
 }  // namespace
