@@ -96,6 +96,7 @@ struct CellServeOptions {
   int line_port = -1;  ///< line_tcp: -1 is CELL.yaml's robot.port
   std::string serial = "LSCAN-TWIN";
   double start_s = 2.0;
+  bool start_when_streaming = false;
   double duration_s = 0.0;
   std::string truth_out;
   int scan_bit = 0;
@@ -134,13 +135,17 @@ void serveCell(const CellServeOptions& o) {
     std::filesystem::rename(tmp, o.truth_out);
   }
 
-  const std::int64_t epoch_ns = steadyNs() + static_cast<std::int64_t>(o.start_s * 1e9);
+  // The cell's time line: from start-up, or from the moment a client first starts the camera's
+  // acquisition (0 until then).
+  const std::int64_t start_ns = static_cast<std::int64_t>(o.start_s * 1e9);
+  std::atomic<std::int64_t> epoch_ns{o.start_when_streaming ? 0 : steadyNs() + start_ns};
   sim::FakeCameraOptions camera_options;
   camera_options.serial = o.serial;
-  sim::TwinFakeCamera camera(cell, epoch_ns, camera_options);
+  camera_options.deferred_epoch = &epoch_ns;
+  sim::TwinFakeCamera camera(cell, 0, camera_options);
   sim::RtdeServerOptions rtde_options;
   rtde_options.port = o.rtde_port;
-  rtde_options.pace_epoch_steady_ns = epoch_ns;
+  rtde_options.pace_deferred_epoch = &epoch_ns;
   rtde_options.pace_t0_robot_ns = cell.startNs() - cell.robotClockOffsetNs();
   sim::RtdeServer rtde(
       sim::twinRtdeSource(cell, Eigen::Isometry3d::Identity(), o.scan_bit, o.scan_register),
@@ -155,7 +160,7 @@ void serveCell(const CellServeOptions& o) {
     lo.port = lo.udp || o.line_port < 0 ? config.robot.line.port : o.line_port;
     lo.pose_format = config.robot.line.format.pose_format;
     lo.unit = config.robot.line.format.unit;
-    lo.pace_epoch_steady_ns = epoch_ns;
+    lo.pace_deferred_epoch = &epoch_ns;
     lo.pace_t0_robot_ns = rtde_options.pace_t0_robot_ns;
     line_stream = std::make_unique<sim::LineStreamServer>(sim::twinLineSource(cell), lo);
   }
@@ -169,7 +174,8 @@ void serveCell(const CellServeOptions& o) {
                    config.robot.type == RobotType::kLineUdp ? "in UDP datagrams to" : "on TCP",
                    line_stream->port());
     }
-    std::fprintf(stderr, "; the cell starts in %.1f s; SIGINT / SIGTERM stop\n", o.start_s);
+    std::fprintf(stderr, "; the cell starts %.1f s after %s; SIGINT / SIGTERM stop\n", o.start_s,
+                 o.start_when_streaming ? "a client first starts the camera" : "start-up");
   }
   // The ready line on stdout, for scripts and tests.
   std::printf("{\"camera\": \"%s\", \"rtde_port\": %d", camera.deviceId().c_str(), rtde.port());
@@ -183,21 +189,34 @@ void serveCell(const CellServeOptions& o) {
   sigemptyset(&action.sa_mask);
   sigaction(SIGINT, &action, nullptr);
   sigaction(SIGTERM, &action, nullptr);
-  const std::int64_t start_ns = steadyNs();
-  std::int64_t next_status_ns = start_ns + 10'000'000'000;
+  const std::int64_t serve_start_ns = steadyNs();
+  std::int64_t next_status_ns = serve_start_ns + 10'000'000'000;
+  bool said_ended = false;
   const auto note = [&](const std::string& line) {
     if (!o.quiet) std::fprintf(stderr, "lscan simulate cell: %s\n", line.c_str());
   };
   while (!g_serve_stop.load()) {
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
     const std::int64_t now = steadyNs();
+    if (epoch_ns.load() == 0 && camera.buffersFilled() > 0) {
+      epoch_ns.store(now + start_ns);
+      char line[96];
+      std::snprintf(line, sizeof line, "a client started the camera: the cell starts in %.1f s",
+                    o.start_s);
+      note(line);
+    }
+    if (!said_ended && rtde.ended()) {
+      said_ended = true;
+      note("the cell has ended (its last part swept)");
+    }
     for (CellFault& f : faults) {
+      if (epoch_ns.load() == 0) break;
       if (f.camera_back_ns != 0 && now >= f.camera_back_ns) {
         f.camera_back_ns = 0;
         camera.powerOn();
         note("fault " + f.text + ": the camera is back");
       }
-      if (f.done || now < epoch_ns + static_cast<std::int64_t>(f.at_s * 1e9)) continue;
+      if (f.done || now < epoch_ns.load() + static_cast<std::int64_t>(f.at_s * 1e9)) continue;
       f.done = true;
       switch (f.kind) {
         case CellFault::Kind::kCameraGone:
@@ -219,12 +238,12 @@ void serveCell(const CellServeOptions& o) {
           break;
       }
     }
-    if (o.duration_s > 0 && static_cast<double>(now - start_ns) * 1e-9 >= o.duration_s) break;
+    if (o.duration_s > 0 && static_cast<double>(now - serve_start_ns) * 1e-9 >= o.duration_s) break;
     if (!o.quiet && now >= next_status_ns) {
       std::fprintf(stderr,
                    "lscan simulate cell: %.0f s: %ld frames rendered, %ld RTDE packages sent, "
                    "%ld RTDE clients%s\n",
-                   static_cast<double>(now - start_ns) * 1e-9, camera.framesRendered(),
+                   static_cast<double>(now - serve_start_ns) * 1e-9, camera.framesRendered(),
                    rtde.packagesSent(), rtde.clients(), rtde.ended() ? ", the cell has ended" : "");
       next_status_ns = now + 10'000'000'000;
     }
@@ -265,9 +284,14 @@ void addSimulateCellCommand(CLI::App* simulate) {
   cmd->add_option("--camera-serial", opts->serial, "the fake camera's serial number")
       ->capture_default_str();
   cmd->add_option("--start-s", opts->start_s,
-                  "the cell's time line starts this long after start-up (time to connect)")
+                  "the cell's time line starts this long after start-up (time to connect), or "
+                  "with --start-when-streaming after a client first starts the camera")
       ->capture_default_str()
       ->check(CLI::Range(0.0, 3600.0));
+  cmd->add_flag("--start-when-streaming", opts->start_when_streaming,
+                "start the cell's time line (--start-s after) when a client first starts the "
+                "camera's acquisition, i.e. when the line is ready, however long its start-up "
+                "took; until then the camera's frames are black and the robot sends nothing");
   cmd->add_option("--duration-s", opts->duration_s, "stop after this long (0: until stopped)")
       ->check(CLI::NonNegativeNumber);
   cmd->add_option("--truth-out", opts->truth_out,

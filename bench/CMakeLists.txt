@@ -30,3 +30,9 @@ if(Open3D_FOUND)
   target_link_libraries(registration_bench PRIVATE Open3D::Open3D)
 endif()
 lscan_set_warnings(registration_bench)
+
+# A GenICam camera's sustained rate and losses as lscan's line receives them (issue 19):
+# bench/camera_rates.sh runs it against Aravis' fake GigE Vision camera.
+add_executable(genicam_rate genicam_rate.cpp)
+target_link_libraries(genicam_rate PRIVATE lscan::line CLI11::CLI11)
+lscan_set_warnings(genicam_rate)

@@ -32,7 +32,8 @@ struct TwinFakeCamera::Impl {
   ArvGvFakeCamera* gv = nullptr;
   ArvFakeCamera* fake = nullptr;
   GrayImage image;
-  std::atomic<long> rendered{0};
+  const std::atomic<std::int64_t>* deferred_epoch = nullptr;
+  std::atomic<long> rendered{0}, filled{0};
 
   static void fill(ArvBuffer* buffer, void* data, guint32 exposure_time_us, guint32 /*gain*/,
                    ArvPixelFormat pixel_format) {
@@ -41,6 +42,7 @@ struct TwinFakeCamera::Impl {
 
   void render(ArvBuffer* buffer, guint32 exposure_time_us, ArvPixelFormat pixel_format) {
     // The buffer holds the camera's payload (its data size is set after this callback).
+    ++filled;
     auto* out = static_cast<std::uint8_t*>(const_cast<void*>(arv_buffer_get_data(buffer, nullptr)));
     if (out == nullptr) return;
     const std::size_t size = arv_fake_camera_get_payload(fake);
@@ -54,7 +56,10 @@ struct TwinFakeCamera::Impl {
     auto stamp_realtime = static_cast<std::int64_t>(arv_buffer_get_timestamp(buffer));
     if (stamp_realtime == 0) stamp_realtime = realtimeNs();  // stamped right after the fill
     const std::int64_t stamp_steady = stamp_realtime - realtimeNs() + steadyNs();
-    const std::int64_t t_cam = cell->startNs() + (stamp_steady - epoch_steady_ns) +
+    const std::int64_t epoch =
+        deferred_epoch != nullptr ? deferred_epoch->load() : epoch_steady_ns;
+    if (epoch == 0) return;  // the time line has not started: black
+    const std::int64_t t_cam = cell->startNs() + (stamp_steady - epoch) +
                                static_cast<std::int64_t>(exposure_time_us) * 500;
     if (t_cam < cell->startNs()) return;  // before the cell's time line: black
     cell->renderAt(t_cam, static_cast<std::uint64_t>(t_cam), image);
@@ -86,6 +91,7 @@ TwinFakeCamera::TwinFakeCamera(LiveCell& cell, std::int64_t epoch_steady_ns,
   impl_->epoch_steady_ns = epoch_steady_ns;
   impl_->serial = options.serial;
   impl_->interface_address = options.interface_address;
+  impl_->deferred_epoch = options.deferred_epoch;
   const calib::CameraModel& camera = cell.scenario().camera.model;
   impl_->image = GrayImage(camera.width, camera.height);
   powerOn();
@@ -149,5 +155,7 @@ int TwinFakeCamera::regionHeight() const {
 std::string TwinFakeCamera::deviceId() const { return "Aravis-Fake-" + impl_->serial; }
 
 long TwinFakeCamera::framesRendered() const { return impl_->rendered; }
+
+long TwinFakeCamera::buffersFilled() const { return impl_->filled; }
 
 }  // namespace lscan::sim

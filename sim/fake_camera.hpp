@@ -10,6 +10,7 @@
 /// camera's size) is written from the region's top-left corner, Mono8 or Mono16. Buffers stamped
 /// before the epoch are black.
 
+#include <atomic>
 #include <cstdint>
 #include <memory>
 #include <string>
@@ -21,6 +22,9 @@ namespace lscan::sim {
 struct FakeCameraOptions {
   std::string serial = "LSCAN-TWIN";  ///< the device id is then "Aravis-Fake-" + serial
   std::string interface_address = "127.0.0.1";
+  /// When set, the epoch instead of the constructor's: 0 until the time line starts (buffers are
+  /// black until then). Must outlive the camera.
+  const std::atomic<std::int64_t>* deferred_epoch = nullptr;
 };
 
 class TwinFakeCamera {
@@ -35,6 +39,8 @@ class TwinFakeCamera {
   std::string deviceId() const;
   /// Buffers rendered so far (each one the twin at its own time).
   long framesRendered() const;
+  /// Buffers filled so far, black ones included: > 0 once a client has started acquisition.
+  long buffersFilled() const;
   /// The camera goes off the network (its GigE Vision device is destroyed: control and stream
   /// stop) and, with powerOn(), comes back as a camera that has just started (its settings at
   /// their defaults) under the same id. A fault for tests. Throws std::runtime_error when it

@@ -100,7 +100,7 @@ struct LineStreamServer::Impl {
     paceSamples<LineRobotSample>(
         source, options.pace_epoch_steady_ns, options.pace_t0_robot_ns, stop, ended,
         [this](std::int64_t until_ns) { waitUntil(until_ns); },
-        [this](const LineRobotSample& s) { send(s); });
+        [this](const LineRobotSample& s) { send(s); }, options.pace_deferred_epoch);
     closeClient();
   }
 };

@@ -9,6 +9,7 @@
 /// is tested against the format, not against itself.
 
 #include <Eigen/Geometry>
+#include <atomic>
 #include <cstdint>
 #include <functional>
 #include <memory>
@@ -38,6 +39,7 @@ struct LineStreamServerOptions {
   /// pace_epoch_steady_ns + (t - pace_t0_robot_ns); pace_epoch_steady_ns 0: from now.
   std::int64_t pace_epoch_steady_ns = 0;
   std::int64_t pace_t0_robot_ns = 0;
+  const std::atomic<std::int64_t>* pace_deferred_epoch = nullptr;  ///< as RtdeServerOptions'
 };
 
 class LineStreamServer {

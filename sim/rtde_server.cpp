@@ -290,7 +290,8 @@ struct RtdeServer::Impl {
   void run() {
     paceSamples<RtdeRobotState>(
         source, options.pace_epoch_steady_ns, options.pace_t0_robot_ns, stop, ended,
-        [this](std::int64_t until_ns) { serveUntil(until_ns); }, [this](const RtdeRobotState& s) { sendSample(s); });
+        [this](std::int64_t until_ns) { serveUntil(until_ns); }, [this](const RtdeRobotState& s) { sendSample(s); },
+        options.pace_deferred_epoch);
     closeClient();
   }
 };

@@ -12,6 +12,7 @@
 
 #include <Eigen/Geometry>
 #include <array>
+#include <atomic>
 #include <cstdint>
 #include <functional>
 #include <memory>
@@ -41,6 +42,9 @@ struct RtdeServerOptions {
   /// (t - pace_t0_robot_ns). pace_epoch_steady_ns 0: from the first sample, now.
   std::int64_t pace_epoch_steady_ns = 0;
   std::int64_t pace_t0_robot_ns = 0;
+  /// When set, the epoch instead: 0 until the time line starts (nothing is sent before; the
+  /// sockets are served). Must outlive the server.
+  const std::atomic<std::int64_t>* pace_deferred_epoch = nullptr;
 };
 
 class RtdeServer {
