@@ -97,6 +97,7 @@ struct CellServeOptions {
   std::string serial = "LSCAN-TWIN";
   double start_s = 2.0;
   bool start_when_streaming = false;
+  double camera_packet_loss_permille = 0.0;
   double duration_s = 0.0;
   std::string truth_out;
   int scan_bit = 0;
@@ -142,6 +143,7 @@ void serveCell(const CellServeOptions& o) {
   sim::FakeCameraOptions camera_options;
   camera_options.serial = o.serial;
   camera_options.deferred_epoch = &epoch_ns;
+  camera_options.gvsp_lost_ratio = o.camera_packet_loss_permille * 1e-3;
   sim::TwinFakeCamera camera(cell, 0, camera_options);
   sim::RtdeServerOptions rtde_options;
   rtde_options.port = o.rtde_port;
@@ -288,6 +290,10 @@ void addSimulateCellCommand(CLI::App* simulate) {
                   "with --start-when-streaming after a client first starts the camera")
       ->capture_default_str()
       ->check(CLI::Range(0.0, 3600.0));
+  cmd->add_option("--camera-packet-loss", opts->camera_packet_loss_permille,
+                  "GVSP packets the camera does not send, per thousand (10: 1 %; Aravis' fake "
+                  "camera does not resend them)")
+      ->check(CLI::Range(0.0, 1000.0));
   cmd->add_flag("--start-when-streaming", opts->start_when_streaming,
                 "start the cell's time line (--start-s after) when a client first starts the "
                 "camera's acquisition, i.e. when the line is ready, however long its start-up "

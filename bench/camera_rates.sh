@@ -29,7 +29,7 @@ start_fake() {  # $1: lost packets per thousand
   arv-fake-gv-camera-0.8 -i 127.0.0.1 -s "$serial" -r "$1" > /dev/null 2>&1 &
   fake_pid=$!
   for _ in $(seq 100); do
-    arv-tool-0.8 2>/dev/null | grep -q "$serial" && return 0
+    "$BIN/lscan" devices --json 2>/dev/null | grep -q "$serial" && return 0
     sleep 0.1
   done
   echo "camera_rates: the fake camera did not come up" >&2

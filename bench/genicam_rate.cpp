@@ -4,9 +4,11 @@
 // it against Aravis' fake GigE Vision camera, with and without injected packet loss).
 //   build/bin/genicam_rate --id Aravis-Fake-GV01 --width 1280 --height 1024 --fps 200 --seconds 10
 #include <CLI/CLI.hpp>
+#include <atomic>
 #include <chrono>
 #include <cstdio>
 #include <string>
+#include <thread>
 
 #include "apps/line/genicam_source.hpp"
 
@@ -35,20 +37,21 @@ int main(int argc, char** argv) {
   o.lost_after_ms = 5000;
   try {
     lscan::apps::GenicamSource camera(o);
-    lscan::pipeline::Frame f;
-    using Clock = std::chrono::steady_clock;
-    const Clock::time_point warm_end =
-        Clock::now() + std::chrono::duration_cast<Clock::duration>(
-                           std::chrono::duration<double>(warmup_s));
-    while (Clock::now() < warm_end && camera.next(f)) {
-    }
+    // The line's side on a thread of its own (next() waits for a complete frame, which may
+    // never come under heavy loss); the counts are taken around the measured time.
+    std::atomic<long> read{0};
+    std::thread reader([&] {
+      lscan::pipeline::Frame f;
+      while (camera.next(f)) ++read;
+    });
+    std::this_thread::sleep_for(std::chrono::duration<double>(warmup_s));
     const lscan::apps::GenicamStats s0 = camera.stats();
+    const long read0 = read;
+    using Clock = std::chrono::steady_clock;
     const Clock::time_point t0 = Clock::now();
-    const Clock::time_point end =
-        t0 + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(seconds));
-    long read = 0;
-    while (Clock::now() < end && camera.next(f)) ++read;
+    std::this_thread::sleep_for(std::chrono::duration<double>(seconds));
     const double elapsed = std::chrono::duration<double>(Clock::now() - t0).count();
+    const long read1 = read;
     const lscan::apps::GenicamStats s1 = camera.stats();
     const long frames = s1.frames - s0.frames;
     const long incomplete = s1.incomplete - s0.incomplete;
@@ -60,7 +63,8 @@ int main(int argc, char** argv) {
         "\"size_changes\": %ld, \"reopened\": %ld}\n",
         o.id.c_str(), camera.settings().width, camera.settings().height, o.frame_rate_hz,
         camera.settings().frame_rate_hz, o.packet_resend ? "true" : "false", elapsed, frames,
-        static_cast<double>(frames) / elapsed, static_cast<double>(read) / elapsed, incomplete,
+        static_cast<double>(frames) / elapsed, static_cast<double>(read1 - read0) / elapsed,
+        incomplete,
         frames + incomplete > 0 ? static_cast<double>(incomplete) /
                                       static_cast<double>(frames + incomplete)
                                 : 0.0,
@@ -69,6 +73,7 @@ int main(int argc, char** argv) {
         s1.timeouts - s0.timeouts, s1.dropped - s0.dropped, s1.size_changes - s0.size_changes,
         s1.reconnects - s0.reconnects);
     camera.stop();
+    reader.join();
   } catch (const lscan::apps::CameraError& e) {
     std::fprintf(stderr, "genicam_rate: %s\n", e.what());
     return 1;

@@ -33,6 +33,7 @@ struct TwinFakeCamera::Impl {
   ArvFakeCamera* fake = nullptr;
   GrayImage image;
   const std::atomic<std::int64_t>* deferred_epoch = nullptr;
+  double lost_ratio = 0.0;
   std::atomic<long> rendered{0}, filled{0};
 
   static void fill(ArvBuffer* buffer, void* data, guint32 exposure_time_us, guint32 /*gain*/,
@@ -92,6 +93,7 @@ TwinFakeCamera::TwinFakeCamera(LiveCell& cell, std::int64_t epoch_steady_ns,
   impl_->serial = options.serial;
   impl_->interface_address = options.interface_address;
   impl_->deferred_epoch = options.deferred_epoch;
+  impl_->lost_ratio = options.gvsp_lost_ratio;
   const calib::CameraModel& camera = cell.scenario().camera.model;
   impl_->image = GrayImage(camera.width, camera.height);
   powerOn();
@@ -109,6 +111,7 @@ void TwinFakeCamera::powerOn() {
                              impl_->interface_address +
                              " (is another one running there? GVCP port 3956)");
   }
+  if (impl_->lost_ratio > 0.0) g_object_set(impl_->gv, "gvsp-lost-ratio", impl_->lost_ratio, nullptr);
   impl_->fake = arv_gv_fake_camera_get_fake_camera(impl_->gv);
   arv_fake_camera_set_fill_pattern(impl_->fake, &Impl::fill, impl_.get());
 }

@@ -25,6 +25,10 @@ struct FakeCameraOptions {
   /// When set, the epoch instead of the constructor's: 0 until the time line starts (buffers are
   /// black until then). Must outlive the camera.
   const std::atomic<std::int64_t>* deferred_epoch = nullptr;
+  /// Share of the GVSP packets (leader, data, trailer) the camera does not send, [0, 1]: packet
+  /// loss on the wire. Aravis' fake camera does not answer resend requests, so a frame that lost
+  /// a packet stays incomplete.
+  double gvsp_lost_ratio = 0.0;
 };
 
 class TwinFakeCamera {

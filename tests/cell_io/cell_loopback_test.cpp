@@ -259,8 +259,14 @@ TEST(CellLoopback, DeviceFaultsThroughTheWholeLineAreCountedAndTheLineGoesOn) {
   const std::string run_log = readText(dir / "run.stderr");
   EXPECT_NE(run_log.find("stalled: no sample for"), std::string::npos) << run_log;
   EXPECT_NE(run_log.find("stream resumed"), std::string::npos) << run_log;
-  EXPECT_NE(run_log.find("the robot's clock jumped by +1.5 s (jump 1)"), std::string::npos)
-      << run_log;
+  // The jump as the line measures it: the robot's time advance minus the host's between two
+  // samples, which the arrivals' delays change (1.4 s in one run on a loaded machine).
+  const std::size_t jump_at = run_log.find("the robot's clock jumped by +");
+  ASSERT_NE(jump_at, std::string::npos) << run_log;
+  const double jump_s = std::strtod(run_log.c_str() + jump_at + 29, nullptr);
+  EXPECT_GT(jump_s, 1.0) << run_log.substr(jump_at, 80);
+  EXPECT_LT(jump_s, 2.0) << run_log.substr(jump_at, 80);
+  EXPECT_NE(run_log.find(" s (jump 1)", jump_at), std::string::npos) << run_log;
   EXPECT_NE(run_log.find(": lost ("), std::string::npos) << run_log;
   EXPECT_NE(run_log.find(": reopened"), std::string::npos) << run_log;
   const std::size_t camera_end = run_log.find("at the end: camera: ");
