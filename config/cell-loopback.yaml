@@ -51,6 +51,7 @@ robot:
   scan_index: 0                    #   | int_register (output_int_register_<scan_index> = scan id)
   tcp_offset_mm: [0, 0, 0]         # the controller's active TCP (flange -> TCP) as set on the
   tcp_offset_rotvec_rad: [0, 0, 0] #   pendant: actual_TCP_pose is moved back to the flange
+  # variables: [actual_q]          # RTDE: further outputs set up after lscan's three, skipped
   clock: fit                       # fit: online fit of the robot's clock to the arrivals;
   clock_offset_ns: 0               #   offset: host steady clock = robot clock + clock_offset_ns
   stall_ms: 100                    # no sample this long: a stall (warned, counted)

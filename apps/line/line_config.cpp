@@ -146,6 +146,7 @@ class Section {
     }
     value = s;
   }
+  const std::string& file() const { return file_; }
   int lineOf(const char* key) const {
     return has(key) ? yf::yamlLine(node(key)) : yf::yamlLine(map_);
   }
@@ -201,11 +202,11 @@ constexpr std::array<std::string_view, 21> kCameraKeys{
     "trigger",      "trigger_line", "buffers",      "timeout_ms",    "lost_after_ms",
     "packet_resend", "clock",       "clock_offset_ns", "latency_us", "stamp",
     "packet_socket"};
-constexpr std::array<std::string_view, 17> kRobotKeys{
+constexpr std::array<std::string_view, 18> kRobotKeys{
     "type",          "host",          "port",         "frequency_hz",  "scan_signal",
     "scan_index",    "tcp_offset_mm", "tcp_offset_rotvec_rad",         "pose_format",
     "pose_unit",     "scan_id",       "clock",        "clock_offset_ns", "stall_ms",
-    "connect_timeout_ms", "backoff_max_ms", "queue_samples"};
+    "connect_timeout_ms", "backoff_max_ms", "queue_samples", "variables"};
 
 void parseCamera(Section& cam, CameraConfig& c) {
   constexpr std::array<std::string_view, 2> kTypes{"twin", "genicam"};
@@ -272,6 +273,31 @@ void parseRobot(Section& rob, RobotConfig& r) {
   rob.vector3("tcp_offset_mm", t_mm);
   rob.vector3("tcp_offset_rotvec_rad", rotvec);
   r.rtde.T_end_tcp = isometryFromAxisAngle(t_mm, rotvec);
+  if (rob.has("variables")) {
+    // RTDE: further outputs to set up, each a variable name of UR's RTDE guide.
+    const YAML::Node list = rob.node("variables");
+    if (!list.IsSequence()) rob.fail("variables", "expected a list of RTDE output names");
+    if (r.type != RobotType::kRtde) rob.fail("variables", "only for robot.type rtde");
+    std::vector<std::string> taken = rtdeOutputVariables(r.rtde);
+    for (std::size_t i = 0; i < list.size(); ++i) {
+      const std::string key = "robot.variables[" + std::to_string(i) + "]";
+      const auto v = yf::scalarAs<std::string>(list[i], key, rob.file(), "an RTDE output name");
+      const bool word = !v.empty() && std::all_of(v.begin(), v.end(), [](char c) {
+        return std::isalnum(static_cast<unsigned char>(c)) != 0 || c == '_';
+      });
+      if (!word) {
+        throw InputError(rob.file(), yf::yamlLine(list[i]), key,
+                         "'" + v + "' is not an RTDE output name (letters, digits, _)");
+      }
+      if (std::find(taken.begin(), taken.end(), v) != taken.end()) {
+        throw InputError(rob.file(), yf::yamlLine(list[i]), key,
+                         "'" + v + "' is set up already (timestamp, actual_TCP_pose, the scan "
+                         "signal and each variable once)");
+      }
+      taken.push_back(v);
+      r.rtde.variables.push_back(v);
+    }
+  }
   constexpr std::array<std::string_view, 4> kFormats{"axis_angle", "euler_zyx_deg",
                                                      "quaternion_wxyz", "matrix"};
   r.line.format.pose_format = static_cast<PoseFormat>(

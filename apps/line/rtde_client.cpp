@@ -53,7 +53,19 @@ std::string scanVariable(const RtdeOptions& o) {
 }  // namespace
 
 std::vector<std::string> rtdeOutputVariables(const RtdeOptions& options) {
-  return {"timestamp", "actual_TCP_pose", scanVariable(options)};
+  std::vector<std::string> names{"timestamp", "actual_TCP_pose", scanVariable(options)};
+  names.insert(names.end(), options.variables.begin(), options.variables.end());
+  return names;
+}
+
+std::size_t rtdeTypeBytes(const std::string& type) {
+  if (type == "BOOL" || type == "UINT8") return 1;
+  if (type == "UINT32" || type == "INT32") return 4;
+  if (type == "UINT64" || type == "DOUBLE") return 8;
+  if (type == "VECTOR3D") return 24;
+  if (type == "VECTOR6D") return 48;
+  if (type == "VECTOR6INT32" || type == "VECTOR6UINT32") return 24;
+  return 0;
 }
 
 RtdeClient::RtdeClient(const RtdeOptions& options)
@@ -183,14 +195,23 @@ void RtdeClient::open(int timeout_ms) {
   const std::string scan_type =
       options_.scan_signal == RtdeScanSignal::kDigitalOutputBit ? "UINT64" : "INT32";
   const std::array<std::string, 3> expected{"DOUBLE", "VECTOR6D", scan_type};
+  std::size_t variables_bytes = 0;
   std::size_t at = 0;
   for (std::size_t i = 0; i < names.size(); ++i) {
     const std::size_t comma = types.find(',', at);
     const std::string t = types.substr(at, comma == std::string::npos ? std::string::npos
                                                                        : comma - at);
     if (t == "NOT_FOUND") throw ProtocolError("the controller has no output '" + names[i] + "'");
-    if (t != expected[i]) {
+    if (i < expected.size() && t != expected[i]) {
       throw ProtocolError("output '" + names[i] + "' is " + t + ", expected " + expected[i]);
+    }
+    if (i >= expected.size()) {
+      const std::size_t bytes = rtdeTypeBytes(t);
+      if (bytes == 0) {
+        throw ProtocolError("output '" + names[i] + "' has the type '" + t +
+                            "', which is not an RTDE type");
+      }
+      variables_bytes += bytes;
     }
     if (comma == std::string::npos && i + 1 < names.size()) {
       throw ProtocolError("the output setup answered " + std::to_string(i + 1) + " types for " +
@@ -199,6 +220,7 @@ void RtdeClient::open(int timeout_ms) {
     at = comma + 1;
   }
   if (recipe_id_ == 0) throw ProtocolError("the controller refused the output setup");
+  options_.variables_bytes = variables_bytes;
   send(kStart, {});
   reply = await(kStart, timeout_ms);
   if (reply.size() != 1 || reply[0] != 1) throw ProtocolError("the controller refused to start");
@@ -208,7 +230,7 @@ ProtocolRead rtdeDecodeData(std::span<const std::uint8_t> p, const RtdeOptions& 
                             std::uint8_t recipe_id, RtdeScanEdges& edges, DeviceRobotSample& out) {
   const std::size_t scan_bytes =
       options.scan_signal == RtdeScanSignal::kDigitalOutputBit ? 8 : 4;
-  const std::size_t expected = 1 + 8 + 48 + scan_bytes;
+  const std::size_t expected = 1 + 8 + 48 + scan_bytes + options.variables_bytes;
   if (p.size() != expected) {
     return {ReadStatus::kMalformed, "a data package of " + std::to_string(p.size()) +
                                         " bytes (expected " + std::to_string(expected) + ")"};

@@ -39,7 +39,17 @@ struct RtdeOptions {
   int scan_index = 0;
   /// The controller's TCP offset (flange -> TCP), mm; identity: actual_TCP_pose is the flange.
   Eigen::Isometry3d T_end_tcp = Eigen::Isometry3d::Identity();
+  /// Further outputs set up after lscan's three (line.yaml robot.variables, e.g. for a
+  /// controller whose recipe must match another client's): received with each package and
+  /// skipped. One the controller does not know is a ProtocolError naming it.
+  std::vector<std::string> variables;
+  /// Their bytes in a data package, from the types the controller answered (set by open()).
+  std::size_t variables_bytes = 0;
 };
+
+/// The bytes of one RTDE value of type `type` (DOUBLE 8, VECTOR6D 48, ...); 0 for a type name
+/// that is not RTDE's.
+std::size_t rtdeTypeBytes(const std::string& type);
 
 /// The output variables set up for `options`, in order.
 std::vector<std::string> rtdeOutputVariables(const RtdeOptions& options);

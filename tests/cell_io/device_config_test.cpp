@@ -138,6 +138,23 @@ TEST(DeviceConfig, BadValuesNameFileLineAndKey) {
               "must be true");
   expectError(rob + "  type: line_tcp\n  port: 9\n  pose_unit: inch\n", 10, "robot.pose_unit",
               "unknown value 'inch'");
+  expectError(rob + "  type: rtde\n  variables: actual_q\n", 9, "robot.variables",
+              "expected a list of RTDE output names");
+  expectError(rob + "  type: rtde\n  variables: [actual_q, \"a-b\"]\n", 9, "robot.variables[1]",
+              "'a-b' is not an RTDE output name");
+  expectError(rob + "  type: rtde\n  variables: [timestamp]\n", 9, "robot.variables[0]",
+              "is set up already");
+  expectError(rob + "  type: rtde\n  variables: [actual_q, actual_q]\n", 9, "robot.variables[1]",
+              "is set up already");
+  expectError(rob + "  type: line_tcp\n  port: 9\n  variables: [actual_q]\n", 10,
+              "robot.variables", "only for robot.type rtde");
+  {
+    const LineConfig c = parseLineConfig(
+        rob + "  type: rtde\n  variables: [actual_q, output_int_register_3]\n", "line.yaml",
+        "/base");
+    EXPECT_EQ(c.robot.rtde.variables,
+              (std::vector<std::string>{"actual_q", "output_int_register_3"}));
+  }
   // One device without the other.
   expectError(kMinimal + "camera:\n  type: genicam\n", 6, "camera.type", "needs a robot stream");
   expectError(kMinimal + "robot:\n  type: rtde\n", 6, "robot.type", "needs camera.type genicam");

@@ -137,5 +137,65 @@ TEST(Rtde, DigitalOutputBitNumbersTheSweepsByTheirRisingEdges) {
   EXPECT_GE(sweeps, 4);
 }
 
+TEST(Rtde, ConfiguredVariablesAreSetUpAfterLscansOwnAndSkipped) {
+  // robot.variables: two more outputs the emulator knows (UINT64 and INT32) after the three lscan
+  // reads; the packages grow by their 12 bytes and the samples are the twin's, exactly.
+  sim::LiveCellSpec spec;
+  spec.exchange_s = 0.3;
+  const sim::LiveCell cell(sim::defaultScenario(), spec, 5);
+  std::map<std::int64_t, calib::RobotSample> truth;
+  for (std::int64_t j = 0; j < 400; ++j) {
+    const calib::RobotSample s = cell.robotSample(j);
+    truth[s.t_ns] = s;
+  }
+  sim::RtdeServerOptions server_options;
+  server_options.uptime0_s = 100.0;
+  sim::RtdeServer server(sim::twinRtdeSource(cell, Eigen::Isometry3d::Identity(), 3, 7),
+                         server_options);
+  RtdeOptions o;
+  o.port = server.port();
+  o.scan_signal = RtdeScanSignal::kIntRegister;
+  o.scan_index = 7;
+  o.variables = {"actual_digital_output_bits", "output_int_register_2"};
+  EXPECT_EQ(rtdeOutputVariables(o),
+            (std::vector<std::string>{"timestamp", "actual_TCP_pose", "output_int_register_7",
+                                      "actual_digital_output_bits", "output_int_register_2"}));
+  RobotLink link(std::make_unique<RtdeClient>(o), RobotLinkOptions{});
+  int in_scan = 0;
+  for (int i = 0; i < 100; ++i) {
+    LinkedRobotSample s;
+    ASSERT_TRUE(link.next(s, 3000)) << robotLinkStatsLine(link.describe(), link.stats());
+    const std::int64_t t_twin = s.t_robot_ns - 100'000'000'000;
+    auto it = truth.lower_bound(t_twin - 2);
+    ASSERT_TRUE(it != truth.end() && std::llabs(it->first - t_twin) <= 2) << t_twin;
+    EXPECT_LT((s.sample.T_base_end.translation() - it->second.T_base_end.translation()).norm(),
+              1e-9);
+    EXPECT_EQ(s.sample.scan_id, it->second.scan_id);
+    in_scan += s.sample.scan_id != 0;
+  }
+  EXPECT_GT(in_scan, 0);
+  EXPECT_EQ(link.stats().malformed, 0);
+}
+
+TEST(Rtde, AVariableTheControllerDoesNotKnowIsAClearError) {
+  sim::RtdeServer server([](std::int64_t j, sim::RtdeRobotState& s) {
+    s.t_robot_ns = j * 8'000'000;
+    return true;
+  });
+  RtdeOptions o;
+  o.port = server.port();
+  o.variables = {"output_int_register_1", "actual_q_typo"};
+  RtdeClient client(o);
+  try {
+    client.open(3000);
+    FAIL() << "set up an output the controller does not know";
+  } catch (const ProtocolError& e) {
+    EXPECT_NE(std::string(e.what()).find("the controller has no output 'actual_q_typo'"),
+              std::string::npos)
+        << e.what();
+  }
+  client.close();
+}
+
 }  // namespace
 }  // namespace lscan::apps
