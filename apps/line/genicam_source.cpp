@@ -125,6 +125,21 @@ struct GenicamSource::Impl {
       }
     }
 
+    // The camera that answers must be the one asked for: GigE Vision's control port is one per
+    // address, so another camera bound there first answers in its place (an id given as an
+    // address is whatever answers at it).
+    const bool id_is_address =
+        !options.id.empty() &&
+        options.id.find_first_not_of("0123456789.") == std::string::npos;
+    const std::string aravis_id = s.vendor + "-" + s.model + "-" + s.serial;  // Aravis' device id
+    if (!options.id.empty() && !id_is_address && s.device_id != options.id &&
+        s.serial != options.id && aravis_id != options.id) {
+      throw CameraError("asked for camera '" + options.id + "', camera '" + aravis_id +
+                        "' answered" +
+                        (s.address.empty() ? "" : " at " + s.address) +
+                        " (another camera holds GigE Vision's control port there?)");
+    }
+
     // PixelFormat: a clear error listing what the camera has.
     const std::string format(toString(options.pixel_format));
     arv_camera_set_pixel_format_from_string(camera, format.c_str(), &e);
