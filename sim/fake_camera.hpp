@@ -10,6 +10,7 @@
 /// camera's size) is written from the region's top-left corner, Mono8 or Mono16. Buffers stamped
 /// before the epoch are black.
 
+#include <atomic>
 #include <cstdint>
 #include <memory>
 #include <string>
@@ -21,6 +22,13 @@ namespace lscan::sim {
 struct FakeCameraOptions {
   std::string serial = "LSCAN-TWIN";  ///< the device id is then "Aravis-Fake-" + serial
   std::string interface_address = "127.0.0.1";
+  /// When set, the epoch instead of the constructor's: 0 until the time line starts (buffers are
+  /// black until then). Must outlive the camera.
+  const std::atomic<std::int64_t>* deferred_epoch = nullptr;
+  /// Share of the GVSP packets (leader, data, trailer) the camera does not send, [0, 1]: packet
+  /// loss on the wire. Aravis' fake camera does not answer resend requests, so a frame that lost
+  /// a packet stays incomplete.
+  double gvsp_lost_ratio = 0.0;
 };
 
 class TwinFakeCamera {
@@ -35,12 +43,23 @@ class TwinFakeCamera {
   std::string deviceId() const;
   /// Buffers rendered so far (each one the twin at its own time).
   long framesRendered() const;
+  /// Buffers filled so far, black ones included: > 0 once a client has started acquisition.
+  long buffersFilled() const;
   /// The camera goes off the network (its GigE Vision device is destroyed: control and stream
   /// stop) and, with powerOn(), comes back as a camera that has just started (its settings at
   /// their defaults) under the same id. A fault for tests. Throws std::runtime_error when it
   /// cannot start again.
   void powerOff();
   void powerOn();
+  /// The camera's region shrinks to `width` x `height` while it streams, as when another GenICam
+  /// client (or the camera's own web page) writes its Width and Height registers: the next
+  /// buffers carry the new size (in the payload the stream was started with). Only a smaller or
+  /// equal region (Aravis' fake camera sends a larger one only after its stream restarts); throws
+  /// std::invalid_argument otherwise, std::runtime_error while powered off. A fault for tests.
+  void shrinkRegion(int width, int height);
+  /// The region's size in the camera's registers now.
+  int regionWidth() const;
+  int regionHeight() const;
 
  private:
   struct Impl;
