@@ -43,15 +43,21 @@ ASAN_CMAKE = cmake -S . -B $(ASAN_DIR) $(call gen_arg,$(ASAN_DIR)) -DCMAKE_CXX_C
   -DCMAKE_BUILD_TYPE=RelWithDebInfo "-DCMAKE_CXX_FLAGS_RELWITHDEBINFO=-O1 -gline-tables-only" \
   -DLSCAN_FUZZ=ON -DLSCAN_BUILD_BENCH=OFF $(CMAKE_ARGS)
 # ASAN_TARGETS / ASAN_TEST_DIRS: a reduced set (targets to build; test directories under
-# build-asan/tests to run), e.g. .ci/run's; empty: the whole suite.
+# build-asan/tests to run); empty: the whole suite. The tests labelled `asan_slow` (slow accuracy
+# tests, named with their times under ASan in their directory's CMakeLists.txt) are skipped
+# unless ASAN_SLOW=1. ASAN_JUNIT=FILE: ctest's JUnit report (each test's time) into FILE.
 ASAN_TARGETS   ?=
 ASAN_TEST_DIRS ?=
+ASAN_SLOW      ?=
+ASAN_JUNIT     ?=
 test-asan: deps
 	$(ASAN_CMAKE)
 	cmake --build $(ASAN_DIR) -j $(JOBS) $(if $(ASAN_TARGETS),--target $(ASAN_TARGETS))
 	for d in $(if $(ASAN_TEST_DIRS),$(addprefix tests/,$(ASAN_TEST_DIRS)),.); do \
 	  ASAN_OPTIONS="detect_leaks=1 abort_on_error=1" UBSAN_OPTIONS="print_stacktrace=1" \
-	    ctest --test-dir $(ASAN_DIR)/$$d --output-on-failure -j $(JOBS) || exit 1; \
+	    ctest --test-dir $(ASAN_DIR)/$$d --output-on-failure -j $(JOBS) \
+	      $(if $(ASAN_SLOW),,-LE asan_slow) $(if $(ASAN_JUNIT),--output-junit $(abspath $(ASAN_JUNIT))) \
+	    || exit 1; \
 	done
 
 # libFuzzer: builds the fuzz targets (fuzz/CMakeLists.txt) and runs each for FUZZ_SECONDS on its
@@ -63,17 +69,20 @@ fuzz-build: deps
 fuzz: fuzz-build
 	FUZZ_SECONDS=$(FUZZ_SECONDS) FUZZ_RUNS=$(FUZZ_RUNS) ./fuzz/run.sh $(ASAN_DIR) $(FUZZ_TARGETS)
 
-# Thread sanitizer, for the pipeline's threading: builds only the tests labelled `tsan` (the frame
-# pipeline's: serial vs TBB, live sources, drops) in a build tree of their own and runs them.
-# TSAN_OPTIONS: halt on the first report, so that a race fails the run; the suppressions cover only
-# objects built inside libtbb (not instrumented), see the file.
-TSAN_TESTS ?= test_frame_pipeline
+# Thread sanitizer, for the threaded code: builds the test executables whose tests are labelled
+# `tsan` (the frame pipeline: serial vs TBB, live sources, drops; the production line `lscan run`;
+# the cell's inputs: robot line stream, RTDE, GigE Vision; its outputs: part log, MQTT, Modbus;
+# the web server) and the lscan they start, in a build tree of their own (GCC, -O2), and runs them.
+# TSAN_OPTIONS: halt on the first report, so that a race fails the run; the suppressions
+# (tests/tsan.supp) cover only code inside uninstrumented libraries, each with its reason.
+TSAN_DIR   ?= build-tsan
+TSAN_TESTS ?= test_frame_pipeline test_line test_cell_io test_genicam test_line_outputs test_web
 test-tsan: deps
-	cmake -S . -B build-tsan $(call gen_arg,build-tsan) -DCMAKE_BUILD_TYPE=RelWithDebInfo -DLSCAN_SANITIZE=thread \
-	  -DLSCAN_BUILD_BENCH=OFF
-	cmake --build build-tsan -j $(JOBS) --target $(TSAN_TESTS)
-	TSAN_OPTIONS="halt_on_error=1 second_deadlock_stack=1 history_size=7 suppressions=$(CURDIR)/tests/frame_pipeline/tsan.supp" \
-	  ctest --test-dir build-tsan --output-on-failure -j $(JOBS) -L tsan
+	cmake -S . -B $(TSAN_DIR) $(call gen_arg,$(TSAN_DIR)) -DCMAKE_BUILD_TYPE=RelWithDebInfo -DLSCAN_SANITIZE=thread \
+	  -DLSCAN_BUILD_BENCH=OFF $(CMAKE_ARGS)
+	cmake --build $(TSAN_DIR) -j $(JOBS) --target $(TSAN_TESTS)
+	TSAN_OPTIONS="halt_on_error=1 second_deadlock_stack=1 history_size=7 suppressions=$(CURDIR)/tests/tsan.supp" \
+	  ctest --test-dir $(TSAN_DIR) --output-on-failure -j $(JOBS) -L tsan
 
 bench: build
 	./scripts/bench.sh $(BUILD_DIR)
@@ -85,4 +94,4 @@ format:
 	find calib pipeline registration sim apps tests bench -name '*.[ch]pp' | xargs clang-format -i
 
 clean:
-	rm -rf $(BUILD_DIR) $(ASAN_DIR) build-tsan
+	rm -rf $(BUILD_DIR) $(ASAN_DIR) $(TSAN_DIR)

@@ -18,9 +18,33 @@ target_precompile_headers(lscan_test_pch PRIVATE
 target_compile_options(lscan_test_pch PRIVATE ${lscan_test_optimization})
 lscan_set_warnings(lscan_test_pch)
 
-# One test executable per area. lscan_add_test(NAME SOURCES ... LIBS ... [LABELS ...])
+# ctest labels for the tests of a gtest executable: LABELS on all of them, plus `asan_slow` on the
+# ones named in ASAN_SLOW (Suite.Test: slow accuracy tests that `make test-asan` skips unless
+# ASAN_SLOW=1, each with its time under ASan in a comment where it is named). The labels are set
+# when ctest lists the tests (a file it includes after the gtest list), because
+# gtest_discover_tests passes its PROPERTIES on flattened: a list of two labels would break them.
+# Labels used: `tsan` (the threaded tests `make test-tsan` runs), `asan_slow`, and one per area
+# (line, cell_io, line_outputs, cli, web).
+function(lscan_label_tests target)
+  cmake_parse_arguments(ARG "" "" "LABELS;ASAN_SLOW" ${ARGN})
+  set(_file ${CMAKE_CURRENT_BINARY_DIR}/${target}_labels.cmake)
+  file(WRITE ${_file} "set(_slow \"${ARG_ASAN_SLOW}\")
+foreach(_test IN LISTS ${target}_TESTS)
+  set(_labels \"${ARG_LABELS}\")
+  list(FIND _slow \"\${_test}\" _at)
+  if(NOT _at EQUAL -1)
+    list(APPEND _labels asan_slow)
+  endif()
+  set_tests_properties(\"\${_test}\" PROPERTIES LABELS \"\${_labels}\")
+endforeach()
+")
+  set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES ${_file})
+endfunction()
+
+# One test executable per area.
+# lscan_add_test(NAME SOURCES ... LIBS ... [LABELS ...] [ASAN_SLOW Suite.Test ...])
 function(lscan_add_test name)
-  cmake_parse_arguments(ARG "" "" "SOURCES;LIBS;LABELS" ${ARGN})
+  cmake_parse_arguments(ARG "" "" "SOURCES;LIBS;LABELS;ASAN_SLOW" ${ARGN})
   add_executable(${name} ${ARG_SOURCES})
   target_precompile_headers(${name} REUSE_FROM lscan_test_pch)
   set_target_properties(${name} PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 4)
@@ -33,8 +57,8 @@ function(lscan_add_test name)
   lscan_set_warnings(${name})
   # Listed when ctest runs (PRE_TEST), not after each link: the build does not start ~25 test
   # executables just to read their test names.
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 DISCOVERY_MODE PRE_TEST
-                       PROPERTIES LABELS "${ARG_LABELS}")
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 DISCOVERY_MODE PRE_TEST)
+  lscan_label_tests(${name} LABELS ${ARG_LABELS} ASAN_SLOW ${ARG_ASAN_SLOW})
 endfunction()
 
 file(GLOB _lscan_test_areas CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*/CMakeLists.txt)

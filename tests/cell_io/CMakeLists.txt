@@ -6,7 +6,7 @@ lscan_add_test(test_cell_io
   SOURCES clock_fit_test.cpp line_stream_test.cpp rtde_test.cpp robot_link_test.cpp
           device_config_test.cpp record_cli_test.cpp
   LIBS lscan::line lscan::sim
-  LABELS cell_io)
+  LABELS cell_io tsan)
 target_compile_definitions(test_cell_io PRIVATE LSCAN_BIN="$<TARGET_FILE:lscan>")
 add_dependencies(test_cell_io lscan)
 
@@ -28,4 +28,5 @@ lscan_set_warnings(test_genicam)
 # another test on two cores a sweep gets a fraction of its frames (in one such run a part of 49
 # frames did not converge in ICP's 60 iterations).
 gtest_discover_tests(test_genicam DISCOVERY_TIMEOUT 60 DISCOVERY_MODE PRE_TEST
-                     PROPERTIES LABELS cell_io RESOURCE_LOCK gvcp RUN_SERIAL TRUE)
+                     PROPERTIES RESOURCE_LOCK gvcp RUN_SERIAL TRUE)
+lscan_label_tests(test_genicam LABELS cell_io tsan)

@@ -11,6 +11,6 @@ lscan_add_test(test_line_outputs
   SOURCES part_log_test.cpp run_part_log_test.cpp mqtt_test.cpp modbus_test.cpp
           results_config_test.cpp line_faults_test.cpp
   LIBS lscan::line_outputs PkgConfig::TEST_MOSQUITTO PkgConfig::TEST_MODBUS
-  LABELS line_outputs)
+  LABELS line_outputs tsan)
 target_compile_definitions(test_line_outputs PRIVATE LSCAN_BIN="$<TARGET_FILE:lscan>")
 add_dependencies(test_line_outputs lscan)

@@ -5,7 +5,8 @@ add_test(NAME web.page_in_browser
                  ${PROJECT_SOURCE_DIR} ${CMAKE_BINARY_DIR})
 set_tests_properties(web.page_in_browser PROPERTIES TIMEOUT 600 LABELS web)
 # The board and the web server alone, with cpp-httplib's client on loopback.
-lscan_add_test(test_web SOURCES web_server_test.cpp LIBS lscan::line_web PkgConfig::HTTPLIB)
+lscan_add_test(test_web SOURCES web_server_test.cpp LIBS lscan::line_web PkgConfig::HTTPLIB
+               LABELS web tsan)
 # GCC 12 at -O1 reports a -Wstringop-overread false positive inside libstdc++'s std::string copy
 # (char_traits.h) for the client's header map, like the -Warray-bounds ones tests/CMakeLists.txt
 # turns off.
