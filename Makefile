@@ -45,7 +45,8 @@ ASAN_CMAKE = cmake -S . -B $(ASAN_DIR) $(call gen_arg,$(ASAN_DIR)) -DCMAKE_CXX_C
 # ASAN_TARGETS / ASAN_TEST_DIRS: a reduced set (targets to build; test directories under
 # build-asan/tests to run); empty: the whole suite. The tests labelled `asan_slow` (slow accuracy
 # tests, named with their times under ASan in their directory's CMakeLists.txt) are skipped
-# unless ASAN_SLOW=1. ASAN_JUNIT=FILE: ctest's JUnit report (each test's time) into FILE.
+# unless ASAN_SLOW=1. ASAN_JUNIT=FILE: ctest's JUnit report (each test's time) into FILE (with
+# several ASAN_TEST_DIRS, the last one's).
 ASAN_TARGETS   ?=
 ASAN_TEST_DIRS ?=
 ASAN_SLOW      ?=
