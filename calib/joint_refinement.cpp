@@ -8,6 +8,8 @@
 #include <map>
 #include <memory>
 
+#include <Eigen/Eigenvalues>
+
 #include "calib/dense_solvers.hpp"
 #include "calib/detail/joint_residuals.hpp"
 #include "calib/pose.hpp"
@@ -151,6 +153,9 @@ JointRefinementResult refineJointly(const JointRefinementInput& input,
   const bool estimate_stripe = options.stripe_sigma_mm <= 0;
   const bool use_robot_prior =
       options.robot_translation_sigma_mm > 0 && options.robot_rotation_sigma_rad > 0;
+  double robot_t_sigma = use_robot_prior ? options.robot_translation_sigma_mm : 0.0;
+  double robot_r_sigma = use_robot_prior ? options.robot_rotation_sigma_rad : 0.0;
+  const bool estimate_robot = use_robot_prior && options.estimate_robot_sigma;
 
   std::vector<int> distortion_constant;
   for (int i = cam0.distortionCount(); i < kDistortion; ++i) distortion_constant.push_back(i);
@@ -175,7 +180,10 @@ JointRefinementResult refineJointly(const JointRefinementInput& input,
                             distortion_constant.end());
 
   std::unique_ptr<ceres::Problem> problem;
+  std::vector<ceres::ResidualBlockId> prior_blocks, other_blocks;  // robot priors / the rest
   auto build = [&]() {
+    prior_blocks.clear();
+    other_blocks.clear();
     ceres::Problem::Options po;
     po.manifold_ownership = ceres::TAKE_OWNERSHIP;
     po.loss_function_ownership = ceres::TAKE_OWNERSHIP;
@@ -192,33 +200,34 @@ JointRefinementResult refineJointly(const JointRefinementInput& input,
         if (posed[i]) {
           auto* cost = autoDiffCost(
               FeaturePosed{P, v.features_px[f], *v.T_base_end, skew, 1.0 / feature_sigma, fixed});
-          problem->AddResidualBlock(cost, new ceres::HuberLoss(huber), b.intr.data(), b.dist.data(),
-                                    b.ec.data(), b.bt[v.target].data(), b.dpose[i].data());
+          other_blocks.push_back(problem->AddResidualBlock(
+              cost, new ceres::HuberLoss(huber), b.intr.data(), b.dist.data(), b.ec.data(),
+              b.bt[v.target].data(), b.dpose[i].data()));
         } else {
           auto* cost = autoDiffCost(FeatureFree{P, v.features_px[f], skew, 1.0 / feature_sigma});
-          problem->AddResidualBlock(cost, new ceres::HuberLoss(huber), b.intr.data(), b.dist.data(),
-                                    b.ct[i].data());
+          other_blocks.push_back(problem->AddResidualBlock(
+              cost, new ceres::HuberLoss(huber), b.intr.data(), b.dist.data(), b.ct[i].data()));
         }
       }
       for (const Eigen::Vector2d& uv : v.stripe_px) {
         if (posed[i]) {
           auto* cost =
               autoDiffCost(StripePosed{uv, *v.T_base_end, skew, 1.0 / stripe_sigma, fixed});
-          problem->AddResidualBlock(cost, new ceres::HuberLoss(huber), b.intr.data(), b.dist.data(),
-                                    b.ec.data(), b.bt[v.target].data(), b.dpose[i].data(),
-                                    b.n.data(), b.d.data());
+          other_blocks.push_back(problem->AddResidualBlock(
+              cost, new ceres::HuberLoss(huber), b.intr.data(), b.dist.data(), b.ec.data(),
+              b.bt[v.target].data(), b.dpose[i].data(), b.n.data(), b.d.data()));
         } else {
           auto* cost = autoDiffCost(StripeFree{uv, skew, 1.0 / stripe_sigma});
-          problem->AddResidualBlock(cost, new ceres::HuberLoss(huber), b.intr.data(), b.dist.data(),
-                                    b.ct[i].data(), b.n.data(), b.d.data());
+          other_blocks.push_back(problem->AddResidualBlock(cost, new ceres::HuberLoss(huber),
+                                                           b.intr.data(), b.dist.data(),
+                                                           b.ct[i].data(), b.n.data(), b.d.data()));
         }
       }
       if (posed[i]) {
         if (use_robot_prior) {
-          problem->AddResidualBlock(
-              autoDiffCost(PosePrior{1.0 / options.robot_rotation_sigma_rad,
-                                     1.0 / options.robot_translation_sigma_mm}),
-              nullptr, b.dpose[i].data());
+          prior_blocks.push_back(problem->AddResidualBlock(
+              autoDiffCost(PosePrior{1.0 / robot_r_sigma, 1.0 / robot_t_sigma}), nullptr,
+              b.dpose[i].data()));
         } else {
           problem->AddParameterBlock(b.dpose[i].data(), kPose);
           problem->SetParameterBlockConstant(b.dpose[i].data());
@@ -232,10 +241,10 @@ JointRefinementResult refineJointly(const JointRefinementInput& input,
                                         p.cy_sigma_px};
       for (int i = 0; i < kIntrinsics; ++i) {
         if (sigma[i] > 0) {
-          problem->AddResidualBlock(
+          other_blocks.push_back(problem->AddResidualBlock(
               new ceres::AutoDiffCostFunction<ScalarPrior, 1, kIntrinsics>(
                   new ScalarPrior{i, mean[i], 1.0 / sigma[i]}),
-              nullptr, b.intr.data());
+              nullptr, b.intr.data()));
         }
       }
     }
@@ -245,10 +254,10 @@ JointRefinementResult refineJointly(const JointRefinementInput& input,
         if (p.distortion_sigma[i] > 0 &&
             std::find(distortion_constant.begin(), distortion_constant.end(), i) ==
                 distortion_constant.end()) {
-          problem->AddResidualBlock(
+          other_blocks.push_back(problem->AddResidualBlock(
               new ceres::AutoDiffCostFunction<ScalarPrior, 1, kDistortion>(
                   new ScalarPrior{i, p.camera.distortion[i], 1.0 / p.distortion_sigma[i]}),
-              nullptr, b.dist.data());
+              nullptr, b.dist.data()));
         }
       }
     }
@@ -322,6 +331,69 @@ JointRefinementResult refineJointly(const JointRefinementInput& input,
     }
   };
 
+  // The variance component of the robot priors (Foerstner): per group g (translation, rotation)
+  // the redundancy r_g = n_g - tr(N^-1 N_g), N = J^T J of the whitened (loss-weighted) problem at
+  // the current solution; then both sigmas scale by one factor, f^2 = (sum over both groups of
+  // the whitened squared corrections) / (r_t + r_r). Returns |f - 1|; 0 when nothing could be
+  // estimated.
+  struct RobotGroup {
+    double redundancy = 0;
+    bool estimated = false;
+  } robot_t_group, robot_r_group;
+  auto estimateRobotSigma = [&]() -> double {
+    if (!estimate_robot || prior_blocks.empty()) return 0.0;
+    ceres::Problem::EvaluateOptions eo;
+    eo.residual_blocks = prior_blocks;
+    eo.residual_blocks.insert(eo.residual_blocks.end(), other_blocks.begin(), other_blocks.end());
+    eo.apply_loss_function = true;
+    eo.num_threads = std::max(1, options.threads);
+    std::vector<double> residuals;
+    ceres::CRSMatrix crs;
+    if (!problem->Evaluate(eo, nullptr, &residuals, nullptr, &crs)) return 0.0;
+    Eigen::MatrixXd J = Eigen::MatrixXd::Zero(crs.num_rows, crs.num_cols);
+    for (int row = 0; row < crs.num_rows; ++row) {
+      for (int k = crs.rows[row]; k < crs.rows[row + 1]; ++k) J(row, crs.cols[k]) = crs.values[k];
+    }
+    const Eigen::MatrixXd N = J.transpose() * J;
+    const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(N);
+    if (eig.info() != Eigen::Success) return 0.0;
+    const Eigen::VectorXd& lambda = eig.eigenvalues();
+    const double tol = 1e-12 * std::max(1.0, lambda.maxCoeff());
+    Eigen::VectorXd inv = Eigen::VectorXd::Zero(lambda.size());
+    for (int i = 0; i < lambda.size(); ++i) {
+      if (lambda[i] > tol) inv[i] = 1.0 / lambda[i];
+    }
+    // Rows of the prior blocks: 6 per block, rotation (3) then translation (3).
+    const int prior_rows = 6 * static_cast<int>(prior_blocks.size());
+    const Eigen::MatrixXd Jp = J.topRows(prior_rows) * eig.eigenvectors();  // in N's eigenbasis
+    double absorbed_r = 0, absorbed_t = 0, sum_r = 0, sum_t = 0;
+    for (int row = 0; row < prior_rows; ++row) {
+      const double h = (Jp.row(row).array().square() * inv.transpose().array()).sum();
+      const bool rotation = row % 6 < 3;
+      const double sigma = rotation ? robot_r_sigma : robot_t_sigma;
+      const double correction = residuals[static_cast<std::size_t>(row)] * sigma;
+      (rotation ? absorbed_r : absorbed_t) += h;
+      (rotation ? sum_r : sum_t) += correction * correction;
+    }
+    const double n_g = 3.0 * static_cast<double>(prior_blocks.size());
+    robot_r_group.redundancy = n_g - absorbed_r;
+    robot_t_group.redundancy = n_g - absorbed_t;
+    // One variance factor for both groups (the ratio of the starting sigmas kept): the rotation
+    // group alone is often checked by only a few observations, and a variance component with
+    // little redundancy collapses towards zero in this iteration.
+    const double redundancy = robot_r_group.redundancy + robot_t_group.redundancy;
+    const double whitened = sum_r / (robot_r_sigma * robot_r_sigma) +
+                            sum_t / (robot_t_sigma * robot_t_sigma);
+    if (redundancy < kMinRobotRedundancy || !(whitened > 0)) return 0.0;
+    const double factor = std::sqrt(whitened / redundancy);
+    if (!std::isfinite(factor)) return 0.0;
+    robot_t_sigma *= factor;
+    robot_r_sigma *= factor;
+    robot_t_group.estimated = robot_r_group.estimated = true;
+    const double change = std::abs(factor - 1.0);
+    return change;
+  };
+
   estimateNoise();
   ceres::Solver::Summary summary;
   ceres::Solver::Options so;
@@ -333,12 +405,16 @@ JointRefinementResult refineJointly(const JointRefinementInput& input,
   so.parameter_tolerance = 1e-12;
   so.logging_type = ceres::SILENT;
   int iterations = 0;
-  for (int round = 0; round < std::max(1, options.reweighting_rounds); ++round) {
+  const int rounds = std::max(std::max(1, options.reweighting_rounds),
+                              estimate_robot ? options.robot_sigma_rounds : 0);
+  for (int round = 0; round < rounds; ++round) {
     build();
     ceres::Solve(so, problem.get(), &summary);
     iterations += static_cast<int>(summary.iterations.size());
     if (summary.termination_type == ceres::FAILURE) break;
-    estimateNoise();
+    const double robot_change = estimateRobotSigma();
+    if (round < options.reweighting_rounds) estimateNoise();
+    if (round + 1 >= options.reweighting_rounds && robot_change < 0.01) break;
   }
   // Final solve with the final noise levels, so the covariance matches them.
   build();
@@ -358,6 +434,12 @@ JointRefinementResult refineJointly(const JointRefinementInput& input,
   result.parameter_count = summary.num_effective_parameters;
   result.feature_sigma_px = feature_sigma;
   result.stripe_sigma_mm = stripe_sigma;
+  result.robot_translation_sigma_mm = robot_t_sigma;
+  result.robot_rotation_sigma_rad = robot_r_sigma;
+  result.robot_translation_estimated = robot_t_group.estimated;
+  result.robot_rotation_estimated = robot_r_group.estimated;
+  result.robot_translation_redundancy = robot_t_group.redundancy;
+  result.robot_rotation_redundancy = robot_r_group.redundancy;
 
   // The refined model.
   CameraModel cam = cam0;

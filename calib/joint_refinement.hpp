@@ -14,8 +14,10 @@
 ///   - stripe-point-to-laser-plane distance (mm): the stripe pixel's undistorted ray meets the
 ///     view's board plane at p; residual n . p - d (eqs. 8-11 of the paper, jointly),
 ///   - the robot-pose priors.
-/// The noise levels are estimated from the residuals (two rounds), and the covariance is the
-/// inverse Gauss-Newton Hessian at the solution, so the reported 1-sigma values follow the data.
+/// The noise levels are estimated from the residuals (feature and stripe noise: robust spreads,
+/// two rounds; the robot's pose accuracy: variance components from the pose corrections and their
+/// redundancy, iterated to convergence), and the covariance is the inverse Gauss-Newton Hessian
+/// at the solution, so the reported 1-sigma values follow the data.
 /// Poses are parametrised by rotation vectors; rotation sigmas are reported as small rotations
 /// about the axes of the left frame (the end frame for T_end_cam).
 ///
@@ -79,15 +81,35 @@ struct JointRefinementOptions {
   /// Starting noise levels; re-estimated from the residuals (0: take them from the data).
   double feature_sigma_px = 0.0;
   double stripe_sigma_mm = 0.0;
-  /// Robot pose accuracy per axis (the prior on the pose corrections); 0 treats poses as exact.
+  /// Robot pose accuracy per axis (the prior on the pose corrections); 0 treats poses as exact
+  /// (no corrections, nothing estimated). With estimate_robot_sigma (the default) these are only
+  /// starting values: the refinement estimates both from the data (variance components, below);
+  /// with estimate_robot_sigma false they are used as given (an explicit override).
   double robot_translation_sigma_mm = 0.05;
   double robot_rotation_sigma_rad = 8.7266e-5;  ///< 0.005 degree
+  /// Variance-component estimation of the robot's pose accuracy (Foerstner's iteration): after
+  /// each solve, the redundancy of the translation and of the rotation group of the pose
+  /// corrections, r_g = n_g - tr(N^-1 N_g) (the group's observations minus what the parameters
+  /// absorb; N the whitened Gauss-Newton normal matrix, N_g its part from the group), then both
+  /// sigmas scaled by one factor f, f^2 = (sum of the whitened squared corrections of both
+  /// groups) / (r_t + r_r), and solved again, until f is within 1 % of 1 (at most
+  /// robot_sigma_rounds solves). One factor keeps the ratio of the starting values (the robot's
+  /// translation-to-rotation accuracy): the rotation group alone is often checked by only a few
+  /// observations, and a separate component with little redundancy collapses towards zero. Below
+  /// kMinRobotRedundancy in total the starting values are kept (the data cannot tell the noise).
+  bool estimate_robot_sigma = true;
+  int robot_sigma_rounds = 12;
   double huber_threshold_sigmas = 3.0;  ///< Huber loss beyond this many sigmas
   int max_iterations = 100;
   int reweighting_rounds = 2;  ///< solves with re-estimated noise levels
   double working_distance_mm = 250.0;  ///< where the predicted point uncertainty is evaluated
   int threads = 2;  ///< Ceres threads (Jacobian evaluation, covariance)
 };
+
+/// Below this total redundancy the robot-pose variance factor is not estimated (see
+/// JointRefinementOptions::estimate_robot_sigma): fewer than 2 checked observations give a
+/// variance estimate with a relative spread of 100 % or more.
+constexpr double kMinRobotRedundancy = 2.0;
 
 /// 1-sigma of the refined parameters.
 struct JointSigmas {
@@ -114,6 +136,12 @@ struct JointRefinementResult {
   double feature_rms_px = 0;  ///< RMS reprojection error (both axes together, like OpenCV)
   double stripe_rms_mm = 0;   ///< RMS stripe-point-to-plane distance
   double feature_sigma_px = 0, stripe_sigma_mm = 0;  ///< final noise levels used
+  /// The robot pose accuracy per axis used in the final solve (0: poses taken as exact), whether
+  /// each was estimated from the data (else the starting value was kept or imposed), and the
+  /// redundancy of each group at the solution (how many of its observations the data check).
+  double robot_translation_sigma_mm = 0, robot_rotation_sigma_rad = 0;
+  bool robot_translation_estimated = false, robot_rotation_estimated = false;
+  double robot_translation_redundancy = 0, robot_rotation_redundancy = 0;
   int iterations = 0;
   int residual_count = 0;
   int parameter_count = 0;

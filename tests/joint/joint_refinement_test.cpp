@@ -6,6 +6,7 @@
 #include <ceres/numeric_diff_cost_function.h>
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <random>
 
@@ -224,6 +225,86 @@ TEST(JointRefinement, NoisyDataGivesAccurateParametersAndHonestSigmas) {
     EXPECT_GE(s.point_end_mm.norm(), s.point_cam_mm.norm() * 0.5);
   }
   EXPECT_GE(inside_2sigma, static_cast<int>(0.85 * total)) << inside_2sigma << " of " << total;
+}
+
+TEST(JointRefinement, RobotPoseAccuracyIsEstimatedFromTheData) {
+  // Robot pose noise 0.02 / 0.05 / 0.10 mm per axis (rotation scaled alike: 0.002 / 0.005 /
+  // 0.010 deg), features 0.1 px, from the default starting values (0.05 mm, 0.005 deg): the
+  // variance-component estimate (one factor for both, the ratio of the starting values kept) comes
+  // within a factor 1.5 of the truth (median over the seeds; every seed within a factor 2), and
+  // the hand-eye errors lie within the stated 2 sigma at about the Gaussian rate.
+  const Truth t = makeTruth();
+  const int seeds = 5;
+  for (const double robot_mm : {0.02, 0.05, 0.10}) {
+    const double robot_rad = degToRad(0.005) * robot_mm / 0.05;
+    std::vector<double> t_ratio, r_ratio;
+    int inside_2sigma = 0, total = 0;
+    for (int seed = 0; seed < seeds; ++seed) {
+      std::mt19937 rng(300 + seed);
+      JointRefinementInput in = observe(t, 0.1, 0.05, robot_mm, robot_rad, rng);
+      perturb(in);
+      const JointRefinementResult r = refineJointly(in);
+      ASSERT_TRUE(r.converged && r.has_covariance) << r.reason;
+      EXPECT_TRUE(r.robot_translation_estimated);
+      EXPECT_TRUE(r.robot_rotation_estimated);
+      // Redundancy: positive, at most the 6 observations per posed view.
+      const double redundancy = r.robot_translation_redundancy + r.robot_rotation_redundancy;
+      EXPECT_GE(redundancy, kMinRobotRedundancy);
+      EXPECT_LE(redundancy, 6.0 * static_cast<double>(t.T_base_end.size()));
+      t_ratio.push_back(r.robot_translation_sigma_mm / robot_mm);
+      r_ratio.push_back(r.robot_rotation_sigma_rad / robot_rad);
+      EXPECT_LT(std::max(t_ratio.back(), 1.0 / t_ratio.back()), 2.0)
+          << robot_mm << " mm seed " << seed;
+      EXPECT_LT(std::max(r_ratio.back(), 1.0 / r_ratio.back()), 2.0)
+          << robot_mm << " mm seed " << seed;
+      const Eigen::Vector3d dt = r.model.T_end_cam.translation() - t.model.T_end_cam.translation();
+      const Eigen::Vector3d dr =
+          rotationVector(r.model.T_end_cam.linear() * t.model.T_end_cam.linear().transpose());
+      for (int a = 0; a < 3; ++a) {
+        inside_2sigma += std::abs(dt[a]) < 2.0 * r.sigmas.T_end_cam_translation_mm[a];
+        inside_2sigma += std::abs(dr[a]) < 2.0 * r.sigmas.T_end_cam_rotation_rad[a];
+        total += 2;
+      }
+      std::printf("[ measured ] robot %.2f mm seed %d: estimated %.4f mm (r %.1f), %.5f deg "
+                  "(r %.1f); hand-eye |dt| %.3f mm\n",
+                  robot_mm, seed, r.robot_translation_sigma_mm, r.robot_translation_redundancy,
+                  radToDeg(r.robot_rotation_sigma_rad), r.robot_rotation_redundancy, dt.norm());
+    }
+    std::sort(t_ratio.begin(), t_ratio.end());
+    std::sort(r_ratio.begin(), r_ratio.end());
+    const double t_median = t_ratio[seeds / 2], r_median = r_ratio[seeds / 2];
+    std::printf("[ measured ] robot %.2f mm: median estimate / truth %.2f (translation), %.2f "
+                "(rotation); hand-eye %d of %d within 2 sigma\n",
+                robot_mm, t_median, r_median, inside_2sigma, total);
+    EXPECT_LT(std::max(t_median, 1.0 / t_median), 1.5) << robot_mm << " mm";
+    EXPECT_LT(std::max(r_median, 1.0 / r_median), 1.5) << robot_mm << " mm";
+    EXPECT_GE(inside_2sigma, static_cast<int>(0.8 * total)) << robot_mm << " mm";
+  }
+}
+
+TEST(JointRefinement, AnExplicitRobotAccuracyIsUsedAsGiven) {
+  // estimate_robot_sigma off: the stated accuracy is imposed (an override), nothing estimated;
+  // sigma 0 takes the poses as exact.
+  const Truth t = makeTruth();
+  std::mt19937 rng(7);
+  JointRefinementInput in = observe(t, 0.1, 0.05, 0.10, degToRad(0.010), rng);
+  perturb(in);
+  JointRefinementOptions opt;
+  opt.estimate_robot_sigma = false;
+  opt.robot_translation_sigma_mm = 0.03;
+  opt.robot_rotation_sigma_rad = degToRad(0.004);
+  const JointRefinementResult r = refineJointly(in, opt);
+  ASSERT_TRUE(r.converged) << r.reason;
+  EXPECT_EQ(r.robot_translation_sigma_mm, 0.03);
+  EXPECT_EQ(r.robot_rotation_sigma_rad, degToRad(0.004));
+  EXPECT_FALSE(r.robot_translation_estimated);
+  EXPECT_FALSE(r.robot_rotation_estimated);
+  opt.robot_translation_sigma_mm = 0.0;
+  opt.estimate_robot_sigma = true;  // nothing to estimate with exact poses
+  const JointRefinementResult exact = refineJointly(in, opt);
+  ASSERT_TRUE(exact.converged) << exact.reason;
+  EXPECT_EQ(exact.robot_translation_sigma_mm, 0.0);
+  EXPECT_FALSE(exact.robot_translation_estimated);
 }
 
 TEST(JointRefinement, ReportsWhatIsUnobservable) {
