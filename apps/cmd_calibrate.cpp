@@ -3,6 +3,7 @@
 #include <CLI/CLI.hpp>
 #include <chrono>
 #include <cmath>
+#include <cstdlib>
 #include <ctime>
 #include <filesystem>
 #include <iostream>
@@ -33,7 +34,35 @@ struct CalibrateOptions {
   std::string camera_prior;  ///< --camera-prior FILE: known intrinsics as a prior
   std::string fix;           ///< --fix LIST: distortion terms held fixed
   CLI::Option* fix_option = nullptr;
+  std::string robot_sigma;   ///< --robot-sigma MM,DEG: the robot's accuracy, imposed
 };
+
+/// --robot-sigma MM,DEG: the robot's pose accuracy per axis, imposed on the joint refinement
+/// instead of estimated from the data; 0,0 takes the robot poses as exact.
+void applyRobotSigma(const std::string& text, calib::JointRefinementOptions& refinement) {
+  const std::size_t comma = text.find(',');
+  double values[2] = {0, 0};
+  bool ok = comma != std::string::npos && text.find(',', comma + 1) == std::string::npos;
+  for (int i = 0; ok && i < 2; ++i) {
+    const std::string part = i == 0 ? text.substr(0, comma) : text.substr(comma + 1);
+    char* end = nullptr;
+    values[i] = std::strtod(part.c_str(), &end);
+    ok = !part.empty() && end == part.c_str() + part.size() && std::isfinite(values[i]) &&
+         values[i] >= 0;
+  }
+  if (!ok) {
+    throw CLI::ValidationError("--robot-sigma", "'" + text +
+                                                    "': expected MM,DEG, two numbers >= 0 (e.g. "
+                                                    "0.05,0.005)");
+  }
+  if ((values[0] > 0) != (values[1] > 0)) {
+    throw CLI::ValidationError("--robot-sigma",
+                               "both zero (exact poses) or both positive: '" + text + "'");
+  }
+  refinement.estimate_robot_sigma = false;
+  refinement.robot_translation_sigma_mm = values[0];
+  refinement.robot_rotation_sigma_rad = degToRad(values[1]);
+}
 
 /// --fix LIST: comma-separated k1..k6, p1,p2 (together) or `none`. Replaces the default (k3).
 void applyFixList(const std::string& list, calib::CameraCalibrationOptions& camera) {
@@ -233,6 +262,22 @@ void printText(const pipeline::CalibrationStageResult& r, const calib::Calibrati
       std::cout << "  " << j.iterations << " iterations, " << j.residual_count << " residuals; "
                 << "reprojection RMS " << formatFixed(j.feature_rms_px, 3)
                 << " px, stripe-to-plane RMS " << formatFixed(j.stripe_rms_mm, 4) << " mm\n"
+                << "  robot pose accuracy " << formatFixed(j.robot_translation_sigma_mm, 4)
+                << " mm / " << formatFixed(radToDeg(j.robot_rotation_sigma_rad), 5) << " deg per axis ("
+                << (j.robot_translation_estimated
+                        ? "estimated, redundancy " +
+                              formatFixed(j.robot_translation_redundancy +
+                                              j.robot_rotation_redundancy,
+                                          1)
+                    : j.robot_translation_sigma_mm <= 0 ? std::string("poses taken as exact")
+                    : j.robot_translation_redundancy + j.robot_rotation_redundancy > 0
+                        ? "starting value kept: redundancy " +
+                              formatFixed(j.robot_translation_redundancy +
+                                              j.robot_rotation_redundancy,
+                                          1) +
+                              " too low to estimate it"
+                        : std::string("as given"))
+                << ")\n"
                 << "                 closed form -> refined (1 sigma)\n"
                 << "  fx [px]      " << formatFixed(c0.fx, 2) << " -> " << formatFixed(c1.fx, 2)
                 << " (" << formatFixed(sg.fx_px, 2) << ")\n"
@@ -403,7 +448,13 @@ void printJson(const pipeline::CalibrationStageResult& r, double seconds, const 
     j << "{\"converged\": " << (jr.converged ? "true" : "false") << ", \"reason\": \""
       << jsonEscape(jr.reason) << "\", \"iterations\": " << jr.iterations
       << ", \"reprojection_rms_px\": " << jr.feature_rms_px
-      << ", \"stripe_rms_mm\": " << jr.stripe_rms_mm << ", \"sigmas\": {\"fx_px\": " << sg.fx_px
+      << ", \"stripe_rms_mm\": " << jr.stripe_rms_mm << ", \"robot_sigma\": {\"translation_mm\": "
+      << jr.robot_translation_sigma_mm
+      << ", \"rotation_deg\": " << radToDeg(jr.robot_rotation_sigma_rad) << ", \"estimated\": "
+      << (jr.robot_translation_estimated ? "true" : "false")
+      << ", \"redundancy_translation\": " << jr.robot_translation_redundancy
+      << ", \"redundancy_rotation\": " << jr.robot_rotation_redundancy
+      << "}, \"sigmas\": {\"fx_px\": " << sg.fx_px
       << ", \"fy_px\": " << sg.fy_px << ", \"cx_px\": " << sg.cx_px << ", \"cy_px\": " << sg.cy_px
       << ", \"plane_normal_rad\": " << sg.plane_normal_rad
       << ", \"plane_distance_mm\": " << sg.plane_distance_mm << ", \"" << he_key
@@ -491,6 +542,11 @@ void registerCalibrateCommand(CLI::App& app) {
       "distortion terms held fixed, comma-separated (OpenCV's CALIB_FIX_* set): k1..k6, p1,p2 "
       "(together), or `none`; replaces the default `k3`. Fixed terms stay 0, or at the "
       "--camera-prior file's values");
+  cmd->add_option("--robot-sigma", opts->robot_sigma,
+                  "the robot's pose accuracy per axis, MM,DEG (e.g. 0.05,0.005), imposed on the "
+                  "joint refinement; 0,0 takes the robot poses as exact. Without it the accuracy "
+                  "is estimated from the data (variance components; 0.05 mm, 0.005 deg only start "
+                  "the estimate and fix its translation-to-rotation ratio)");
   camera_opt->excludes(prior_opt);
   camera_opt->excludes(opts->fix_option);
   cmd->callback([opts]() {
@@ -498,6 +554,7 @@ void registerCalibrateCommand(CLI::App& app) {
     pipeline::CalibrationStageOptions options;
     options.hand_eye.method = methodOrThrow(opts->hand_eye_method);
     if (opts->fix_option->count() > 0) applyFixList(opts->fix, options.camera);
+    if (!opts->robot_sigma.empty()) applyRobotSigma(opts->robot_sigma, options.refinement);
     if (std::error_code ec; !opts->report.empty() && std::filesystem::exists(opts->report, ec) &&
                             !std::filesystem::is_directory(opts->report, ec)) {
       throw InputError(opts->report, 0, "--report", "exists and is not a directory");

@@ -428,6 +428,7 @@ struct SeedResult {
   std::vector<std::pair<std::string, double>> z;  // refined |error| / sigma
   double k3_refined = 0.0;
   double trans_sigma_mm = 0.0;  // stated 1-sigma of the refined T_end_cam translation (norm)
+  double robot_sigma_mm = 0.0;  // the robot pose accuracy the refinement estimated (per axis)
   double total_s = 0.0;                        // decode + calibration stage, wall
   double cpu_s = 0.0;                          // the same, CPU time of all threads
   std::map<std::string, double> step_s;        // time per stage step
@@ -534,6 +535,7 @@ SeedResult runSeed(std::uint64_t seed, const Args& args) {
   r.z = normalisedErrors(stage.model, truth, stage.refined->sigmas);
   r.k3_refined = stage.model.camera.distortion[4];
   r.trans_sigma_mm = stage.refined->sigmas.T_end_cam_translation_mm.norm();
+  r.robot_sigma_mm = stage.refined->robot_translation_sigma_mm;
   r.ok = true;
   return r;
 }
@@ -752,15 +754,20 @@ int runMatrix(const Args& base_args) {
       const std::uint64_t seed = a.first_seed + static_cast<std::uint64_t>(i);
       const auto t0 = Clock::now();
       SeedResult r = runSeed(seed, a);
-      std::fprintf(stderr, "[%zu/%zu %s] seed %llu: %s (%.0f s)\n", k + 1, scenarios.size(),
-                   scenarios[k].name.c_str(), static_cast<unsigned long long>(seed),
-                   r.ok ? "ok" : r.reason.c_str(), secondsSince(t0));
+      std::fprintf(stderr, "[%zu/%zu %s] seed %llu: %s, robot sigma estimated %.4f mm (%.0f s)\n",
+                   k + 1, scenarios.size(), scenarios[k].name.c_str(),
+                   static_cast<unsigned long long>(seed), r.ok ? "ok" : r.reason.c_str(),
+                   r.robot_sigma_mm, secondsSince(t0));
       results.push_back(std::move(r));
     }
     Summary sm = summarise(results);
     bool pass = sm.ok == a.seeds && sm.coverage >= 90.0;
     for (int p = 0; p < kParamCount; ++p) pass &= sm.refined[p] <= sm.baseline[p];
     all_pass &= pass;
+    // The scenario's row as soon as it is done (a long matrix run keeps what it measured).
+    std::fprintf(stderr, "[%zu/%zu %s] ratios", k + 1, scenarios.size(), scenarios[k].name.c_str());
+    for (int p = 0; p < kParamCount; ++p) std::fprintf(stderr, " %s %.3f", kParamName[p], sm.ratio[p]);
+    std::fprintf(stderr, "; 2-sigma coverage %.1f %%: %s\n", sm.coverage, pass ? "PASS" : "FAIL");
     summaries.push_back(std::move(sm));
     passes.push_back(pass);
   }

@@ -38,6 +38,14 @@ after=$(cd "$tmp/ds" && find . -type f | sort | xargs sha1sum | sha1sum)
 "$lscan" calibrate "$tmp/ds" --out "$tmp/out/calib.yaml" --report "$tmp/out/report" --json -q \
   >"$tmp/calib.json" 2>"$tmp/calib.err" || fail "calibrate: $(cat "$tmp/calib.err")"
 grep -q '"converged": true' "$tmp/calib.json" || fail "joint refinement did not converge"
+# The robot's pose accuracy is estimated from the data (the twin's robot: 0.05 mm per axis).
+python3 - "$tmp/calib.json" <<'PY' || fail "JSON robot_sigma"
+import json, sys
+r = json.load(open(sys.argv[1]))["joint_refinement"]["robot_sigma"]
+assert r["estimated"] is True, r
+assert 0.05 / 1.5 < r["translation_mm"] < 0.05 * 1.5, r
+assert 0 < r["redundancy_translation"] and 0 < r["redundancy_rotation"], r
+PY
 # The report folder: both pages, every figure a PNG of the stated size, no temporary folder left.
 for f in index.html report.md reprojection_per_view.png corner_residuals.png plane_residuals.png \
   plane_residual_vs_depth.png hand_eye_pairs.png; do
@@ -190,6 +198,25 @@ expect_exit "--fix with an unknown term" 2 "unknown term 'k9'" "$tmp/o_fix/c.yam
   "$lscan" calibrate "$tmp/ds" --out "$tmp/o_fix/c.yaml" --fix k3,k9 -q
 expect_exit "--fix p1 without p2" 2 "p1 and p2 are fixed together" "$tmp/o_fix/c.yaml" -- \
   "$lscan" calibrate "$tmp/ds" --out "$tmp/o_fix/c.yaml" --fix p1 -q
+expect_exit "--robot-sigma with one number" 2 "expected MM,DEG" "$tmp/o_fix/c.yaml" -- \
+  "$lscan" calibrate "$tmp/ds" --out "$tmp/o_fix/c.yaml" --robot-sigma 0.05 -q
+expect_exit "--robot-sigma negative" 2 "expected MM,DEG" "$tmp/o_fix/c.yaml" -- \
+  "$lscan" calibrate "$tmp/ds" --out "$tmp/o_fix/c.yaml" --robot-sigma 0.05,-1 -q
+expect_exit "--robot-sigma not a number" 2 "expected MM,DEG" "$tmp/o_fix/c.yaml" -- \
+  "$lscan" calibrate "$tmp/ds" --out "$tmp/o_fix/c.yaml" --robot-sigma 0.05,x -q
+expect_exit "--robot-sigma half exact" 2 "both zero" "$tmp/o_fix/c.yaml" -- \
+  "$lscan" calibrate "$tmp/ds" --out "$tmp/o_fix/c.yaml" --robot-sigma 0,0.005 -q
+# An explicit robot accuracy is imposed, not estimated.
+"$lscan" calibrate "$tmp/ds" --out "$tmp/o_robot/c.yaml" --robot-sigma 0.03,0.004 --json -q \
+  >"$tmp/robot.json" || fail "calibrate --robot-sigma"
+python3 - "$tmp/robot.json" <<'PY' || fail "--robot-sigma: not imposed"
+import json, sys
+r = json.load(open(sys.argv[1]))["joint_refinement"]["robot_sigma"]
+assert r["estimated"] is False and r["translation_mm"] == 0.03, r
+assert abs(r["rotation_deg"] - 0.004) < 1e-12, r
+PY
+checks=$((checks + 1))
+echo "ok: --robot-sigma imposes the robot's accuracy"
 expect_exit "--camera with --camera-prior" 2 "excludes" "$tmp/o_fix/c.yaml" -- \
   "$lscan" calibrate "$tmp/ds" --out "$tmp/o_fix/c.yaml" --camera "$tmp/ds/truth.yaml" --camera-prior "$tmp/out/calib.yaml" -q
 
