@@ -575,3 +575,51 @@ TEST_F(CalibrationStageTest, NaNInTheDatasetFileNamesFileLineAndField) {
 
 }  // namespace
 }  // namespace lscan::pipeline
+
+namespace lscan::pipeline {
+namespace {
+
+// The robot's pose accuracy, estimated by the joint refinement from twin datasets whose robot
+// reports its poses with 0.02 and 0.10 mm per axis (rotation scaled alike: 0.002 / 0.010 deg):
+// from the default starting value (0.05 mm) the estimate comes within a factor 1.5 of the truth on
+// every dataset, and the hand-eye errors stay within 4 of the stated sigmas.
+TEST(CalibrationStageRobotAccuracy, TheRobotPoseNoiseIsEstimatedFromTheData) {
+  for (const double robot_mm : {0.02, 0.10}) {
+    for (std::uint64_t seed : {1u, 2u}) {
+      sim::Scenario s = sim::defaultScenario();
+      s.robot.pose_sigma_rad *= robot_mm / s.robot.pose_sigma_mm;
+      s.robot.pose_sigma_mm = robot_mm;
+      const fs::path dir = test::freshTempPath("robot" + std::to_string(seed));
+      sim::GenerateOptions g;
+      g.directory = dir;
+      g.seed = seed;
+      ASSERT_TRUE(sim::generateCalibrationDataset(s, g).valid);
+      const calib::CalibrationDataset dataset = calib::readCalibrationDataset(dir);
+      const calib::SensorModel truth = calib::readSensorModel(dir / "truth.yaml").model;
+      const CalibrationImages images = loadCalibrationImages(dataset, GrayConversion::kRed);
+      const CalibrationStageResult r = runCalibrationStage(dataset, images);
+      fs::remove_all(dir);
+      ASSERT_TRUE(r.refined && r.refined->converged && r.refined->has_covariance)
+          << (r.refined ? r.refined->reason : "not run");
+      const calib::JointRefinementResult& j = *r.refined;
+      EXPECT_TRUE(j.robot_translation_estimated);
+      const double ratio = j.robot_translation_sigma_mm / robot_mm;
+      EXPECT_LT(std::max(ratio, 1.0 / ratio), 1.5) << robot_mm << " mm, seed " << seed;
+      // One factor for both: the rotation keeps the starting ratio (0.005 deg per 0.05 mm).
+      EXPECT_NEAR(j.robot_rotation_sigma_rad / s.robot.pose_sigma_rad, ratio, 1e-4 * ratio);
+      const Eigen::Vector3d dt = r.model.T_end_cam.translation() - truth.T_end_cam.translation();
+      for (int a = 0; a < 3; ++a) {
+        EXPECT_LT(std::abs(dt[a]), 4.0 * j.sigmas.T_end_cam_translation_mm[a]) << a;
+      }
+      std::printf("[ measured ] robot %.2f mm, seed %d: estimated %.4f mm (redundancy %.1f + "
+                  "%.1f); hand-eye error (%.3f, %.3f, %.3f) mm, 1 sigma (%.3f, %.3f, %.3f) mm\n",
+                  robot_mm, static_cast<int>(seed), j.robot_translation_sigma_mm,
+                  j.robot_translation_redundancy, j.robot_rotation_redundancy, dt.x(), dt.y(),
+                  dt.z(), j.sigmas.T_end_cam_translation_mm.x(),
+                  j.sigmas.T_end_cam_translation_mm.y(), j.sigmas.T_end_cam_translation_mm.z());
+    }
+  }
+}
+
+}  // namespace
+}  // namespace lscan::pipeline
