@@ -754,10 +754,13 @@ int runMatrix(const Args& base_args) {
       const std::uint64_t seed = a.first_seed + static_cast<std::uint64_t>(i);
       const auto t0 = Clock::now();
       SeedResult r = runSeed(seed, a);
-      std::fprintf(stderr, "[%zu/%zu %s] seed %llu: %s, robot sigma estimated %.4f mm (%.0f s)\n",
+      std::fprintf(stderr,
+                   "[%zu/%zu %s] seed %llu: %s, robot sigma estimated %.4f mm, hand-eye "
+                   "translation error %.4f mm (baseline %.4f mm) (%.0f s)\n",
                    k + 1, scenarios.size(), scenarios[k].name.c_str(),
                    static_cast<unsigned long long>(seed), r.ok ? "ok" : r.reason.c_str(),
-                   r.robot_sigma_mm, secondsSince(t0));
+                   r.robot_sigma_mm, r.refined[kTranslation], r.baseline[kTranslation],
+                   secondsSince(t0));
       results.push_back(std::move(r));
     }
     Summary sm = summarise(results);
