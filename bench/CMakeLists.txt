@@ -30,3 +30,10 @@ if(Open3D_FOUND)
   target_link_libraries(registration_bench PRIVATE Open3D::Open3D)
 endif()
 lscan_set_warnings(registration_bench)
+
+# The measurement chain's bias stage by stage on the noise-free twin (stripe centre, camera-frame
+# point, flange pose, base-frame point, the pose from the cloud and from the true points). Run:
+#   build/bin/pose_bias_stages [--angles N] [--parts prism,box,bracket] [--speed MM_S]
+add_executable(pose_bias_stages pose_bias_stages.cpp)
+target_link_libraries(pose_bias_stages PRIVATE lscan::experiment)
+lscan_set_warnings(pose_bias_stages)

@@ -203,6 +203,21 @@ RegistrationModel::RegistrationModel(OrientedCloud model_mm,
                    nearest_mm.end());
   spacing_mm_ = nearest_mm[n / 2];
 
+  // Neighbours across a crease (see planePoint).
+  {
+    const double cos_crease = std::cos(kCreaseAngleDeg * 3.14159265358979323846 / 180.0);
+    crease_begin_.assign(n + 1, 0);
+    for (std::size_t i = 0; i < n; ++i) {
+      crease_begin_[i] = static_cast<uint32_t>(crease_.size());
+      for (int m = 0; m < k_; ++m) {
+        const int32_t j = neighbours_[i * static_cast<std::size_t>(k_) + static_cast<std::size_t>(m)];
+        if (cloud_.normals[i].dot(cloud_.normals[static_cast<std::size_t>(j)]) < cos_crease)
+          crease_.push_back(j);
+      }
+    }
+    crease_begin_[n] = static_cast<uint32_t>(crease_.size());
+  }
+
   const double fine_voxel =
       options.voxel_mm > 0.0 ? options.voxel_mm : std::max(0.3, 1.5 * spacing_mm_);
   const double fine_band = std::min(options.fine_band_mm, band_mm_);
@@ -273,6 +288,31 @@ NearestPoint RegistrationModel::closestPointWithMargin(const Eigen::Vector3d& qu
     best = nearest;
     best_d2 = nearest_d2;
   }
+}
+
+int RegistrationModel::planePoint(const Eigen::Vector3d& query_mm, int nearest) const {
+  if (nearest < 0) return nearest;
+  const auto i = static_cast<std::size_t>(nearest);
+  const uint32_t begin = crease_begin_[i], end = crease_begin_[i + 1];
+  if (begin == end) return nearest;
+  int best = nearest;
+  double best_r = std::abs(cloud_.normals[i].dot(query_mm - cloud_.points_mm[i]));
+  for (uint32_t m = begin; m < end; ++m) {
+    const auto j = static_cast<std::size_t>(crease_[m]);
+    const double r = std::abs(cloud_.normals[j].dot(query_mm - cloud_.points_mm[j]));
+    if (r < best_r) {
+      best_r = r;
+      best = crease_[m];
+    }
+  }
+  return best;
+}
+
+std::size_t RegistrationModel::creasePointCount() const {
+  std::size_t count = 0;
+  for (std::size_t i = 0; i + 1 < crease_begin_.size(); ++i)
+    count += crease_begin_[i + 1] > crease_begin_[i];
+  return count;
 }
 
 }  // namespace lscan::registration

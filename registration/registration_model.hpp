@@ -64,6 +64,21 @@ class RegistrationModel {
   /// query's cell (within ~1.7 voxels of the true nearest). -1 outside the band.
   int approximateClosestPoint(const Eigen::Vector3d& query_mm) const;
 
+  /// The model point whose tangent plane a point-to-plane residual of `query_mm` should use, given
+  /// `nearest` (an answer of the queries above): of `nearest` and its graph neighbours across a
+  /// crease (normal more than kCreaseAngleDeg from nearest's), the one whose tangent plane lies
+  /// nearest to the query. Away from creases this is `nearest` itself (one lookup). Near an edge
+  /// the nearest sample can lie on the other face: its plane puts a residual of up to the sample
+  /// spacing on a point lying on this face, of one sign all along the edge (a bias of the pose,
+  /// not noise); the plane of the point's own face has none. -1 stays -1.
+  int planePoint(const Eigen::Vector3d& query_mm, int nearest) const;
+  /// Neighbours whose normals differ by more than this lie across a crease (an edge of the part),
+  /// not on one curved face: at the graph's neighbour distance (~2 spacings) a face bends this
+  /// much only where its radius of curvature is below ~4 spacings.
+  static constexpr double kCreaseAngleDeg = 30.0;
+  /// Model points with at least one neighbour across a crease (for tests and statistics).
+  std::size_t creasePointCount() const;
+
   /// Starts loading the memory approximateClosestPoint(query_mm) will read (results unchanged).
   void prefetchSeed(const Eigen::Vector3d& query_mm) const;
 
@@ -85,6 +100,9 @@ class RegistrationModel {
  private:
   OrientedCloud cloud_;
   std::vector<int32_t> neighbours_;  ///< size() x k, row-major
+  /// Graph neighbours across a crease, per point: crease_[crease_begin_[i] .. crease_begin_[i+1]).
+  std::vector<uint32_t> crease_begin_;
+  std::vector<int32_t> crease_;
   int k_ = 0;
   /// Dense grid of seeds: cells[x + nx (y + ny z)] = model point index, -1 outside its band.
   struct SeedGrid {

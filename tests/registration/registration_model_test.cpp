@@ -1,10 +1,11 @@
-// The closest-point structure against brute force.
+// The closest-point structure against brute force; the plane a residual uses near an edge.
 
 #include "registration/registration_model.hpp"
 
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <random>
 #include <stdexcept>
@@ -156,6 +157,61 @@ TEST(RegistrationModel, RejectsUnusableClouds) {
   OrientedCloud cloud = sampleSurface(test::makeNotchedPrism(), {.point_count = 100, .seed = 5});
   cloud.normals[3] *= 2.0;
   EXPECT_THROW(RegistrationModel{cloud}, std::invalid_argument);
+}
+
+// Points lying on the top face of a box near its edges: their nearest model sample is often one
+// on a wall (the sampled surface ends at a random distance from the edge), whose plane would put a
+// residual of up to the sample spacing on a point that lies on the surface. planePoint gives the
+// top face's plane, residual 0, for every one of them; away from creases it is the nearest sample.
+TEST(RegistrationModel, PlanePointIsThePlaneOfTheQuerysOwnFaceNearAnEdge) {
+  const RegistrationModel model(sampleSurface(test::makeBox(40, 30, 20), {.point_count = 20000}));
+  EXPECT_GT(model.creasePointCount(), 0u);
+  EXPECT_LT(model.creasePointCount(), model.size() / 4);
+  const double s = model.spacing_mm();
+  std::mt19937_64 rng(3);
+  std::uniform_real_distribution<double> along(-15.0, 15.0), in(0.0, 1.5 * s);
+  int wall_nearest = 0;
+  double worst_nearest_r = 0.0;
+  for (int k = 0; k < 2000; ++k) {
+    // On the top face (z = 20), within 1.5 spacings of the x = 20 edge.
+    const Eigen::Vector3d q(20.0 - in(rng), 0.9 * along(rng), 20.0);
+    const int nearest = model.closestPoint(q);
+    ASSERT_GE(nearest, 0);
+    const auto n = static_cast<std::size_t>(nearest);
+    if (model.normals()[n].z() < 0.5) {
+      ++wall_nearest;
+      worst_nearest_r =
+          std::max(worst_nearest_r, std::abs(model.normals()[n].dot(q - model.points_mm()[n])));
+    }
+    const int own = model.planePoint(q, nearest);
+    ASSERT_GE(own, 0);
+    const auto o = static_cast<std::size_t>(own);
+    EXPECT_GT(model.normals()[o].z(), 0.999);
+    EXPECT_NEAR(model.normals()[o].dot(q - model.points_mm()[o]), 0.0, 1e-9);
+  }
+  EXPECT_GT(wall_nearest, 50);          // the case exists
+  EXPECT_GT(worst_nearest_r, 0.3 * s);  // and its residual is of the spacing's size
+  // Mid-face queries (no crease within the neighbour graph's reach): the nearest sample itself.
+  for (int k = 0; k < 500; ++k) {
+    const Eigen::Vector3d q(0.5 * along(rng), 0.5 * along(rng), 20.0 + 0.1 * (in(rng) - s));
+    const int nearest = model.closestPoint(q);
+    EXPECT_EQ(model.planePoint(q, nearest), nearest);
+  }
+  EXPECT_EQ(model.planePoint(Eigen::Vector3d::Zero(), -1), -1);
+}
+
+// A curved face is not a crease: on a 48-sided cylinder's side (7.5 deg between facets) the
+// nearest sample's plane is kept.
+TEST(RegistrationModel, PlanePointKeepsTheNearestSampleOnACurvedFace) {
+  const RegistrationModel model(sampleSurface(test::makeCylinder(20, 30), {.point_count = 20000}));
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<double> angle(0.0, 6.283185307179586), height(8.0, 22.0);
+  for (int k = 0; k < 500; ++k) {
+    const double a = angle(rng);
+    const Eigen::Vector3d q(20.0 * std::cos(a), 20.0 * std::sin(a), height(rng));
+    const int nearest = model.closestPoint(q);
+    EXPECT_EQ(model.planePoint(q, nearest), nearest);
+  }
 }
 
 }  // namespace
