@@ -123,6 +123,9 @@ int main(int argc, char** argv) {
     const apps::PoseMeasurer measurer(toTriangleMesh(sim::partMesh(part)),
                                       std::string("<") + sim::partKindName(part) + " model>",
                                       measurement);
+    std::printf("%s model: %zu samples, spacing %.3f mm, %zu next to a crease\n",
+                sim::partKindName(part), measurer.model().size(), measurer.model().spacing_mm(),
+                measurer.model().creasePointCount());
     for (int k = 0; k < angles; ++k) {
       sim::ScanSpec spec = scenario.scan;
       if (speed > 0) spec.sweep_speed_mm_s = speed;

@@ -16,6 +16,7 @@ namespace {
 struct GatedPoint {
   Eigen::Vector3d p;       // base frame
   Eigen::Vector3d n;       // model normal in the base frame
+  Eigen::Vector3d n_own;   // normal of the point's own face (RegistrationModel::planePoint)
   double r = 0.0;          // n . (p - q)
   double w = 0.0;          // robust weight
   std::uint32_t frame = 0;
@@ -159,6 +160,7 @@ PoseCovariance poseCovariance(const RegistrationModel& model, const Eigen::Isome
     GatedPoint g;
     g.p = p;
     g.n = R * n_obj;
+    g.n_own = R * model_normals[static_cast<std::size_t>(model.planePoint(x, j))];
     g.r = n_obj.dot(x - q);
     g.w = robustWeight(icp.kernel, g.r, icp.kernel_scale_mm);
     if (!(g.w > 0.0)) continue;
@@ -332,17 +334,22 @@ PoseCovariance poseCovariance(const RegistrationModel& model, const Eigen::Isome
   out.covariance = out.registration + out.calibration + out.robot;
   out.sigma = out.covariance.diagonal().cwiseMax(0.0).cwiseSqrt();
 
-  // Weak directions, scaled as the ICP scales them (about the gated points' centroid).
-  Matrix6d H_m = Matrix6d::Zero();
+  // Weak directions, scaled as the ICP scales them (about the gated points' centroid); the same
+  // with the planes of the points' own faces (outlines).
+  Matrix6d H_m = Matrix6d::Zero(), H_own = Matrix6d::Zero();
   double radius2 = 0.0;
   for (const GatedPoint& g : pts) {
     const Vector6d gi = gradient(g.p, g.n, centroid);
     H_m.noalias() += g.w * gi * gi.transpose();
+    const Vector6d go = gradient(g.p, g.n_own, centroid);
+    H_own.noalias() += g.w * go * go.transpose();
     radius2 += (g.p - centroid).squaredNorm();
   }
   const double L = std::sqrt(std::max(radius2 / count, 1e-300));
   H_m.bottomRows<3>() /= L;
   H_m.rightCols<3>() /= L;
+  H_own.bottomRows<3>() /= L;
+  H_own.rightCols<3>() /= L;
   const Eigen::SelfAdjointEigenSolver<Matrix6d> eig(H_m);
   const double lmax = eig.eigenvalues()(5);
   for (int e = 0; e < 6; ++e) {
@@ -367,6 +374,31 @@ PoseCovariance poseCovariance(const RegistrationModel& model, const Eigen::Isome
         << "of freedom; 1-sigma there "
         << (rotation ? sigma * 180.0 / std::numbers::pi : sigma) << (rotation ? " deg" : " mm");
     out.warnings.push_back(why.str());
+  }
+  const Eigen::SelfAdjointEigenSolver<Matrix6d> eig_own(H_own);
+  for (int e = 0; e < 6; ++e) {
+    const double share_own = std::max(eig_own.eigenvalues()(e), 0.0) / count;
+    if (share_own >= icp.min_weak_share) continue;
+    const Vector6d d = eig_own.eigenvectors().col(e);
+    const double share = d.dot(H_m * d) / count;
+    if (share < icp.min_weak_share) continue;  // weak with the nearest samples too: named above
+    const bool rotation = d.tail<3>().norm() > d.head<3>().norm();
+    const Eigen::Vector3d axis = (rotation ? d.tail<3>() : d.head<3>()).normalized();
+    const Eigen::Matrix3d block =
+        rotation ? out.covariance.bottomRightCorner<3, 3>() : out.covariance.topLeftCorner<3, 3>();
+    const double sigma = std::sqrt(std::max(0.0, axis.dot(block * axis)));
+    std::ostringstream why;
+    why.precision(3);
+    why << "held only by the outlines of faces: "
+        << (rotation ? "rotation about (" : "translation along (") << axis.x() << ", " << axis.y()
+        << ", " << axis.z() << ") [base frame] is held by " << share_own
+        << " of the points on their own faces' planes (" << share
+        << " with the planes of their nearest model samples, which near an edge lie on the other "
+        << "face); its 1-sigma " << (rotation ? sigma * 180.0 / std::numbers::pi : sigma)
+        << (rotation ? " deg" : " mm") << " leaves out where the model's sampling (spacing "
+        << model.spacing_mm() << " mm) puts the edges";
+    out.warnings.push_back(why.str());
+    ++out.outline_directions;
   }
   out.valid = true;
   return out;

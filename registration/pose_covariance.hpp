@@ -45,6 +45,13 @@
 /// the gated points about their centroid) is decomposed; an eigen-direction held by less than
 /// the ICP's min_weak_share of the points, or an eigenvalue ratio below min_condition_ratio, is
 /// named in `warnings` with the ICP's words ("weak direction: rotation about (...)").
+/// Outlines: the same decomposition with each point's own face's plane (RegistrationModel::
+/// planePoint) instead of its nearest sample's: a direction that only the nearest samples' planes
+/// hold (within a sample spacing of an edge they belong to the other face) is held by the faces'
+/// outlines alone, and where the pose settles along it depends on where the model's sampling puts
+/// the edges, which the residuals do not show and the covariance does not contain. Each such
+/// direction is named in `warnings` ("held only by the outlines of faces: ...") and counted in
+/// `outline_directions`.
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
@@ -121,7 +128,8 @@ struct PoseCovariance {
   double tau_line = 1.0, tau_frame = 1.0;  ///< integrated correlation times (samples)
   double effective_points = 0.0;           ///< N / (tau_line tau_frame)
   bool calibration_included = false;
-  std::vector<std::string> warnings;  ///< weak directions
+  std::vector<std::string> warnings;  ///< weak directions, directions held only by outlines
+  int outline_directions = 0;         ///< directions held only by the faces' outlines (above)
 };
 
 /// The covariance of `T_base_object` (a converged registration of `scan` to `model`).

@@ -134,7 +134,7 @@ CalibrationUncertainty exactCalibration(const Sweep& s) {
 }
 
 const RegistrationModel& modelOf(const TriangleMesh& mesh, int which) {
-  static std::unique_ptr<RegistrationModel> models[2];
+  static std::unique_ptr<RegistrationModel> models[3];
   auto& m = models[which];
   if (!m) m = std::make_unique<RegistrationModel>(sampleSurface(mesh, {.point_count = 50000}));
   return *m;
@@ -190,6 +190,53 @@ TEST(PoseCovariance, APlaneOnlyScanNamesItsWeakDirectionsWithLargeSigmas) {
   EXPECT_LT(c.sigma(2), 0.05);
   EXPECT_LT(c.sigma(3), 0.01 * kDeg * 10);
   EXPECT_LT(c.sigma(4), 0.01 * kDeg * 10);
+}
+
+TEST(PoseCovariance, DirectionsHeldOnlyByTheOutlinesOfFacesAreNamed) {
+  // A box's top face seen to its edges and no wall (a sensor looking straight down): z, rx, ry
+  // are held by the face; tx, ty and rz only by the nearest model samples' planes within a
+  // sample spacing of the edges, which belong to the walls.
+  const TriangleMesh box = test::makeBox(40, 30, 20);
+  const Eigen::Isometry3d T = truePose();
+  std::vector<Eigen::Vector3d> points, inner_points;
+  std::vector<std::uint32_t> frame, inner_frame;
+  std::vector<std::uint16_t> line, inner_line;
+  for (int row = 0; row < 120; ++row) {
+    for (int col = 0; col < 160; ++col) {
+      const Eigen::Vector3d p(-19.9 + 39.8 * col / 159.0, -14.9 + 29.8 * row / 119.0, 20.0);
+      points.push_back(T * p);
+      frame.push_back(static_cast<std::uint32_t>(row));
+      line.push_back(static_cast<std::uint16_t>(col));
+      if (std::abs(p.x()) > 15.0 || std::abs(p.y()) > 10.0) continue;
+      inner_points.push_back(T * p);
+      inner_frame.push_back(static_cast<std::uint32_t>(row));
+      inner_line.push_back(static_cast<std::uint16_t>(col));
+    }
+  }
+  ScanObservations o;
+  o.points_base_mm = points;
+  o.frame = frame;
+  o.line = line;
+  const PoseCovariance c = poseCovariance(modelOf(box, 2), T, o, {}, {}, {});
+  ASSERT_TRUE(c.valid) << c.reason;
+  EXPECT_EQ(c.outline_directions, 3);
+  int translations = 0, rotations = 0;
+  for (const std::string& w : c.warnings) {
+    if (w.find("held only by the outlines of faces") == std::string::npos) continue;
+    translations += w.find("translation along") != std::string::npos;
+    rotations += w.find("rotation about") != std::string::npos;
+  }
+  EXPECT_EQ(translations, 2);
+  EXPECT_EQ(rotations, 1);
+  // The top face alone away from its edges: weak directions in the ICP's words, no outline.
+  ScanObservations inner;
+  inner.points_base_mm = inner_points;
+  inner.frame = inner_frame;
+  inner.line = inner_line;
+  const PoseCovariance ci = poseCovariance(modelOf(box, 2), T, inner, {}, {}, {});
+  ASSERT_TRUE(ci.valid) << ci.reason;
+  EXPECT_EQ(ci.outline_directions, 0);
+  EXPECT_GE(ci.warnings.size(), 3u);
 }
 
 TEST(PoseCovariance, SigmaShrinksWithMorePointsAndLessNoise) {
