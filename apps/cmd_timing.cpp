@@ -40,6 +40,7 @@ struct TimingOptions {
   bool write = false;
   bool quiet = false;
   double robot_drift_mm = 0.0;
+  double robot_drift_period_s = 0.0;
 };
 
 /// sequence.yaml's text with robot_clock_offset_ns set to `offset_ns` and the line it replaces
@@ -114,6 +115,7 @@ void runTiming(const TimingOptions& o) {
       scanned.cloud, recording.frame_t_ns, trajectory, sensor.model.T_end_cam);
   pipeline::ClockOffsetOptions estimator;
   estimator.robot_drift_mm = o.robot_drift_mm;
+  estimator.robot_drift_period_s = o.robot_drift_period_s;
   const pipeline::ClockOffsetEstimate e = pipeline::estimateClockOffsetBackAndForth(
       points, recording.robot, sensor.model.T_end_cam, recording.info.robot_clock_offset_ns,
       estimator);
@@ -139,6 +141,7 @@ void runTiming(const TimingOptions& o) {
   s.add("sigma_noise_ms", e.sigma_noise_ns * 1e-6);
   s.add("sigma_drift_ms", e.sigma_drift_ns * 1e-6);
   s.add("robot_drift_mm", o.robot_drift_mm);
+  s.add("robot_drift_period_s", o.robot_drift_period_s);
   s.add("sigma_independent_ms", e.sigma_independent_ns * 1e-6);
   s.add("recorded_offset_ms", static_cast<double>(e.initial_offset_ns) * 1e-6);
   s.add("residual_before_mm", e.rms_before_mm);
@@ -188,6 +191,12 @@ void registerTimingCommand(CLI::App& app) {
                   "1-sigma per axis of the robot's slowly varying error of the scanned points "
                   "(translation and rotation together), as known for the robot: added to the "
                   "1-sigma (the residuals cannot show it); 0: not counted")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  cmd->add_option("--robot-drift-period-s", o->robot_drift_period_s,
+                  "period of that error (s): its correlation between two times dt apart is "
+                  "cos(2 pi dt / period), so that the two halves' drifts are correlated as they "
+                  "are; 0: independent between the halves")
       ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
   cmd->add_flag("--json", o->json, "print one JSON object on stdout");

@@ -8,13 +8,16 @@
 #   the mean pose error (translation, mm) with the true and with the estimated offset (bar: the
 #   estimate's within 10 % of the truth's), with PASS / FAIL. Exit code 0 only when all three hold.
 #   bench/timing_accuracy.sh [BUILD_DIR] [--seeds N] [--offsets "A B ..."] [--speed MM_S]
-#                            [--robot-drift-mm D] [--jobs J] [--json FILE]
+#                            [--robot-drift-mm D] [--robot-drift-period-s P] [--jobs J]
+#                            [--json FILE]
 # Each recording (~100 MB at 100 mm/s) is deleted once measured. The sensor model is the twin's
 # truth (truth.yaml), so that the offset is the only error source the bar compares.
 # --robot-drift-mm (lscan timing's, the robot's slow error the residuals cannot show) defaults to
 # the twin's own robot error: per axis 0.03 mm / sqrt(2) (the RMS of its sinusoid) in translation
 # and 0.003 deg / sqrt(2) in rotation, which at the points' ~414 mm from the flange moves them by
-# about 0.0125 mm per axis: sqrt(0.0212^2 + 0.0125^2) = 0.025 mm.
+# about 0.0125 mm per axis: sqrt(0.0212^2 + 0.0125^2) = 0.025 mm. --robot-drift-period-s (lscan
+# timing's) defaults to the twin's drift period, 4 s: the two halves of a sweep at 100 mm/s are
+# 1.7 s apart on average (0.4 s at the turn, 3.1 s at the start), where the twin's drift is anti-correlated (cos(2 pi 1.7 / 4) = -0.89).
 set -euo pipefail
 here="$(cd "$(dirname "$0")" && pwd)"
 build="$here/../build"
@@ -23,6 +26,7 @@ seeds=10
 offsets="-8 -2 0 2 8"
 speed=100
 drift=0.025
+period=4
 jobs=1
 json=""
 while [[ $# -gt 0 ]]; do
@@ -31,6 +35,7 @@ while [[ $# -gt 0 ]]; do
     --offsets) offsets=$2; shift 2 ;;
     --speed) speed=$2; shift 2 ;;
     --robot-drift-mm) drift=$2; shift 2 ;;
+    --robot-drift-period-s) period=$2; shift 2 ;;
     --jobs) jobs=$2; shift 2 ;;
     --json) json=$2; shift 2 ;;
     *) echo "timing_accuracy.sh: unknown option $1" >&2; exit 2 ;;
@@ -49,6 +54,7 @@ one() {
   "$lscan" simulate scan --out "$seq" --sweep back_and_forth --clock-offset-ms "$offset_ms" \
     --speed "$speed" --seed "$seed" -q >/dev/null
   "$lscan" timing "$seq" --calib "$seq/truth.yaml" --json -q --write --robot-drift-mm "$drift" \
+    --robot-drift-period-s "$period" \
     >"$seq.timing.json"
   "$lscan" pose "$seq" --calib "$seq/truth.yaml" --model "$work/prism.stl" --json -q \
     >"$seq.pose_est.json" || true
@@ -84,12 +90,12 @@ PY
   rm -rf "$seq"
 }
 export -f one
-export lscan work speed drift
+export lscan work speed drift period
 
 cases=()
 for o in $offsets; do for s in $(seq 1 "$seeds"); do cases+=("$o $s"); done; done
 total=${#cases[@]}
-echo "timing_accuracy: $total recordings (offsets $offsets ms x $seeds seeds, back and forth at $speed mm/s, robot drift $drift mm), $jobs at a time" >&2
+echo "timing_accuracy: $total recordings (offsets $offsets ms x $seeds seeds, back and forth at $speed mm/s, robot drift $drift mm, period $period s), $jobs at a time" >&2
 printf '%s\n' "${cases[@]}" |
   xargs -P "$jobs" -I{} bash -c 'one {} >"$work/r_$(echo {} | tr " " _).json" 2>"$work/r_$(echo {} | tr " " _).err" || echo "{\"failed\": \"{}\"}" >"$work/r_$(echo {} | tr " " _).json"; echo "  done: {}" >&2'
 cat "$work"/r_*.json >"$work/all.jsonl"

@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <numbers>
 #include <utility>
 
 namespace lscan::pipeline {
@@ -134,6 +135,7 @@ struct Matches {
   std::vector<double> J_mm_s;      ///< dr / d(delta)
   std::vector<double> slope;       ///< |n . d|
   std::vector<std::uint32_t> frame;  ///< the back point's frame
+  std::vector<double> forward_frame;  ///< mean frame index of its forward neighbours
   std::vector<Eigen::Vector3d> normal;  ///< n, base frame
   int forward_frames = 0, back_frames = 0;
 };
@@ -192,10 +194,12 @@ Matches match(const Problem& p, std::int64_t delta_ns) {
     Eigen::Vector3d c = Eigen::Vector3d::Zero();
     Eigen::Vector3d v_a = Eigen::Vector3d::Zero();
     std::uint32_t f_min = std::numeric_limits<std::uint32_t>::max(), f_max = 0;
+    double f_sum = 0.0;
     for (int j : near) {
       c += forward[static_cast<std::size_t>(j)];
       const std::uint32_t f = forward_frame[static_cast<std::size_t>(j)];
       v_a += velocity[f];
+      f_sum += f;
       f_min = std::min(f_min, f);
       f_max = std::max(f_max, f);
     }
@@ -220,6 +224,7 @@ Matches match(const Problem& p, std::int64_t delta_ns) {
     m.J_mm_s.push_back(n.dot(v_a - velocity[back_frame[i]]));
     m.slope.push_back(std::abs(n.dot(d)));
     m.frame.push_back(back_frame[i]);
+    m.forward_frame.push_back(f_sum / k);
     m.normal.push_back(n);
   }
   return m;
@@ -477,9 +482,16 @@ ClockOffsetEstimate estimateClockOffsetBackAndForth(const TimedCameraPoints& poi
   std::vector<char> has(frames, 0);
   double sum_w = 0.0, sum_we2 = 0.0;
   Eigen::Vector3d drift_gain = Eigen::Vector3d::Zero();  // d(delta) / d(relative drift), s/mm
+  // The same per frame: + at each back point's frame, - at its forward neighbours' mean frame.
+  std::vector<Eigen::Vector3d> drift_gain_at(frames, Eigen::Vector3d::Zero());
   for (std::size_t i = 0; i < m.r_mm.size(); ++i) {
     if (fit.w[i] <= 0.0) continue;
-    drift_gain -= fit.w[i] * m.J_mm_s[i] * m.normal[i] / fit.H;
+    const Eigen::Vector3d c = -fit.w[i] * m.J_mm_s[i] * m.normal[i] / fit.H;
+    drift_gain += c;
+    drift_gain_at[m.frame[i]] += c;
+    const auto fa = static_cast<std::size_t>(
+        std::clamp(std::lround(m.forward_frame[i]), 0L, static_cast<long>(frames) - 1));
+    drift_gain_at[fa] -= c;
     score[m.frame[i]] += fit.w[i] * fit.e[i] * m.J_mm_s[i] / fit.H;
     has[m.frame[i]] = 1;
     sum_w += fit.w[i];
@@ -514,10 +526,24 @@ ClockOffsetEstimate estimateClockOffsetBackAndForth(const TimedCameraPoints& poi
   out.batch_frames = static_cast<int>(batch);
   out.batches = static_cast<int>(batch_sums.size());
   out.sigma_noise_ns = std::sqrt(var) * 1e9;
-  // The robot's drift: independent between the halves, so the relative drift has sqrt(2) x its
-  // 1-sigma per axis.
-  const double drift_var = 2.0 * options.robot_drift_mm * options.robot_drift_mm *
-                           drift_gain.squaredNorm();
+  // The robot's drift: with its period, correlated as cos(2 pi dt / P) between the frames;
+  // without, independent between the halves, so the relative drift has sqrt(2) x its 1-sigma.
+  double drift_var = 2.0 * options.robot_drift_mm * options.robot_drift_mm *
+                     drift_gain.squaredNorm();
+  if (options.robot_drift_period_s > 0.0 && options.robot_drift_mm > 0.0) {
+    std::vector<std::size_t> used;
+    for (std::size_t f = 0; f < frames; ++f)
+      if (drift_gain_at[f].squaredNorm() > 0.0) used.push_back(f);
+    const double omega = 2.0 * std::numbers::pi / options.robot_drift_period_s;
+    double sum = 0.0;
+    for (std::size_t a : used) {
+      for (std::size_t b : used) {
+        const double dt = static_cast<double>(points.frame_t_ns[a] - points.frame_t_ns[b]) * 1e-9;
+        sum += std::cos(omega * dt) * drift_gain_at[a].dot(drift_gain_at[b]);
+      }
+    }
+    drift_var = options.robot_drift_mm * options.robot_drift_mm * std::max(0.0, sum);
+  }
   out.sigma_drift_ns = std::sqrt(drift_var) * 1e9;
   out.sigma_ns = std::sqrt(var + drift_var) * 1e9;
   const double dof = sum_w - 1.0;

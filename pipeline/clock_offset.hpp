@@ -32,8 +32,13 @@
 ///   var(delta) = K / (K - 1) sum_b U_b^2,   U_b = sum of u_f over batch b,
 /// and never below sum_f u_f^2 (the frames taken as independent).
 /// The robot's drift (see above) leaves no residual; given its 1-sigma per axis as configured
-/// (robot_drift_mm, 0: not counted), it adds var = 2 robot_drift_mm^2 |sum w J n / H|^2 (the two
-/// halves' drifts independent).
+/// (robot_drift_mm, 0: not counted), it adds the variance of sum_i c_i . (D(t_b,i) - D(t_a,i)),
+/// c_i = -w J n / H, D the drift at the back point's frame time t_b and at the mean time t_a of
+/// its forward neighbours' frames, with the drift's correlation between two times dt apart
+/// cos(2 pi dt / robot_drift_period_s) (as the pose covariance's): a drift whose period is about
+/// twice the time between the halves is anti-correlated between them and its relative drift up
+/// to 2 x its 1-sigma. robot_drift_period_s 0: the halves' drifts independent and each common
+/// to its half (var = 2 robot_drift_mm^2 |sum c_i|^2).
 /// effective_points = (points) x var_independent / var: how many independent points the overlap
 /// is worth.
 
@@ -105,6 +110,9 @@ struct ClockOffsetOptions {
   /// 1-sigma per axis of the robot's slowly varying error of the scanned points' positions
   /// (translation and rotation together), as configured; 0: not in the 1-sigma.
   double robot_drift_mm = 0.0;
+  /// Period of that error (s): its correlation between two times dt apart is cos(2 pi dt / P);
+  /// 0: independent between the two halves, common within each.
+  double robot_drift_period_s = 0.0;
 };
 
 struct ClockOffsetEstimate {

@@ -31,6 +31,11 @@ struct SweepSetup {
   bool ridges = true;       ///< false: a plane tilted across the motion only (no information)
   double point_noise_mm = 0.0;
   double robot_jitter_mm = 0.0;
+  /// The robot's reported position drifts by drift_mm sin(2 pi t / drift_period_s + phase) on
+  /// each base axis (t: robot clock, s).
+  double drift_mm = 0.0;
+  double drift_period_s = 1.0;
+  Eigen::Vector3d drift_phase = Eigen::Vector3d::Zero();
   unsigned seed = 1;
 };
 
@@ -94,6 +99,10 @@ SyntheticSweep makeSweep(const SweepSetup& s) {
     r.T_base_end = T_base_cam_at(t + s.true_offset_ns) * out.T_end_cam.inverse();
     r.T_base_end.translation() +=
         s.robot_jitter_mm * Eigen::Vector3d(normal(rng), normal(rng), normal(rng));
+    const double wt = 2.0 * 3.14159265358979323846 * (t * 1e-9) / s.drift_period_s;
+    r.T_base_end.translation() +=
+        s.drift_mm * Eigen::Vector3d(std::sin(wt + s.drift_phase.x()), std::sin(wt + s.drift_phase.y()),
+                                     std::sin(wt + s.drift_phase.z()));
     out.robot.push_back(r);
   }
   return out;
@@ -181,6 +190,36 @@ TEST(ClockOffset, ConfiguredRobotDriftAddsToTheSigma) {
   // the halves and 2v = 100 mm/s, at least 0.28 ms (the other axes add to it).
   EXPECT_GE(e.sigma_drift_ns, 0.999 * std::sqrt(2.0) * 0.02 / 100.0 * 1e9);
   EXPECT_LT(e.sigma_drift_ns, 3.0 * std::sqrt(2.0) * 0.02 / 100.0 * 1e9);
+}
+
+// The drift's period sets its correlation between the halves: a drift much slower than the
+// sweep is common to both halves, moves nothing between them and adds (almost) nothing to the
+// sigma; with period 0 the halves are independent (sqrt(2) x the 1-sigma between them).
+TEST(ClockOffset, RobotDriftMuchSlowerThanTheSweepIsCommonToBothHalves) {
+  SweepSetup s;
+  s.true_offset_ns = 2'000'000;
+  s.drift_mm = 0.03;
+  s.drift_period_s = 1000.0;
+  s.drift_phase = Eigen::Vector3d(0.3, 1.9, 4.0);
+  const SyntheticSweep sweep = makeSweep(s);
+  ClockOffsetOptions o;
+  o.robot_drift_mm = s.drift_mm / std::sqrt(2.0);
+  const ClockOffsetEstimate independent =
+      estimateClockOffsetBackAndForth(sweep.points, sweep.robot, sweep.T_end_cam, 0, o);
+  o.robot_drift_period_s = s.drift_period_s;
+  const ClockOffsetEstimate slow =
+      estimateClockOffsetBackAndForth(sweep.points, sweep.robot, sweep.T_end_cam, 0, o);
+  ASSERT_TRUE(independent.valid && slow.valid) << independent.reason << slow.reason;
+  EXPECT_EQ(slow.offset_ns, independent.offset_ns);  // the estimate does not depend on it
+  // The drift moved the whole sweep almost rigidly: the estimate is right.
+  EXPECT_LT(std::abs(slow.offset_ns - s.true_offset_ns), 20'000);
+  // sqrt(2) x 0.021 mm along the motion at 2v = 100 mm/s: at least 0.3 ms when independent.
+  EXPECT_GT(independent.sigma_drift_ns, 0.29e6);
+  // Over ~3.4 s of a 1000 s period the relative drift is below 2 pi 3.4 / 1000 of its sigma.
+  EXPECT_LT(slow.sigma_drift_ns, 0.03 * independent.sigma_drift_ns);
+  EXPECT_NEAR(slow.sigma_ns * slow.sigma_ns,
+              slow.sigma_noise_ns * slow.sigma_noise_ns + slow.sigma_drift_ns * slow.sigma_drift_ns,
+              1.0);
 }
 
 TEST(ClockOffset, ASceneWithoutSlopesAlongTheMotionIsRefused) {
