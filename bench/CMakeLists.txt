@@ -31,8 +31,15 @@ if(Open3D_FOUND)
 endif()
 lscan_set_warnings(registration_bench)
 
-# A GenICam camera's sustained rate and losses as lscan's line receives them (issue 19):
+# A GenICam camera's sustained rate and losses as lscan's line receives them 
 # bench/camera_rates.sh runs it against Aravis' fake GigE Vision camera.
 add_executable(genicam_rate genicam_rate.cpp)
 target_link_libraries(genicam_rate PRIVATE lscan::line CLI11::CLI11)
 lscan_set_warnings(genicam_rate)
+
+# The measurement chain's bias stage by stage on the noise-free twin (stripe centre, camera-frame
+# point, flange pose, base-frame point, the pose from the cloud and from the true points). Run:
+#   build/bin/pose_bias_stages [--angles N] [--parts prism,box,bracket] [--speed MM_S]
+add_executable(pose_bias_stages pose_bias_stages.cpp)
+target_link_libraries(pose_bias_stages PRIVATE lscan::experiment)
+lscan_set_warnings(pose_bias_stages)
