@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <system_error>
+#include <thread>
 
 #include "calib/input_error.hpp"
 
@@ -325,7 +326,18 @@ PartLog::PartLog(const std::filesystem::path& path, Access access, std::int64_t 
       sqlite3_exec(impl_->db, "ROLLBACK", nullptr, nullptr, nullptr);
       throw;
     }
-    impl_->exec("PRAGMA journal_mode = WAL", "setting WAL mode");
+    // The switch to WAL needs the file to itself. While another line holds its write lock,
+    // SQLite answers SQLITE_BUSY at once, without the busy handler (waiting could deadlock), so
+    // the switch is tried again, for as long as the busy timeout.
+    for (int attempt = 0;; ++attempt) {
+      const int wal = sqlite3_exec(impl_->db, "PRAGMA journal_mode = WAL", nullptr, nullptr, nullptr);
+      if (wal == SQLITE_OK) break;
+      if (wal != SQLITE_BUSY || attempt >= 1000) {
+        impl_->exec("PRAGMA journal_mode = WAL", "setting WAL mode");  // throws with the reason
+        break;
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    }
     // A commit is on disk before the part goes to any network output.
     impl_->exec(sync == Sync::kFull ? "PRAGMA synchronous = FULL" : "PRAGMA synchronous = NORMAL",
                 "setting synchronous mode");
