@@ -24,6 +24,25 @@ struct GatedPoint {
   std::size_t index = 0;  // into the scan
 };
 
+/// A 6-vector direction [t; r] of the pose as what a warning names: a rotation or a translation
+/// (whichever part dominates), its unit axis, and the 1-sigma of `covariance` along it
+/// (translation mm, rotation rad).
+struct Direction {
+  bool rotation = false;
+  Eigen::Vector3d axis;
+  double sigma = 0.0;
+};
+
+Direction directionOf(const Vector6d& d, const Matrix6d& covariance) {
+  Direction out;
+  out.rotation = d.tail<3>().norm() > d.head<3>().norm();
+  out.axis = (out.rotation ? d.tail<3>() : d.head<3>()).normalized();
+  const Eigen::Matrix3d block =
+      out.rotation ? covariance.bottomRightCorner<3, 3>() : covariance.topLeftCorner<3, 3>();
+  out.sigma = std::sqrt(std::max(0.0, out.axis.dot(block * out.axis)));
+  return out;
+}
+
 Vector6d gradient(const Eigen::Vector3d& p, const Eigen::Vector3d& n, const Eigen::Vector3d& centre) {
   Vector6d g;
   g.head<3>() = n;
@@ -357,13 +376,7 @@ PoseCovariance poseCovariance(const RegistrationModel& model, const Eigen::Isome
     const double ratio = lmax > 0.0 ? lambda / lmax : 0.0;
     const double share = lambda / count;
     if (ratio >= icp.min_condition_ratio && share >= icp.min_weak_share) continue;
-    const Vector6d d = eig.eigenvectors().col(e);
-    const bool rotation = d.tail<3>().norm() > d.head<3>().norm();
-    const Eigen::Vector3d axis = (rotation ? d.tail<3>() : d.head<3>()).normalized();
-    // Its sigma: the covariance along that axis (translation mm, rotation rad).
-    const Eigen::Matrix3d block =
-        rotation ? out.covariance.bottomRightCorner<3, 3>() : out.covariance.topLeftCorner<3, 3>();
-    const double sigma = std::sqrt(std::max(0.0, axis.dot(block * axis)));
+    const auto [rotation, axis, sigma] = directionOf(eig.eigenvectors().col(e), out.covariance);
     std::ostringstream why;
     why.precision(3);
     why << (ratio < icp.min_condition_ratio ? "ill-conditioned: " : "") << "weak direction: "
@@ -382,11 +395,7 @@ PoseCovariance poseCovariance(const RegistrationModel& model, const Eigen::Isome
     const Vector6d d = eig_own.eigenvectors().col(e);
     const double share = d.dot(H_m * d) / count;
     if (share < icp.min_weak_share) continue;  // weak with the nearest samples too: named above
-    const bool rotation = d.tail<3>().norm() > d.head<3>().norm();
-    const Eigen::Vector3d axis = (rotation ? d.tail<3>() : d.head<3>()).normalized();
-    const Eigen::Matrix3d block =
-        rotation ? out.covariance.bottomRightCorner<3, 3>() : out.covariance.topLeftCorner<3, 3>();
-    const double sigma = std::sqrt(std::max(0.0, axis.dot(block * axis)));
+    const auto [rotation, axis, sigma] = directionOf(d, out.covariance);
     std::ostringstream why;
     why.precision(3);
     why << "held only by the outlines of faces: "
