@@ -10,10 +10,13 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <functional>
+#include <initializer_list>
 #include <map>
 #include <memory>
 #include <set>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "apps/line/part_log.hpp"
@@ -195,6 +198,35 @@ bool makeServerCertificate(const fs::path& dir, const std::string& ca, const std
 
 /// The broker's certificate and key (server.crt, server.key) from `name`.crt and `name`.key,
 /// readable by the broker's own user (mosquitto drops root).
+/// The part log's `broker_lost` events whose detail holds every one of `words`.
+int brokerLostEventsSaying(const fs::path& db, std::initializer_list<std::string_view> words) {
+  int n = 0;
+  const PartLog log(db, PartLog::Access::kReadOnly);
+  for (const apps::LineEvent& e : log.events()) {
+    bool all = e.kind == "broker_lost";
+    for (std::string_view w : words) all = all && e.detail.find(w) != std::string::npos;
+    n += all;
+  }
+  return n;
+}
+
+/// Waits (up to 90 s) until the run in `dir` has reported 2 parts and its log holds 2 refusals,
+/// then checks both and that nothing was delivered to MQTT yet: the line went on while refused.
+void expectTwoRefusalsAndPartsLoggedNotDelivered(const fs::path& dir,
+                                                 const std::function<int()>& refusals) {
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(90);
+  while ((test::textLines(dir / "stdout.txt").size() < 2 || refusals() < 2) &&
+         std::chrono::steady_clock::now() < deadline) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  // Refused at least twice: the client is retried after a failed attempt.
+  ASSERT_GE(refusals(), 2) << test::lscanOutput(
+      {"results", (dir / "results.db").string(), "--events"}, dir);
+  ASSERT_GE(test::textLines(dir / "stdout.txt").size(), 2u);
+  const PartLog log(dir / "results.db", PartLog::Access::kReadOnly);
+  EXPECT_EQ(log.deliveredUpTo("mqtt"), 0);
+}
+
 void installServerCertificate(const fs::path& dir, const std::string& name) {
   for (const std::string ext : {".crt", ".key"}) {
     fs::copy_file(dir / (name + ext), dir / ("server" + ext),
@@ -229,28 +261,11 @@ TEST(Mqtt, OverTlsAWrongCertificateIsAClearErrorAndTheBacklogGoesOnceItIsRight) 
                                               dir / "stdout.txt", dir / "stderr.txt"));
   // The line goes on: parts are logged, none delivered, the refusal is an event saying why.
   const auto tls_refused = [&] {
-    int n = 0;
-    const PartLog log(dir / "results.db", PartLog::Access::kReadOnly);
-    for (const apps::LineEvent& e : log.events()) {
-      n += e.kind == "broker_lost" && e.detail.find("TLS handshake failed") != std::string::npos &&
-           e.detail.find("certificate verify failed") != std::string::npos &&
-           e.detail.find("plant-ca.crt") != std::string::npos;
-    }
-    return n;
+    return brokerLostEventsSaying(
+        dir / "results.db", {"TLS handshake failed", "certificate verify failed", "plant-ca.crt"});
   };
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(90);
-  while ((test::textLines(dir / "stdout.txt").size() < 2 || tls_refused() < 2) &&
-         std::chrono::steady_clock::now() < deadline) {
-    std::this_thread::sleep_for(std::chrono::milliseconds(100));
-  }
-  // Refused at least twice: the client is retried after the failed handshake.
-  ASSERT_GE(tls_refused(), 2) << test::lscanOutput(
-      {"results", (dir / "results.db").string(), "--events"}, dir);
-  ASSERT_GE(test::textLines(dir / "stdout.txt").size(), 2u);
-  {
-    const PartLog log(dir / "results.db", PartLog::Access::kReadOnly);
-    EXPECT_EQ(log.deliveredUpTo("mqtt"), 0);
-  }
+  expectTwoRefusalsAndPartsLoggedNotDelivered(dir, tls_refused);
+  if (HasFatalFailure()) return;
   EXPECT_TRUE(sub->messages().empty());
   // The broker gets a certificate of the trusted CA: without a restart, lscan delivers the
   // backlog, in order, then the parts that follow.
@@ -332,29 +347,12 @@ TEST(Mqtt, ABrokerRequiringClientCertificatesRefusesAWrongOneClearlyAndTakesTheB
                                               dir / "stdout.txt", dir / "stderr.txt"));
   // The line goes on: parts are logged, none delivered, each refusal an event saying why.
   const auto refused = [&] {
-    int n = 0;
-    const PartLog log(dir / "results.db", PartLog::Access::kReadOnly);
-    for (const apps::LineEvent& e : log.events()) {
-      n += e.kind == "broker_lost" &&
-           e.detail.find("before its CONNACK") != std::string::npos &&
-           e.detail.find("unknown ca") != std::string::npos &&
-           e.detail.find("did not accept the client certificate") != std::string::npos &&
-           e.detail.find("client.crt") != std::string::npos;
-    }
-    return n;
+    return brokerLostEventsSaying(dir / "results.db",
+                                  {"before its CONNACK", "unknown ca",
+                                   "did not accept the client certificate", "client.crt"});
   };
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(90);
-  while ((test::textLines(dir / "stdout.txt").size() < 2 || refused() < 2) &&
-         std::chrono::steady_clock::now() < deadline) {
-    std::this_thread::sleep_for(std::chrono::milliseconds(100));
-  }
-  ASSERT_GE(refused(), 2) << test::lscanOutput(
-      {"results", (dir / "results.db").string(), "--events"}, dir);
-  ASSERT_GE(test::textLines(dir / "stdout.txt").size(), 2u);
-  {
-    const PartLog log(dir / "results.db", PartLog::Access::kReadOnly);
-    EXPECT_EQ(log.deliveredUpTo("mqtt"), 0);
-  }
+  expectTwoRefusalsAndPartsLoggedNotDelivered(dir, refused);
+  if (HasFatalFailure()) return;
   EXPECT_TRUE(sub.messages().empty());
   // The cell gets a certificate of the plant's CA: at its next attempt (the files are read at
   // each connection) lscan delivers the backlog, in order, then the parts that follow.
