@@ -11,6 +11,7 @@
 #include <random>
 
 #include "calib/pose.hpp"
+#include "support/opencv_pose.hpp"
 
 namespace lscan::calib {
 namespace {
@@ -64,26 +65,6 @@ std::vector<EyeToHandView> viewsOf(const Rig& rig, double sigma_rad, double sigm
   return views;
 }
 
-cv::Mat cvR(const Eigen::Isometry3d& T) {
-  cv::Mat R(3, 3, CV_64F);
-  for (int r = 0; r < 3; ++r)
-    for (int c = 0; c < 3; ++c) R.at<double>(r, c) = T.linear()(r, c);
-  return R;
-}
-cv::Mat cvT(const Eigen::Isometry3d& T) {
-  cv::Mat t(3, 1, CV_64F);
-  for (int r = 0; r < 3; ++r) t.at<double>(r, 0) = T.translation()(r);
-  return t;
-}
-Eigen::Isometry3d fromCv(const cv::Mat& R, const cv::Mat& t) {
-  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-  for (int r = 0; r < 3; ++r) {
-    for (int c = 0; c < 3; ++c) T.linear()(r, c) = R.at<double>(r, c);
-    T.translation()(r) = t.at<double>(r, 0);
-  }
-  return T;
-}
-
 TEST(EyeToHand, ExactPosesGiveTheTruth) {
   const Rig rig = makeRig(8, 1);
   const EyeToHandResult r = calibrateEyeToHand(viewsOf(rig, 0.0, 0.0, 2));
@@ -112,24 +93,24 @@ TEST(EyeToHand, NoisyPosesAgreeWithTruthAndWithOpenCv) {
     // target2cam = T_cam_board; cam2gripper is then T_base_cam.
     std::vector<cv::Mat> R_g2b, t_g2b, R_t2c, t_t2c, R_b2g, t_b2g;
     for (const EyeToHandView& v : views) {
-      R_g2b.push_back(cvR(v.T_base_end.inverse()));
-      t_g2b.push_back(cvT(v.T_base_end.inverse()));
-      R_t2c.push_back(cvR(v.T_cam_board));
-      t_t2c.push_back(cvT(v.T_cam_board));
-      R_b2g.push_back(cvR(v.T_base_end));
-      t_b2g.push_back(cvT(v.T_base_end));
+      R_g2b.push_back(test::rotationCv(v.T_base_end.inverse()));
+      t_g2b.push_back(test::translationCv(v.T_base_end.inverse()));
+      R_t2c.push_back(test::rotationCv(v.T_cam_board));
+      t_t2c.push_back(test::translationCv(v.T_cam_board));
+      R_b2g.push_back(test::rotationCv(v.T_base_end));
+      t_b2g.push_back(test::translationCv(v.T_base_end));
     }
     cv::Mat R_he, t_he;
     cv::calibrateHandEye(R_g2b, t_g2b, R_t2c, t_t2c, R_he, t_he, cv::CALIB_HAND_EYE_PARK);
-    const Eigen::Isometry3d T_base_cam_cv = fromCv(R_he, t_he);
+    const Eigen::Isometry3d T_base_cam_cv = test::isometryFromCv(R_he, t_he);
     // calibrateRobotWorldHandEye: T_cam_world_i T_world_base = T_cam_gripper T_gripper_base_i.
     // Here T_cam_board_i T_board_end = T_cam_base T_base_end_i: world = the board, "gripper" =
     // our base, "base" = our flange; base2gripper is T_base_end as given.
     cv::Mat R_b2w, t_b2w, R_g2c, t_g2c;
     cv::calibrateRobotWorldHandEye(R_t2c, t_t2c, R_b2g, t_b2g, R_b2w, t_b2w, R_g2c, t_g2c,
                                    cv::CALIB_ROBOT_WORLD_HAND_EYE_SHAH);
-    const Eigen::Isometry3d T_base_cam_rw = fromCv(R_g2c, t_g2c).inverse();
-    const Eigen::Isometry3d T_end_board_rw = fromCv(R_b2w, t_b2w).inverse();
+    const Eigen::Isometry3d T_base_cam_rw = test::isometryFromCv(R_g2c, t_g2c).inverse();
+    const Eigen::Isometry3d T_end_board_rw = test::isometryFromCv(R_b2w, t_b2w).inverse();
 
     const PoseDifference e_lscan = poseDifference(r.T_base_cam, rig.T_base_cam);
     const PoseDifference e_cv = poseDifference(T_base_cam_cv, rig.T_base_cam);

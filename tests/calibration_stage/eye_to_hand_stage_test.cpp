@@ -17,32 +17,13 @@
 #include "pipeline/calibration_stage.hpp"
 #include "sim/dataset_generator.hpp"
 #include "sim/scenario.hpp"
+#include "support/opencv_pose.hpp"
 #include "support/temp_dir.hpp"
 
 namespace lscan::pipeline {
 namespace {
 
 namespace fs = std::filesystem;
-
-cv::Mat cvR(const Eigen::Isometry3d& T) {
-  cv::Mat R(3, 3, CV_64F);
-  for (int r = 0; r < 3; ++r)
-    for (int c = 0; c < 3; ++c) R.at<double>(r, c) = T.linear()(r, c);
-  return R;
-}
-cv::Mat cvT(const Eigen::Isometry3d& T) {
-  cv::Mat t(3, 1, CV_64F);
-  for (int r = 0; r < 3; ++r) t.at<double>(r, 0) = T.translation()(r);
-  return t;
-}
-Eigen::Isometry3d fromCv(const cv::Mat& R, const cv::Mat& t) {
-  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-  for (int r = 0; r < 3; ++r) {
-    for (int c = 0; c < 3; ++c) T.linear()(r, c) = R.at<double>(r, c);
-    T.translation()(r) = t.at<double>(r, 0);
-  }
-  return T;
-}
 
 Eigen::Isometry3d readTruthPose(const fs::path& truth, const char* key) {
   cv::FileStorage fs(truth.string(), cv::FileStorage::READ);
@@ -117,19 +98,19 @@ TEST(EyeToHandStage, TruthRoundTripAndOpenCvCrossChecksOverSeedsAndScenarios) {
                                      [&](const calib::Capture& c) { return c.view == v.view; });
         ASSERT_TRUE(it != dataset.captures.end() && it->T_base_end);
         const Eigen::Isometry3d T_base_end = *it->T_base_end;
-        R_g2b.push_back(cvR(T_base_end.inverse()));
-        t_g2b.push_back(cvT(T_base_end.inverse()));
-        R_t2c.push_back(cvR(v.T_cam_target));
-        t_t2c.push_back(cvT(v.T_cam_target));
-        R_b2g.push_back(cvR(T_base_end));
-        t_b2g.push_back(cvT(T_base_end));
+        R_g2b.push_back(test::rotationCv(T_base_end.inverse()));
+        t_g2b.push_back(test::translationCv(T_base_end.inverse()));
+        R_t2c.push_back(test::rotationCv(v.T_cam_target));
+        t_t2c.push_back(test::translationCv(v.T_cam_target));
+        R_b2g.push_back(test::rotationCv(T_base_end));
+        t_b2g.push_back(test::translationCv(T_base_end));
       }
       cv::Mat R_he, t_he, R_b2w, t_b2w, R_g2c, t_g2c;
       cv::calibrateHandEye(R_g2b, t_g2b, R_t2c, t_t2c, R_he, t_he, cv::CALIB_HAND_EYE_PARK);
       cv::calibrateRobotWorldHandEye(R_t2c, t_t2c, R_b2g, t_b2g, R_b2w, t_b2w, R_g2c, t_g2c);
-      const Eigen::Isometry3d T_base_cam_he = fromCv(R_he, t_he);
-      const Eigen::Isometry3d T_base_cam_rw = fromCv(R_g2c, t_g2c).inverse();
-      const Eigen::Isometry3d T_end_board_rw = fromCv(R_b2w, t_b2w).inverse();
+      const Eigen::Isometry3d T_base_cam_he = test::isometryFromCv(R_he, t_he);
+      const Eigen::Isometry3d T_base_cam_rw = test::isometryFromCv(R_g2c, t_g2c).inverse();
+      const Eigen::Isometry3d T_end_board_rw = test::isometryFromCv(R_b2w, t_b2w).inverse();
 
       const PoseDifference closed = poseDifference(r.closed_form.T_base_cam, truth.T_base_cam);
       const PoseDifference refined = poseDifference(r.model.T_base_cam, truth.T_base_cam);
