@@ -75,6 +75,23 @@ bool withinHull(const std::vector<Eigen::Vector2d>& hull, const Eigen::Vector2d&
   return inside || nearest <= margin;
 }
 
+/// A valid hand-eye solve's residuals into the calibration info, and a warning when its rotation
+/// axes spread less than 3x the solver's minimum, naming the pose that would strengthen it.
+/// `mover` turns ("the robot's", "the board's"); `pose` is the suggested pose up to its axis.
+void recordHandEye(CalibrationStageResult& result, const calib::HandEyeOptions& hand_eye,
+                   const char* mover, const char* pose) {
+  const calib::HandEyeResult& he = result.hand_eye;
+  result.info.residuals["hand_eye_rms_rotation_rad"] = he.rms_rotation_rad;
+  result.info.residuals["hand_eye_rms_translation_mm"] = he.rms_translation_mm;
+  if (he.axis_spread_rad < 3.0 * hand_eye.min_axis_spread_rad) {
+    result.warnings.push_back(std::string("hand-eye: ") + mover + " rotation axes spread only " +
+                              fmt(he.axis_spread_rad * kRadToDeg, 1) + " deg; " + pose + " (" +
+                              fmt(he.weakest_axis_end.x(), 2) + ", " +
+                              fmt(he.weakest_axis_end.y(), 2) + ", " +
+                              fmt(he.weakest_axis_end.z(), 2) + ") would strengthen it");
+  }
+}
+
 }  // namespace
 
 void applyCameraConstraints(const calib::CameraCalibrationOptions& camera,
@@ -295,18 +312,9 @@ CalibrationStageResult runCalibrationStage(const calib::CalibrationDataset& data
       result.hand_eye_status.ok = true;
       result.model.T_base_cam = result.eye_to_hand.T_base_cam;
       result.model.has_hand_eye = true;
-      result.info.residuals["hand_eye_rms_rotation_rad"] = result.hand_eye.rms_rotation_rad;
-      result.info.residuals["hand_eye_rms_translation_mm"] = result.hand_eye.rms_translation_mm;
+      recordHandEye(result, options.hand_eye, "the board's",
+                    "a pose turning the board about base-frame axis");
       result.info.residuals["board_on_flange_rms_mm"] = result.eye_to_hand.board_rms_translation_mm;
-      if (result.hand_eye.axis_spread_rad < 3.0 * options.hand_eye.min_axis_spread_rad) {
-        result.warnings.push_back("hand-eye: the board's rotation axes spread only " +
-                                  fmt(result.hand_eye.axis_spread_rad * kRadToDeg, 1) +
-                                  " deg; a pose turning the board about base-frame axis (" +
-                                  fmt(result.hand_eye.weakest_axis_end.x(), 2) + ", " +
-                                  fmt(result.hand_eye.weakest_axis_end.y(), 2) + ", " +
-                                  fmt(result.hand_eye.weakest_axis_end.z(), 2) +
-                                  ") would strengthen it");
-      }
       // The placement poses of the joint refinement are the board in the flange.
       for (const auto& [target, T] : result.eye_to_hand.T_end_board_by_target) {
         if (posed_per_target[target] >= 2) {
@@ -325,17 +333,8 @@ CalibrationStageResult runCalibrationStage(const calib::CalibrationDataset& data
       result.hand_eye_status.ok = true;
       result.model.T_end_cam = result.hand_eye.T_end_cam;
       result.model.has_hand_eye = true;
-      result.info.residuals["hand_eye_rms_rotation_rad"] = result.hand_eye.rms_rotation_rad;
-      result.info.residuals["hand_eye_rms_translation_mm"] = result.hand_eye.rms_translation_mm;
-      if (result.hand_eye.axis_spread_rad < 3.0 * options.hand_eye.min_axis_spread_rad) {
-        result.warnings.push_back("hand-eye: the robot's rotation axes spread only " +
-                                  fmt(result.hand_eye.axis_spread_rad * kRadToDeg, 1) +
-                                  " deg; a pose rotating about end-frame axis (" +
-                                  fmt(result.hand_eye.weakest_axis_end.x(), 2) + ", " +
-                                  fmt(result.hand_eye.weakest_axis_end.y(), 2) + ", " +
-                                  fmt(result.hand_eye.weakest_axis_end.z(), 2) +
-                                  ") would strengthen it");
-      }
+      recordHandEye(result, options.hand_eye, "the robot's",
+                    "a pose rotating about end-frame axis");
       // Board pose in the base frame per placement, eq. (2), averaged over its views.
       std::map<int, std::vector<Eigen::Isometry3d>> per_target;
       for (const auto& hv : hand_eye_views) {
