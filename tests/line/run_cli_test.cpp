@@ -24,6 +24,7 @@
 #include "calib/pose.hpp"
 #include "calib/sensor_model_io.hpp"
 #include "sim/scenario.hpp"
+#include "support/child_process.hpp"
 
 namespace lscan {
 namespace {
@@ -177,39 +178,11 @@ std::vector<std::string> lines(const fs::path& p) {
 
 /// Starts lscan with `args`, stdout and stderr to files in `dir`.
 pid_t start(const std::vector<std::string>& args, const fs::path& dir) {
-  const pid_t pid = ::fork();
-  if (pid == 0) {
-    std::freopen((dir / "stdout.txt").c_str(), "w", stdout);
-    std::freopen((dir / "stderr.txt").c_str(), "w", stderr);
-    std::vector<char*> argv;
-    static std::string bin = LSCAN_BIN;
-    argv.push_back(bin.data());
-    for (const std::string& a : args) argv.push_back(const_cast<char*>(a.c_str()));
-    argv.push_back(nullptr);
-    ::execv(bin.c_str(), argv.data());
-    std::_Exit(127);
-  }
-  return pid;
-}
-
-/// Waits for the process (at most timeout_s, then kills it); its exit code, -1 if killed.
-int finish(pid_t pid, double timeout_s) {
-  const auto deadline =
-      std::chrono::steady_clock::now() + std::chrono::milliseconds(static_cast<int>(timeout_s * 1e3));
-  int status = 0;
-  while (::waitpid(pid, &status, WNOHANG) == 0) {
-    if (std::chrono::steady_clock::now() > deadline) {
-      ::kill(pid, SIGKILL);
-      ::waitpid(pid, &status, 0);
-      return -1;
-    }
-    std::this_thread::sleep_for(std::chrono::milliseconds(20));
-  }
-  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return test::startProcess(LSCAN_BIN, args, dir / "stdout.txt", dir / "stderr.txt");
 }
 
 int run(const std::vector<std::string>& args, const fs::path& dir, double timeout_s = 120) {
-  return finish(start(args, dir), timeout_s);
+  return test::finishProcess(start(args, dir), timeout_s);
 }
 
 void write(const fs::path& p, const std::string& text) {
@@ -347,7 +320,7 @@ TEST(LineRun, SigtermDuringASweepFinishesThatPartAndExitsZero) {
   ASSERT_FALSE(lines(dir.path / "stdout.txt").empty()) << readText(dir.path / "stderr.txt");
   std::this_thread::sleep_for(std::chrono::milliseconds(300));
   ::kill(pid, SIGTERM);
-  const int code = finish(pid, 60);
+  const int code = test::finishProcess(pid, 60);
   const std::string err = readText(dir.path / "stderr.txt");
   EXPECT_EQ(code, 0) << err;
   const std::vector<Json> parts = parsedParts(dir.path / "stdout.txt");
